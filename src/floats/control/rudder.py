@@ -1,0 +1,113 @@
+"""Rudder controllers, batch-first: one call steers every boat of a batch.
+
+Every controller is called once per control step with the heading error ``e_deg`` of each boat
+(shape (n,), degrees, positive = turn right) and returns the rudder position in [−90, 90] degrees.
+
+Fuzzy rudder (the study's controller, SPEC):
+    de_k  = e_k − e_{k−1}              change of heading error per control step (0 at the first)
+    Δr_k  = FLC(e_k, de_k)             Mamdani T1 or IT2 system, output the rudder *change*
+    r_k   = clip(r_{k−1} + Δr_k, −90, 90)
+
+The system's first input is e and its second de, each clipped to its universe. The IT2 controller
+is the T1 one with every antecedent set moved horizontally by the FOU size (``fou_shift``);
+nothing else differs, so FOU 0 sails the T1 trajectory bit for bit.
+
+PID rudder (non-fuzzy baseline), on the same e and control period T:
+    r_k = clip(kp·e_k + ki·I_k + kd·(e_k − e_{k−1})/T, −90, 90),   I_k = Σ e·T, clamped to ±i_max
+
+Non-finite input (NaN or ±inf heading error, e.g. from a broken sensor): that boat's rudder is
+held where it is and its memory of e is left unchanged; the output is always finite.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+RUDDER_LIMIT_DEG = 90.0
+
+
+class FuzzyRudder:
+    """Incremental fuzzy rudder controller (T1 or IT2) for a batch of boats."""
+
+    def __init__(self, system, type_reduction: str | None = None,
+                 rudder_limit_deg: float = RUDDER_LIMIT_DEG):
+        self.system = system
+        self.type_reduction = type_reduction
+        self.rudder_limit_deg = float(rudder_limit_deg)
+        self.reset(0)
+
+    def reset(self, n: int) -> None:
+        self.rudder_deg = np.zeros(n)
+        self.prev_e_deg = np.full(n, np.nan)
+        self.last_de_deg = np.zeros(n)
+        self.last_delta_deg = np.zeros(n)
+
+    def step(self, e_deg) -> np.ndarray:
+        e = np.asarray(e_deg, dtype=float)
+        ok = np.isfinite(e)
+        first = np.isnan(self.prev_e_deg)
+        e0 = np.where(ok, e, 0.0)
+        de = np.where(first, 0.0, e0 - np.where(first, 0.0, self.prev_e_deg))
+        delta = self.system.evaluate(np.column_stack([e0, de]),
+                                     type_reduction=self.type_reduction).y
+        delta = np.where(ok & np.isfinite(delta), delta, 0.0)
+        self.rudder_deg = np.clip(self.rudder_deg + delta,
+                                  -self.rudder_limit_deg, self.rudder_limit_deg)
+        self.prev_e_deg = np.where(ok, e, self.prev_e_deg)
+        self.last_de_deg = np.where(ok, de, 0.0)
+        self.last_delta_deg = delta
+        return self.rudder_deg.copy()
+
+
+@dataclass(frozen=True)
+class PIDGains:
+    """PID gains on the heading error (degrees of rudder per degree, per degree·s, per degree/s).
+
+    The defaults were chosen by sweeping kp and kd on the study's courses in wind A with the
+    Tracksail boat (see docs/controllers.md): a proportional rudder that reaches full lock at 60°
+    of error, light derivative damping against the ±36°/s turn of full rudder, and no integral
+    action (a waypoint course has no steady heading disturbance the boat model does not drift
+    off by itself)."""
+
+    kp: float = 1.5
+    ki: float = 0.0
+    kd: float = 0.5
+    i_max: float = 200.0
+
+
+class PIDRudder:
+    """PID rudder controller for a batch of boats (absolute rudder, not incremental)."""
+
+    def __init__(self, gains: PIDGains = PIDGains(), period_s: float = 1.0,
+                 rudder_limit_deg: float = RUDDER_LIMIT_DEG):
+        self.gains = gains
+        self.period_s = float(period_s)
+        self.rudder_limit_deg = float(rudder_limit_deg)
+        self.reset(0)
+
+    def reset(self, n: int) -> None:
+        self.rudder_deg = np.zeros(n)
+        self.prev_e_deg = np.full(n, np.nan)
+        self.integral = np.zeros(n)
+        self.last_de_deg = np.zeros(n)
+        self.last_delta_deg = np.zeros(n)
+
+    def step(self, e_deg) -> np.ndarray:
+        g = self.gains
+        e = np.asarray(e_deg, dtype=float)
+        ok = np.isfinite(e)
+        first = np.isnan(self.prev_e_deg)
+        e0 = np.where(ok, e, 0.0)
+        de = np.where(first | ~ok, 0.0, e0 - np.where(first, 0.0, self.prev_e_deg))
+        self.integral = np.where(
+            ok, np.clip(self.integral + e0 * self.period_s, -g.i_max, g.i_max), self.integral)
+        r = g.kp * e0 + g.ki * self.integral + g.kd * de / self.period_s
+        r = np.clip(r, -self.rudder_limit_deg, self.rudder_limit_deg)
+        r = np.where(ok, r, self.rudder_deg)
+        self.last_delta_deg = r - self.rudder_deg
+        self.last_de_deg = de
+        self.rudder_deg = r
+        self.prev_e_deg = np.where(ok, e, self.prev_e_deg)
+        return r.copy()
