@@ -1,0 +1,639 @@
+"""From an experiment's runs to the study's numbers: cells, T1-vs-IT2 comparisons, the sanity
+check, the best FOU per cell and the count of significant cells.
+
+Input is the columnar dict :func:`floats.experiment.store.read_runs` returns (one array per
+column, one element per run); :func:`analyse` turns it into an :class:`Analysis`, whose parts
+are columnar dicts of the same kind (one element per cell / comparison), ready for tables and
+figures.
+
+Words used here:
+
+- an *arm* is one controller setting: ``(controller, fou, type_reduction)``; T1 is the arm with
+  ``controller == "t1"``, each IT2 FOU size (and type-reduction) is its own arm;
+- a *cell* is ``course x wind x arm``; a *comparison* is ``T1 vs one IT2 arm`` in one
+  ``(course, wind)``.
+
+How runs enter (documented in ``docs/report.md``):
+
+- ``status == "failed"`` runs (the simulation itself raised) have no metrics: they are counted
+  (``n_failed``) and left out of every statistic. So are runs whose RMSE is not a number.
+- DNF runs (``finished == False``: the boat did not reach the last waypoint by the time limit)
+  are counted (``dnf``) and shown beside every median. Their RMSE over the sailed part is a
+  number and enters the descriptive statistics (median, mean, IQR). In the rank tests, by
+  default (``dnf="worst"``), a DNF ranks worse than every finished run: its score is its RMSE
+  plus :data:`DNF_PENALTY_DEG` (RMSE of a wrapped heading error is at most 180 degrees, so every
+  DNF lies above every finished run and DNFs stay ordered among themselves by RMSE). With
+  ``dnf="rmse"`` the tests use the plain RMSE of the sailed part.
+- The paired (signed-rank) test pairs the T1 and IT2 runs with the same replicate number (the
+  same wind series); replicates missing or failed on either side are left out of that test.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from floats.analysis import stats
+from floats.errors import FloatsError
+
+__all__ = [
+    "Analysis",
+    "AnalysisConfig",
+    "DNF_PENALTY_DEG",
+    "REQUIRED_COLUMNS",
+    "TESTS",
+    "analyse",
+    "arm_label",
+    "check_runs",
+    "course_has_turns",
+    "order_courses",
+    "order_winds",
+]
+
+DNF_PENALTY_DEG = 1000.0
+TESTS = ("ranksum", "signedrank")
+TEST_NAMES = {
+    "ranksum": "one-sided Mann-Whitney U (Wilcoxon rank-sum), independent samples",
+    "signedrank": "one-sided Wilcoxon signed-rank, paired by replicate",
+}
+DNF_POLICIES = ("worst", "rmse")
+REQUIRED_COLUMNS = (
+    "key",
+    "controller",
+    "fou",
+    "type_reduction",
+    "course",
+    "wind",
+    "replicate",
+    "status",
+    "rmse_deg",
+    "finished",
+    "finish_time_s",
+    "distance_m",
+    "mean_cross_track_m",
+    "rudder_effort_deg",
+    "n_steps",
+)
+
+
+@dataclass(frozen=True)
+class AnalysisConfig:
+    """Choices of the analysis.
+
+    alpha: significance threshold on p (the study's 0.0005).
+    test: the test whose verdicts the tables, figures and summary use ("ranksum" or
+        "signedrank"); both are always computed and kept in the comparisons table.
+    fou: the FOU size of the fixed-FOU table and figure; None = the FOU size that is best in
+        the most cells with turns (ties: the smaller size).
+    dnf: how DNF runs enter the rank tests: "worst" (rank below every finished run) or "rmse"
+        (their RMSE over the sailed part).
+    """
+
+    alpha: float = 0.0005
+    test: str = "ranksum"
+    fou: float | None = None
+    dnf: str = "worst"
+
+    def __post_init__(self):
+        if not (isinstance(self.alpha, int | float) and 0.0 < float(self.alpha) < 1.0):
+            raise FloatsError(f"alpha: must be a number in (0, 1), got {self.alpha!r}")
+        if self.test not in TESTS:
+            raise FloatsError(f"test: must be one of {', '.join(TESTS)}, got {self.test!r}")
+        if self.fou is not None and not (
+            isinstance(self.fou, int | float) and math.isfinite(self.fou) and self.fou >= 0
+        ):
+            raise FloatsError(f"fou: must be a non-negative number, got {self.fou!r}")
+        if self.dnf not in DNF_POLICIES:
+            raise FloatsError(f"dnf: must be one of {', '.join(DNF_POLICIES)}, got {self.dnf!r}")
+
+
+@dataclass(frozen=True)
+class Analysis:
+    """The study's numbers. Every table-like part is a dict of equal-length 1-D arrays."""
+
+    config: AnalysisConfig
+    courses: tuple[str, ...]
+    winds: tuple[str, ...]
+    fous: tuple[float, ...]  # IT2 FOU sizes present, ascending
+    chosen_fou: float | None  # the FOU of the fixed-FOU table / figure
+    turn_courses: tuple[str, ...]  # the courses with turns (the ones that are counted)
+    cells: dict[str, np.ndarray]
+    comparisons: dict[str, np.ndarray]
+    sanity: dict[str, np.ndarray]
+    best: dict[str, np.ndarray]
+    counts: dict[str, np.ndarray]
+    notes: tuple[str, ...] = field(default=())
+
+    @property
+    def test_name(self) -> str:
+        return TEST_NAMES[self.config.test]
+
+
+# ------------------------------------------------------------------------------------------
+# input checks and orderings
+
+
+def check_runs(runs) -> dict[str, np.ndarray]:
+    """Validate a columnar runs dict (as ``read_runs`` returns) and return it with numpy
+    arrays of the expected kinds."""
+    if not isinstance(runs, dict):
+        raise FloatsError("runs: expected a dict of columns (as read_runs returns)")
+    missing = [c for c in REQUIRED_COLUMNS if c not in runs]
+    if missing:
+        raise FloatsError(f"runs: missing column(s) {', '.join(missing)}")
+    out = {name: np.asarray(col) for name, col in runs.items()}
+    lengths = {name: out[name].shape for name in REQUIRED_COLUMNS}
+    n = out["key"].shape[0] if out["key"].ndim == 1 else -1
+    bad = [name for name, shape in lengths.items() if shape != (n,)]
+    if bad:
+        raise FloatsError(f"runs: column(s) {', '.join(bad)} are not 1-D of length {n}")
+    for name in ("controller", "type_reduction", "course", "wind", "status", "key"):
+        out[name] = out[name].astype(str)
+    for name in ("fou", "rmse_deg", "finish_time_s", "distance_m", "mean_cross_track_m",
+                 "rudder_effort_deg"):
+        out[name] = out[name].astype(np.float64)
+    out["replicate"] = out["replicate"].astype(np.int64)
+    out["finished"] = out["finished"].astype(bool)
+    out["n_steps"] = out["n_steps"].astype(np.int64)
+    return out
+
+
+def _natural_key(name: str):
+    return [int(t) if t.isdigit() else t for t in re.split(r"(\d+)", name)]
+
+
+def order_courses(names) -> tuple[str, ...]:
+    """Courses in the study's order (``floats.sim.STUDY_COURSES``) then the others by name."""
+    names = list(dict.fromkeys(str(n) for n in names))
+    try:
+        from floats.sim import STUDY_COURSES as study
+    except Exception:  # the simulator is optional for the analysis
+        study = ("single-0", "single-25", "single-50", "single-100",
+                 "double-25", "double-50", "double-100")
+    study = list(study)
+    known = [c for c in study if c in names]
+    rest = sorted((c for c in names if c not in study), key=_natural_key)
+    return tuple(known + rest)
+
+
+def order_winds(names) -> tuple[str, ...]:
+    """Wind configurations in the study's order (A..I) then the others by name."""
+    names = list(dict.fromkeys(str(n) for n in names))
+    try:
+        from floats.sim import WIND_CONFIGS as study
+    except Exception:
+        study = tuple("ABCDEFGHI")
+    study = list(study)
+    known = [w for w in study if w in names]
+    rest = sorted((w for w in names if w not in study), key=_natural_key)
+    return tuple(known + rest)
+
+
+def course_has_turns(name: str) -> bool:
+    """Whether a course's path turns anywhere (``single-0`` does not). Uses the simulator's
+    course table when available, else the study's naming (``*-0`` is straight)."""
+    try:
+        from floats.sim import get_course
+
+        course = get_course(name)
+        pts = np.array([course.start_xy, *course.waypoints], dtype=np.float64)
+    except Exception:
+        return not re.search(r"-0+$", name)
+    legs = np.diff(pts, axis=0)
+    bearings = np.degrees(np.arctan2(legs[:, 0], legs[:, 1]))
+    turns = (np.diff(bearings) + 180.0) % 360.0 - 180.0
+    return bool(np.any(np.abs(turns) > 1e-9))
+
+
+def arm_label(controller: str, fou: float, type_reduction: str = "",
+              show_type_reduction: bool = False) -> str:
+    """Human label of an arm: ``T1``, ``IT2 FOU 10``, ``PID``."""
+    c = str(controller)
+    if c == "t1":
+        return "T1"
+    if c == "it2":
+        label = f"IT2 FOU {_fmt_fou(fou)}"
+        if show_type_reduction and type_reduction:
+            label += f" ({type_reduction})"
+        return label
+    return c.upper() if c == "pid" else c
+
+
+def _fmt_fou(fou: float) -> str:
+    f = float(fou)
+    return str(int(f)) if f == int(f) else f"{f:g}"
+
+
+# ------------------------------------------------------------------------------------------
+# the analysis
+
+
+def analyse(runs, config: AnalysisConfig | None = None) -> Analysis:
+    """Compute every number of the study from a columnar runs dict."""
+    config = config or AnalysisConfig()
+    r = check_runs(runs)
+    n = r["key"].shape[0]
+    if n == 0:
+        raise FloatsError("runs: the experiment has no runs")
+    notes: list[str] = []
+
+    usable = (r["status"] == "done") & np.isfinite(r["rmse_deg"])
+    failed = ~usable
+    if failed.any():
+        notes.append(f"{int(failed.sum())} run(s) failed or have no RMSE; they are counted "
+                     "as failed and left out of every statistic.")
+    score = r["rmse_deg"].copy()
+    if config.dnf == "worst":
+        score = np.where(r["finished"], score, score + DNF_PENALTY_DEG)
+
+    courses = order_courses(r["course"])
+    winds = order_winds(r["wind"])
+    is_it2 = r["controller"] == "it2"
+    fous = tuple(sorted({float(f) for f in r["fou"][is_it2]}))
+    trs = sorted({str(t) for t in r["type_reduction"][is_it2]})
+    show_tr = len(trs) > 1
+    if len(set(r["type_reduction"][r["controller"] == "t1"])) > 1:
+        notes.append("T1 runs carry more than one type_reduction; T1 ignores it, so all T1 "
+                     "runs of a (course, wind) are pooled as one arm.")
+    # Group indices once: (course, wind, controller, fou, type_reduction) -> indices.
+    t1_tr = np.where(r["controller"] == "t1", "", r["type_reduction"])
+    groups = _group(r["course"], r["wind"], r["controller"], r["fou"], t1_tr)
+
+    cells = _cells(r, groups, usable, courses, winds, show_tr)
+    comparisons = _comparisons(r, groups, usable, score, courses, winds, fous, trs, config)
+    sanity = _sanity(r, groups, usable, courses, winds, trs)
+    turn_courses = tuple(c for c in courses if course_has_turns(c))
+    best = _best(comparisons, courses, winds, trs)
+    chosen = _choose_fou(config, fous, best, turn_courses)
+    if config.fou is not None and float(config.fou) not in fous:
+        raise FloatsError(
+            f"fou: no IT2 runs with FOU {_fmt_fou(config.fou)} "
+            f"(run: {', '.join(_fmt_fou(f) for f in fous) or 'none'})"
+        )
+    counts = _counts(comparisons, turn_courses, config.alpha)
+    if not (r["controller"] == "t1").any():
+        notes.append("No T1 runs: there is nothing to compare the IT2 runs with.")
+    other = sorted(set(r["controller"]) - {"t1", "it2"})
+    if other:
+        notes.append(f"Controllers {', '.join(other)} appear in the per-cell statistics only; "
+                     "the tests compare T1 with IT2.")
+    return Analysis(
+        config=config,
+        courses=courses,
+        winds=winds,
+        fous=fous,
+        chosen_fou=chosen,
+        turn_courses=turn_courses,
+        cells=cells,
+        comparisons=comparisons,
+        sanity=sanity,
+        best=best,
+        counts=counts,
+        notes=tuple(notes),
+    )
+
+
+def _group(*columns) -> dict[tuple, np.ndarray]:
+    """Map each distinct tuple of column values to the sorted indices of its rows."""
+    codes = []
+    uniques = []
+    for col in columns:
+        u, inv = np.unique(np.asarray(col), return_inverse=True)
+        uniques.append(u)
+        codes.append(inv.ravel())
+    combined = np.zeros(len(codes[0]), dtype=np.int64)
+    for inv, u in zip(codes, uniques):
+        combined = combined * len(u) + inv
+    order = np.argsort(combined, kind="stable")
+    sorted_codes = combined[order]
+    starts = np.flatnonzero(np.r_[True, sorted_codes[1:] != sorted_codes[:-1]])
+    bounds = np.r_[starts, sorted_codes.size]
+    out = {}
+    for a, b in zip(bounds[:-1], bounds[1:]):
+        idx = order[a:b]
+        i = idx[0]
+        key = tuple(_py(codes_u[codes_i[i]]) for codes_u, codes_i in zip(uniques, codes))
+        out[key] = idx
+    return out
+
+
+def _py(v):
+    return v.item() if hasattr(v, "item") else v
+
+
+def _cells(r, groups, usable, courses, winds, show_tr) -> dict[str, np.ndarray]:
+    rows = []
+    for (course, wind, controller, fou, tr), idx in groups.items():
+        ok = idx[usable[idx]]
+        fin = ok[r["finished"][ok]]
+        d = stats.describe(r["rmse_deg"][ok])
+        rows.append({
+            "course": course,
+            "wind": wind,
+            "controller": controller,
+            "fou": float(fou),
+            "type_reduction": tr,
+            "arm": arm_label(controller, fou, tr, show_tr),
+            "n_runs": int(idx.size),
+            "n_failed": int(idx.size - ok.size),
+            "n_done": int(ok.size),
+            "dnf": int(ok.size - fin.size),
+            "median_rmse_deg": d["median"],
+            "mean_rmse_deg": d["mean"],
+            "q1_rmse_deg": d["q1"],
+            "q3_rmse_deg": d["q3"],
+            "iqr_rmse_deg": d["iqr"],
+            "median_finish_time_s": _median(r["finish_time_s"][fin]),
+            "median_distance_m": _median(r["distance_m"][ok]),
+            "median_cross_track_m": _median(r["mean_cross_track_m"][ok]),
+            "median_rudder_effort_deg": _median(r["rudder_effort_deg"][ok]),
+        })
+    ci = {c: i for i, c in enumerate(courses)}
+    wi = {w: i for i, w in enumerate(winds)}
+    ctl_order = {"t1": 0, "it2": 1}
+    rows.sort(key=lambda x: (ci[x["course"]], wi[x["wind"]], ctl_order.get(x["controller"], 2),
+                             x["controller"], x["fou"], x["type_reduction"]))
+    return _columns(rows, CELL_COLUMNS)
+
+
+CELL_COLUMNS = (
+    "course", "wind", "controller", "fou", "type_reduction", "arm", "n_runs", "n_failed",
+    "n_done", "dnf", "median_rmse_deg", "mean_rmse_deg", "q1_rmse_deg", "q3_rmse_deg",
+    "iqr_rmse_deg", "median_finish_time_s", "median_distance_m", "median_cross_track_m",
+    "median_rudder_effort_deg",
+)
+
+P_COLUMNS = tuple(
+    f"p_{test}_{direction}" for test in TESTS for direction in ("better", "worse")
+)
+COMPARISON_COLUMNS = (
+    "course", "wind", "fou", "type_reduction", "n_t1", "n_it2", "n_pairs", "dnf_t1", "dnf_it2",
+    "median_rmse_t1_deg", "median_rmse_it2_deg", "diff_median_rmse_deg", "a12", "a12_magnitude",
+    *P_COLUMNS,
+    *(f"{p}_{adj}" for p in P_COLUMNS for adj in ("holm", "bh")),
+    "significant_better", "significant_worse", "verdict",
+)
+
+
+def _median(values) -> float:
+    values = np.asarray(values, dtype=np.float64)
+    return float(np.median(values)) if values.size else float("nan")
+
+
+def _columns(rows: list[dict], names) -> dict[str, np.ndarray]:
+    out = {}
+    for name in names:
+        vals = [row[name] for row in rows]
+        if vals and isinstance(vals[0], str):
+            out[name] = np.array(vals, dtype=str) if vals else np.array([], dtype=str)
+        elif vals and isinstance(vals[0], bool | np.bool_):
+            out[name] = np.array(vals, dtype=bool)
+        elif vals and isinstance(vals[0], int | np.integer):
+            out[name] = np.array(vals, dtype=np.int64)
+        else:
+            out[name] = np.array(vals, dtype=np.float64)
+    return out
+
+
+def _paired(r, t1_idx, it2_idx):
+    """Indices into the runs of the T1 and IT2 runs that share a replicate number (sorted by
+    replicate; a replicate present twice on one side keeps its first run)."""
+    rep_t = r["replicate"][t1_idx]
+    rep_i = r["replicate"][it2_idx]
+    common, ia, ib = np.intersect1d(rep_t, rep_i, return_indices=True)
+    return t1_idx[ia], it2_idx[ib]
+
+
+def _comparisons(r, groups, usable, score, courses, winds, fous, trs, config):
+    rows = []
+    for course in courses:
+        for wind in winds:
+            t1 = groups.get((course, wind, "t1", 0.0, ""))
+            if t1 is None:
+                t1_candidates = [v for k, v in groups.items()
+                                 if k[0] == course and k[1] == wind and k[2] == "t1"]
+                if not t1_candidates:
+                    continue
+                t1 = np.sort(np.concatenate(t1_candidates))
+            t1 = t1[usable[t1]]
+            for tr in trs:
+                for fou in fous:
+                    if fou <= 0.0:
+                        continue  # FOU 0 is the sanity check, not a candidate
+                    it2 = groups.get((course, wind, "it2", fou, tr))
+                    if it2 is None:
+                        continue
+                    it2 = it2[usable[it2]]
+                    rows.append(_compare_one(r, score, course, wind, fou, tr, t1, it2))
+    out = _columns(rows, [c for c in COMPARISON_COLUMNS
+                          if not c.endswith(("_holm", "_bh"))
+                          and c not in ("significant_better", "significant_worse", "verdict")])
+    if not rows:
+        out = {c: np.array([], dtype=np.float64) for c in COMPARISON_COLUMNS}
+        for c in ("course", "wind", "type_reduction", "a12_magnitude", "verdict"):
+            out[c] = np.array([], dtype=str)
+        for c in ("significant_better", "significant_worse"):
+            out[c] = np.array([], dtype=bool)
+        return out
+    # Adjust within each (test, direction) family: every T1-vs-IT2 comparison of the experiment.
+    for p in P_COLUMNS:
+        out[f"{p}_holm"] = stats.holm(out[p])
+        out[f"{p}_bh"] = stats.benjamini_hochberg(out[p])
+    sel_b = out[f"p_{config.test}_better"]
+    sel_w = out[f"p_{config.test}_worse"]
+    out["significant_better"] = sel_b < config.alpha
+    out["significant_worse"] = sel_w < config.alpha
+    out["verdict"] = np.where(out["significant_better"], "better",
+                              np.where(out["significant_worse"], "worse", "no change"))
+    return {c: out[c] for c in COMPARISON_COLUMNS}
+
+
+def _compare_one(r, score, course, wind, fou, tr, t1, it2) -> dict:
+    nan = float("nan")
+    row = {
+        "course": course, "wind": wind, "fou": float(fou), "type_reduction": tr,
+        "n_t1": int(t1.size), "n_it2": int(it2.size),
+        "dnf_t1": int((~r["finished"][t1]).sum()), "dnf_it2": int((~r["finished"][it2]).sum()),
+        "median_rmse_t1_deg": _median(r["rmse_deg"][t1]),
+        "median_rmse_it2_deg": _median(r["rmse_deg"][it2]),
+    }
+    row["diff_median_rmse_deg"] = row["median_rmse_it2_deg"] - row["median_rmse_t1_deg"]
+    if t1.size and it2.size:
+        rs = stats.rank_sum(score[it2], score[t1])
+        row["a12"] = stats.a12(score[it2], score[t1])
+        row["p_ranksum_better"], row["p_ranksum_worse"] = rs.p_better, rs.p_worse
+    else:
+        row["a12"] = nan
+        row["p_ranksum_better"] = row["p_ranksum_worse"] = 1.0
+    row["a12_magnitude"] = stats.a12_magnitude(row["a12"])
+    pt, pi = _paired(r, t1, it2)
+    row["n_pairs"] = int(pt.size)
+    if pt.size:
+        sr = stats.signed_rank(score[pi], score[pt])
+        row["p_signedrank_better"], row["p_signedrank_worse"] = sr.p_better, sr.p_worse
+    else:
+        row["p_signedrank_better"] = row["p_signedrank_worse"] = 1.0
+    return row
+
+
+SANITY_COLUMNS = (
+    "course", "wind", "type_reduction", "n_t1", "n_fou0", "n_pairs", "n_identical_pairs",
+    "max_abs_diff_rmse_deg", "p_ranksum_better", "p_ranksum_worse", "p_signedrank_better",
+    "p_signedrank_worse", "verdict",
+)
+
+
+def _sanity(r, groups, usable, courses, winds, trs) -> dict[str, np.ndarray]:
+    """T1 against IT2 FOU 0 in every (course, wind): identical, as the design promises?"""
+    rows = []
+    for course in courses:
+        for wind in winds:
+            t1_all = [v for k, v in groups.items()
+                      if k[0] == course and k[1] == wind and k[2] == "t1"]
+            if not t1_all:
+                continue
+            t1 = np.sort(np.concatenate(t1_all))
+            for tr in trs or [""]:
+                f0 = groups.get((course, wind, "it2", 0.0, tr))
+                row = {"course": course, "wind": wind, "type_reduction": tr,
+                       "n_t1": int(t1.size), "n_fou0": 0 if f0 is None else int(f0.size)}
+                if f0 is None:
+                    row.update(n_pairs=0, n_identical_pairs=0,
+                               max_abs_diff_rmse_deg=float("nan"),
+                               p_ranksum_better=float("nan"), p_ranksum_worse=float("nan"),
+                               p_signedrank_better=float("nan"),
+                               p_signedrank_worse=float("nan"), verdict="not run")
+                    rows.append(row)
+                    continue
+                pt, pf = _paired(r, t1, f0)
+                same = _same_run(r, pt, pf)
+                ok_t, ok_f = t1[usable[t1]], f0[usable[f0]]
+                both = usable[pt] & usable[pf]
+                diffs = np.abs(r["rmse_deg"][pf][both] - r["rmse_deg"][pt][both])
+                row["n_pairs"] = int(pt.size)
+                row["n_identical_pairs"] = int(same.sum())
+                row["max_abs_diff_rmse_deg"] = float(diffs.max()) if diffs.size else float("nan")
+                if ok_t.size and ok_f.size:
+                    rs = stats.rank_sum(r["rmse_deg"][ok_f], r["rmse_deg"][ok_t])
+                    row["p_ranksum_better"], row["p_ranksum_worse"] = rs.p_better, rs.p_worse
+                else:
+                    row["p_ranksum_better"] = row["p_ranksum_worse"] = float("nan")
+                if both.any():
+                    sr = stats.signed_rank(r["rmse_deg"][pf][both], r["rmse_deg"][pt][both])
+                    row["p_signedrank_better"] = sr.p_better
+                    row["p_signedrank_worse"] = sr.p_worse
+                else:
+                    row["p_signedrank_better"] = row["p_signedrank_worse"] = float("nan")
+                unpaired = (t1.size - pt.size) + (f0.size - pf.size)
+                if same.all() and unpaired == 0:
+                    row["verdict"] = "identical"
+                else:
+                    parts = [f"{int((~same).sum())} of {pt.size} pairs differ"]
+                    if unpaired:
+                        parts.append(f"{unpaired} run(s) unpaired")
+                    row["verdict"] = "differs: " + ", ".join(parts)
+                rows.append(row)
+    return _columns(rows, SANITY_COLUMNS) if rows else _empty(SANITY_COLUMNS, ("course", "wind",
+                                                                     "type_reduction", "verdict"))
+
+
+def _same_run(r, a, b) -> np.ndarray:
+    """Pairwise: are two runs' outcomes bit-identical (status, RMSE, finish, time, steps)?"""
+    ft_a, ft_b = r["finish_time_s"][a], r["finish_time_s"][b]
+    rm_a, rm_b = r["rmse_deg"][a], r["rmse_deg"][b]
+    return (
+        (r["status"][a] == r["status"][b])
+        & ((rm_a == rm_b) | (np.isnan(rm_a) & np.isnan(rm_b)))
+        & (r["finished"][a] == r["finished"][b])
+        & ((ft_a == ft_b) | (np.isnan(ft_a) & np.isnan(ft_b)))
+        & (r["n_steps"][a] == r["n_steps"][b])
+    )
+
+
+def _empty(names, str_names) -> dict[str, np.ndarray]:
+    return {c: np.array([], dtype=str if c in str_names else np.float64) for c in names}
+
+
+BEST_COLUMNS = (
+    "course", "wind", "type_reduction", "best_fou", "median_rmse_best_deg", "median_rmse_t1_deg",
+    "diff_median_rmse_deg", "dnf_best", "dnf_t1", "a12", *P_COLUMNS,
+    *(f"{p}_{adj}" for p in P_COLUMNS for adj in ("holm", "bh")), "verdict",
+)
+
+
+def _best(comparisons, courses, winds, trs) -> dict[str, np.ndarray]:
+    """Per (course, wind): the IT2 FOU (> 0) with the lowest median RMSE (ties: fewer DNFs,
+    then the smaller FOU) and its comparison with T1."""
+    c = comparisons
+    rows = []
+    n = c["course"].shape[0]
+    for course in courses:
+        for wind in winds:
+            for tr in trs:
+                idx = np.flatnonzero((c["course"] == course) & (c["wind"] == wind)
+                                     & (c["type_reduction"] == tr)) if n else np.array([], int)
+                idx = idx[np.isfinite(c["median_rmse_it2_deg"][idx])]
+                if idx.size == 0:
+                    continue
+                key = np.lexsort((c["fou"][idx], c["dnf_it2"][idx], c["median_rmse_it2_deg"][idx]))
+                i = idx[key[0]]
+                row = {
+                    "course": course, "wind": wind, "type_reduction": tr,
+                    "best_fou": float(c["fou"][i]),
+                    "median_rmse_best_deg": float(c["median_rmse_it2_deg"][i]),
+                    "median_rmse_t1_deg": float(c["median_rmse_t1_deg"][i]),
+                    "diff_median_rmse_deg": float(c["diff_median_rmse_deg"][i]),
+                    "dnf_best": int(c["dnf_it2"][i]), "dnf_t1": int(c["dnf_t1"][i]),
+                    "a12": float(c["a12"][i]), "verdict": str(c["verdict"][i]),
+                }
+                for p in P_COLUMNS:
+                    row[p] = float(c[p][i])
+                    for adj in ("holm", "bh"):
+                        row[f"{p}_{adj}"] = float(c[f"{p}_{adj}"][i])
+                rows.append(row)
+    if not rows:
+        return _empty(BEST_COLUMNS, ("course", "wind", "type_reduction", "verdict"))
+    return _columns(rows, BEST_COLUMNS)
+
+
+def _choose_fou(config, fous, best, turn_courses) -> float | None:
+    if config.fou is not None:
+        return float(config.fou)
+    positive = [f for f in fous if f > 0]
+    if not positive:
+        return fous[0] if fous else None
+    if best["course"].size == 0:
+        return positive[0]
+    mask = np.isin(best["course"], list(turn_courses)) if turn_courses else np.ones(
+        best["course"].size, bool)
+    if not mask.any():
+        mask = np.ones(best["course"].size, bool)
+    chosen = best["best_fou"][mask]
+    counts = [(int((chosen == f).sum()), -f) for f in positive]
+    return -max(counts)[1]
+
+
+COUNT_COLUMNS = (
+    "test", "course", "n_comparisons", "better", "worse", "better_holm", "worse_holm",
+    "better_bh", "worse_bh",
+)
+
+
+def _counts(comparisons, turn_courses, alpha) -> dict[str, np.ndarray]:
+    """Significant T1-vs-IT2 comparisons (wind x FOU) per course with turns and over all of
+    them, for both tests, on raw and adjusted p-values."""
+    c = comparisons
+    rows = []
+    for test in TESTS:
+        groups = [(course, c["course"] == course) for course in turn_courses]
+        groups.append(("all courses with turns", np.isin(c["course"], list(turn_courses))))
+        for name, mask in groups:
+            row = {"test": test, "course": name, "n_comparisons": int(mask.sum())}
+            for suffix, col in (("", ""), ("_holm", "_holm"), ("_bh", "_bh")):
+                row[f"better{suffix}"] = int((c[f"p_{test}_better{col}"][mask] < alpha).sum())
+                row[f"worse{suffix}"] = int((c[f"p_{test}_worse{col}"][mask] < alpha).sum())
+            rows.append(row)
+    return _columns(rows, COUNT_COLUMNS)

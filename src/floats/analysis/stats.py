@@ -1,0 +1,218 @@
+"""The study's statistics: one-sided rank tests, Vargha–Delaney A12, multiple-test adjustment.
+
+Everything here works on plain 1-D float arrays of RMSE (degrees; lower is better). The
+convention throughout: the *candidate* sample (IT2) is compared with the *baseline* (T1), and
+"better" means the candidate's RMSE tends to be lower.
+
+- :func:`rank_sum` -- Mann–Whitney U (Wilcoxon rank-sum), independent samples, one-sided in
+  both directions.
+- :func:`signed_rank` -- Wilcoxon signed-rank on paired differences ``candidate - baseline``
+  (paired by replicate), one-sided in both directions. Zero differences are dropped (Wilcoxon's
+  own treatment, scipy's ``zero_method="wilcox"``). When *every* difference is zero the samples
+  are identical: the test is not defined, and the result says ``identical=True`` with p = 1 in
+  both directions instead of failing (old scipy raises there, new scipy warns and returns
+  nan-derived values).
+- :func:`a12` -- Vargha–Delaney A: the probability that a candidate run has a *lower* RMSE than
+  a baseline run, ties counting one half. 0.5 = no effect, above 0.5 = candidate better.
+- :func:`holm`, :func:`benjamini_hochberg` -- adjusted p-values (monotone, capped at 1).
+
+p-values come from scipy (``scipy.stats.mannwhitneyu`` / ``wilcoxon`` with ``method="auto"``:
+the exact null distribution for small samples without ties, otherwise the normal approximation
+with tie correction and continuity correction).
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import stats as _st
+
+from floats.errors import FloatsError
+
+__all__ = [
+    "RankSumResult",
+    "SignedRankResult",
+    "a12",
+    "a12_magnitude",
+    "benjamini_hochberg",
+    "describe",
+    "holm",
+    "rank_sum",
+    "signed_rank",
+]
+
+
+def _as_sample(values, name: str) -> np.ndarray:
+    arr = np.asarray(values, dtype=np.float64).ravel()
+    if arr.size == 0:
+        raise FloatsError(f"{name}: empty sample")
+    if not np.all(np.isfinite(arr)):
+        raise FloatsError(f"{name}: sample contains nan or inf")
+    return arr
+
+
+@dataclass(frozen=True)
+class RankSumResult:
+    """One-sided Mann–Whitney U of candidate vs baseline. ``u`` is the candidate's U statistic
+    (pairs with candidate > baseline, ties one half); ``p_better`` tests "candidate lower",
+    ``p_worse`` tests "candidate higher"."""
+
+    u: float
+    p_better: float
+    p_worse: float
+    n_candidate: int
+    n_baseline: int
+    identical: bool  # the two samples are equal as multisets
+
+
+@dataclass(frozen=True)
+class SignedRankResult:
+    """One-sided Wilcoxon signed-rank on ``d = candidate - baseline``. ``w_plus`` is the sum of
+    the ranks of the positive differences (zeros dropped); ``n_nonzero`` the differences left.
+    ``identical`` is True when every difference is zero (then p = 1 both ways)."""
+
+    w_plus: float
+    p_better: float
+    p_worse: float
+    n_pairs: int
+    n_nonzero: int
+    identical: bool
+
+
+def rank_sum(candidate, baseline) -> RankSumResult:
+    """One-sided Mann–Whitney U tests (both directions) of ``candidate`` against ``baseline``."""
+    x = _as_sample(candidate, "candidate")
+    y = _as_sample(baseline, "baseline")
+    identical = x.size == y.size and bool(np.array_equal(np.sort(x), np.sort(y)))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        less = _st.mannwhitneyu(x, y, alternative="less", method="auto")
+        greater = _st.mannwhitneyu(x, y, alternative="greater", method="auto")
+    return RankSumResult(
+        u=float(less.statistic),
+        p_better=_clean_p(less.pvalue),
+        p_worse=_clean_p(greater.pvalue),
+        n_candidate=int(x.size),
+        n_baseline=int(y.size),
+        identical=identical,
+    )
+
+
+def signed_rank(candidate, baseline) -> SignedRankResult:
+    """One-sided Wilcoxon signed-rank tests (both directions) on paired samples.
+
+    ``candidate[i]`` and ``baseline[i]`` are the same replicate (same wind series)."""
+    x = _as_sample(candidate, "candidate")
+    y = _as_sample(baseline, "baseline")
+    if x.size != y.size:
+        raise FloatsError(
+            f"paired samples: candidate has {x.size} values, baseline {y.size}; "
+            "pair them by replicate first"
+        )
+    d = x - y
+    nonzero = d[d != 0.0]
+    if nonzero.size == 0:
+        return SignedRankResult(0.0, 1.0, 1.0, int(d.size), 0, True)
+    ranks = _st.rankdata(np.abs(nonzero))
+    w_plus = float(ranks[nonzero > 0].sum())
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        warnings.simplefilter("ignore", UserWarning)
+        less = _st.wilcoxon(nonzero, alternative="less", zero_method="wilcox", method="auto")
+        greater = _st.wilcoxon(nonzero, alternative="greater", zero_method="wilcox", method="auto")
+    return SignedRankResult(
+        w_plus=w_plus,
+        p_better=_clean_p(less.pvalue),
+        p_worse=_clean_p(greater.pvalue),
+        n_pairs=int(d.size),
+        n_nonzero=int(nonzero.size),
+        identical=False,
+    )
+
+
+def _clean_p(p) -> float:
+    p = float(p)
+    if not np.isfinite(p):  # degenerate input (e.g. every value tied): no evidence either way
+        return 1.0
+    return min(max(p, 0.0), 1.0)
+
+
+def a12(candidate, baseline) -> float:
+    """Vargha–Delaney A12 for "candidate lower than baseline": P(c < b) + 0.5 P(c = b).
+
+    0.5 means no effect; 1.0 means every candidate run beat every baseline run."""
+    x = _as_sample(candidate, "candidate")
+    y = _as_sample(baseline, "baseline")
+    # Count pairs through ranks of the pooled sample: O((n + m) log(n + m)).
+    ranks = _st.rankdata(np.concatenate([y, x]))
+    r_baseline = ranks[: y.size].sum()
+    greater_pairs = r_baseline - y.size * (y.size + 1) / 2.0  # baseline > candidate, ties 1/2
+    return float(greater_pairs / (x.size * y.size))
+
+
+def a12_magnitude(a: float) -> str:
+    """Vargha & Delaney's (2000) labels on |A - 0.5|: negligible < 0.06 <= small < 0.14 <=
+    medium < 0.21 <= large."""
+    if not np.isfinite(a):
+        return "n/a"
+    d = abs(float(a) - 0.5)
+    if d < 0.06:
+        return "negligible"
+    if d < 0.14:
+        return "small"
+    if d < 0.21:
+        return "medium"
+    return "large"
+
+
+def _as_pvalues(p) -> np.ndarray:
+    arr = np.asarray(p, dtype=np.float64).ravel()
+    if arr.size and (np.any(~np.isfinite(arr)) or np.any(arr < 0) or np.any(arr > 1)):
+        raise FloatsError("p-values: every value must be a number in [0, 1]")
+    return arr
+
+
+def holm(p) -> np.ndarray:
+    """Holm's step-down adjusted p-values (family-wise error), in the input's order."""
+    arr = _as_pvalues(p)
+    m = arr.size
+    if m == 0:
+        return arr.copy()
+    order = np.argsort(arr, kind="stable")
+    scaled = (m - np.arange(m)) * arr[order]
+    adjusted = np.minimum(np.maximum.accumulate(scaled), 1.0)
+    out = np.empty(m)
+    out[order] = adjusted
+    return out
+
+
+def benjamini_hochberg(p) -> np.ndarray:
+    """Benjamini–Hochberg step-up adjusted p-values (false discovery rate), in input order."""
+    arr = _as_pvalues(p)
+    m = arr.size
+    if m == 0:
+        return arr.copy()
+    order = np.argsort(arr, kind="stable")
+    scaled = arr[order] * m / np.arange(1, m + 1)
+    adjusted = np.minimum(np.minimum.accumulate(scaled[::-1])[::-1], 1.0)
+    out = np.empty(m)
+    out[order] = adjusted
+    return out
+
+
+def describe(values) -> dict[str, float]:
+    """Median, mean, quartiles and IQR of a sample (nan for an empty one)."""
+    arr = np.asarray(values, dtype=np.float64).ravel()
+    if arr.size == 0:
+        nan = float("nan")
+        return {"median": nan, "mean": nan, "q1": nan, "q3": nan, "iqr": nan}
+    q1, med, q3 = np.percentile(arr, [25.0, 50.0, 75.0])
+    return {
+        "median": float(med),
+        "mean": float(arr.mean()),
+        "q1": float(q1),
+        "q3": float(q3),
+        "iqr": float(q3 - q1),
+    }

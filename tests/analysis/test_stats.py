@@ -1,0 +1,156 @@
+"""The statistics against exact known answers and against scipy, incl. ties and identical data."""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy import stats as sst
+
+from floats.analysis import stats
+from floats.errors import FloatsError
+
+
+def test_rank_sum_complete_separation_exact_p():
+    # Every candidate below every baseline: exact one-sided p = 1 / C(10, 5).
+    cand = np.array([1.0, 2, 3, 4, 5])
+    base = np.array([6.0, 7, 8, 9, 10])
+    r = stats.rank_sum(cand, base)
+    assert r.p_better == pytest.approx(1 / math.comb(10, 5))
+    assert r.p_worse == pytest.approx(1.0)
+    assert r.u == 0.0
+    assert not r.identical
+    flipped = stats.rank_sum(base, cand)
+    assert flipped.p_worse == pytest.approx(1 / math.comb(10, 5))
+
+
+def test_signed_rank_all_positive_exact_p():
+    # Six pairs, candidate worse in all: exact one-sided p = 2**-6 for "worse".
+    base = np.zeros(6)
+    cand = np.array([1.0, 2, 3, 4, 5, 6])
+    r = stats.signed_rank(cand, base)
+    assert r.p_worse == pytest.approx(2.0**-6)
+    assert r.p_better == pytest.approx(1.0)
+    assert r.w_plus == 21.0
+    assert r.n_nonzero == 6
+
+
+def test_identical_samples_say_identical_and_do_not_fail():
+    x = np.array([3.5, 2.0, 7.25, 2.0, 9.0])
+    sr = stats.signed_rank(x, x.copy())
+    assert sr.identical
+    assert (sr.p_better, sr.p_worse) == (1.0, 1.0)
+    rs = stats.rank_sum(x, x.copy())
+    assert rs.identical
+    assert rs.p_better > 0.4 and rs.p_worse > 0.4
+    assert stats.a12(x, x) == 0.5
+
+
+def test_all_values_tied_rank_sum_gives_p_one():
+    rs = stats.rank_sum(np.ones(8), np.ones(8))
+    assert rs.p_better == 1.0 and rs.p_worse == 1.0
+
+
+def test_signed_rank_drops_zero_differences_like_wilcox():
+    base = np.array([1.0, 2, 3, 4, 5, 6, 7, 8])
+    cand = base + np.array([0, 0, -1, -2, -3, 0.5, -4, -5])
+    r = stats.signed_rank(cand, base)
+    ref = sst.wilcoxon(cand, base, zero_method="wilcox", alternative="less")
+    assert r.p_better == pytest.approx(ref.pvalue)
+    assert r.n_nonzero == 6
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    st.lists(st.integers(0, 6), min_size=3, max_size=25),
+    st.lists(st.integers(0, 6), min_size=3, max_size=25),
+)
+def test_rank_sum_matches_scipy_with_ties(a, b):
+    a = np.array(a, float)
+    b = np.array(b, float)
+    r = stats.rank_sum(a, b)
+    ref_less = sst.mannwhitneyu(a, b, alternative="less").pvalue
+    ref_greater = sst.mannwhitneyu(a, b, alternative="greater").pvalue
+    assert r.p_better == pytest.approx(ref_less if np.isfinite(ref_less) else 1.0)
+    assert r.p_worse == pytest.approx(ref_greater if np.isfinite(ref_greater) else 1.0)
+    # A12 is U / (n m) with U counting baseline > candidate.
+    u = sst.mannwhitneyu(b, a).statistic
+    assert stats.a12(a, b) == pytest.approx(u / (a.size * b.size))
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.lists(st.tuples(st.integers(0, 5), st.integers(0, 5)), min_size=3, max_size=30))
+def test_signed_rank_matches_scipy_with_ties(pairs):
+    a = np.array([p[0] for p in pairs], float)
+    b = np.array([p[1] for p in pairs], float)
+    r = stats.signed_rank(a, b)
+    if np.all(a == b):
+        assert r.identical and r.p_better == 1.0
+        return
+    for alt, got in (("less", r.p_better), ("greater", r.p_worse)):
+        ref = sst.wilcoxon(a, b, zero_method="wilcox", alternative=alt).pvalue
+        assert got == pytest.approx(ref)
+
+
+def test_a12_brute_force():
+    rng = np.random.default_rng(1)
+    a = rng.integers(0, 5, 17).astype(float)
+    b = rng.integers(0, 5, 11).astype(float)
+    brute = np.mean([(x < y) + 0.5 * (x == y) for x in a for y in b])
+    assert stats.a12(a, b) == pytest.approx(brute)
+    assert stats.a12(np.zeros(3), np.ones(4)) == 1.0  # candidate always lower = better
+    assert stats.a12(np.ones(3), np.zeros(4)) == 0.0
+
+
+@pytest.mark.parametrize(
+    ("a", "label"),
+    [(0.5, "negligible"), (0.55, "negligible"), (0.6, "small"), (0.3, "medium"),
+     (0.9, "large"), (float("nan"), "n/a")],
+)
+def test_a12_magnitude(a, label):
+    assert stats.a12_magnitude(a) == label
+
+
+def test_holm_known_answer():
+    p = np.array([0.01, 0.04, 0.03, 0.005])
+    # sorted: 0.005*4=0.02, 0.01*3=0.03, 0.03*2=0.06, 0.04*1=0.04 -> monotone 0.06
+    np.testing.assert_allclose(stats.holm(p), [0.03, 0.06, 0.06, 0.02])
+    assert stats.holm([]).size == 0
+    np.testing.assert_allclose(stats.holm([0.6, 0.7]), [1.0, 1.0])
+
+
+def test_bh_known_answer_and_scipy():
+    p = np.array([0.01, 0.04, 0.03, 0.005])
+    # sorted 0.005*4/1=.02, .01*4/2=.02, .03*4/3=.04, .04*4/4=.04
+    np.testing.assert_allclose(stats.benjamini_hochberg(p), [0.02, 0.04, 0.04, 0.02])
+    rng = np.random.default_rng(3)
+    q = rng.random(50) ** 3
+    np.testing.assert_allclose(stats.benjamini_hochberg(q), sst.false_discovery_control(q))
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.lists(st.floats(0, 1), min_size=1, max_size=40))
+def test_adjustments_are_at_least_raw_and_at_most_one(p):
+    p = np.array(p)
+    for adj in (stats.holm(p), stats.benjamini_hochberg(p)):
+        assert np.all(adj >= p - 1e-15) and np.all(adj <= 1.0)
+    assert np.all(stats.holm(p) >= stats.benjamini_hochberg(p) - 1e-12)
+
+
+def test_bad_input_raises_floats_error():
+    with pytest.raises(FloatsError, match="candidate"):
+        stats.rank_sum([], [1.0])
+    with pytest.raises(FloatsError, match="nan"):
+        stats.rank_sum([np.nan, 1.0], [1.0])
+    with pytest.raises(FloatsError, match="paired"):
+        stats.signed_rank([1.0, 2.0], [1.0])
+    with pytest.raises(FloatsError, match="p-values"):
+        stats.holm([0.5, 1.5])
+
+
+def test_describe():
+    d = stats.describe([1.0, 2, 3, 4, 100])
+    assert d["median"] == 3.0 and d["mean"] == 22.0
+    assert d["iqr"] == pytest.approx(2.0)
+    assert math.isnan(stats.describe([])["median"])
