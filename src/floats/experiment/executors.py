@@ -1,0 +1,273 @@
+"""Sailing batches of runs in parallel: the task a worker runs, and the two executors.
+
+A :class:`BatchTask` is a group of runs with the same controller (and trace policy) that
+``floats.control.simulate`` sails together as one batch. :func:`sail_batch` is the only code
+that runs on a worker; it returns plain data (rows of metrics, compressed traces) and never
+touches the store — the main process is the store's single writer.
+
+Executors are generators: ``for outcome in executor(tasks): ...`` yields each
+:class:`BatchOutcome` as soon as its batch finishes (completion order). At most ``2 × workers``
+batches are in flight, so an interrupted run wastes little work. Closing the generator (or an
+exception in the consumer, e.g. Ctrl-C) cancels the batches not started yet.
+
+* :func:`local_executor`: a process pool on this machine (``forkserver`` processes that ignore
+  SIGINT, so Ctrl-C reaches only the main process); ``workers=1`` sails in-process.
+* :func:`dask_executor`: a ``dask.distributed`` cluster at ``scheduler`` (``tcp://HOST:PORT``),
+  or a ``LocalCluster`` on 127.0.0.1 with ``workers`` single-threaded worker processes.
+
+Results do not depend on the executor, the number of workers or the batch size: ``simulate``
+gives every run the same result whatever batch it sails in.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import time
+import traceback
+from collections.abc import Callable, Iterable, Iterator, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+from floats.errors import FloatsError
+
+__all__ = ["BatchTask", "BatchOutcome", "sail_batch", "local_executor", "dask_executor",
+           "default_workers", "EXECUTORS"]
+
+EXECUTORS = ("local", "dask")
+
+
+@dataclass(frozen=True)
+class BatchTask:
+    """One batch: the controller, the runs (key, course, wind, seed) and the simulator settings.
+
+    ``simulate`` is the function to call (None: ``floats.control.simulate``); tests inject a
+    picklable stand-in."""
+
+    batch_id: int
+    controller: Any  # floats.control.ControllerSpec
+    keys: tuple[str, ...]
+    courses: tuple[Any, ...]
+    winds: tuple[Any, ...]
+    seeds: tuple[Any, ...] = field(repr=False)
+    model: str = "tracksail"
+    rate_hz: float = 1.0
+    time_limit_s: float = 600.0
+    dt_s: float = 0.1
+    keep_trace: bool = False
+    model_options: tuple[tuple[str, Any], ...] = ()
+    simulate: Callable | None = None
+
+    def __len__(self) -> int:
+        return len(self.keys)
+
+
+@dataclass(frozen=True)
+class BatchOutcome:
+    """What a worker sends back: one row per run and the compressed traces."""
+
+    batch_id: int
+    rows: tuple[dict, ...]
+    traces: dict[str, bytes]
+    wall_time_s: float
+
+
+def _one_line(exc: BaseException) -> str:
+    msg = " ".join(str(exc).split())
+    return f"{type(exc).__name__}: {msg}" if msg else type(exc).__name__
+
+
+def _call(task: BatchTask, idx: Sequence[int]):
+    sim = task.simulate
+    if sim is None:
+        from floats.control import simulate as sim
+    from floats.control import RunSetup
+
+    runs = [RunSetup(task.courses[i], task.winds[i], task.seeds[i]) for i in idx]
+    kwargs = dict(model=task.model, rate_hz=task.rate_hz, time_limit_s=task.time_limit_s,
+                  dt_s=task.dt_s, keep_trace=task.keep_trace)
+    if task.model_options:
+        kwargs["model_options"] = dict(task.model_options)
+    results = sim(task.controller, runs, **kwargs)
+    if len(results) != len(runs):
+        raise RuntimeError(f"simulate returned {len(results)} results for {len(runs)} runs")
+    return results
+
+
+def _done_row(key: str, result, wall_s: float) -> dict:
+    m = result.metrics()
+    return {"key": key, "status": "done", **m, "wall_time_s": wall_s, "error": None}
+
+
+def _failed_row(key: str, exc: BaseException, wall_s: float) -> dict:
+    tb = "".join(traceback.format_exception(type(exc), exc, exc.__traceback__))
+    return {"key": key, "status": "failed", "wall_time_s": wall_s,
+            "error": _one_line(exc) + "\n" + tb}
+
+
+def sail_batch(task: BatchTask) -> BatchOutcome:
+    """Sail one batch (on a worker). If the batch raises, its runs are sailed one by one so
+    that only the runs that fail are recorded as failed (with the error), the others as done
+    with the same results they would have had in the batch. ``wall_time_s`` of a row is its
+    share of the batch's wall time."""
+    from floats.experiment.store import encode_trace
+
+    t0 = time.perf_counter()
+    rows: list[dict] = []
+    traces: dict[str, bytes] = {}
+    n = len(task.keys)
+    try:
+        results = _call(task, range(n))
+    except Exception:  # noqa: BLE001 - isolate the failing runs below
+        results = None
+    if results is not None:
+        wall = (time.perf_counter() - t0) / max(n, 1)
+        for key, res in zip(task.keys, results):
+            rows.append(_done_row(key, res, wall))
+            if task.keep_trace and res.trace is not None:
+                traces[key] = encode_trace(res.trace)
+    else:
+        for i, key in enumerate(task.keys):
+            t1 = time.perf_counter()
+            try:
+                (res,) = _call(task, [i])
+            except Exception as exc:  # noqa: BLE001 - recorded as a failed run
+                rows.append(_failed_row(key, exc, time.perf_counter() - t1))
+                continue
+            rows.append(_done_row(key, res, time.perf_counter() - t1))
+            if task.keep_trace and res.trace is not None:
+                traces[key] = encode_trace(res.trace)
+    return BatchOutcome(task.batch_id, tuple(rows), traces, time.perf_counter() - t0)
+
+
+def default_workers() -> int:
+    """All the cores this process may use."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # pragma: no cover - not Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def _ignore_sigint() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _never() -> bool:
+    return False
+
+
+def local_executor(tasks: Iterable[BatchTask], *, workers: int | None = None,
+                   should_stop: Callable[[], bool] = _never) -> Iterator[BatchOutcome]:
+    """Sail ``tasks`` on a local process pool; yield outcomes as batches finish.
+
+    Once ``should_stop()`` is true no new batch starts: the queued ones are cancelled and the
+    running ones are still yielded (so their runs are kept)."""
+    workers = default_workers() if workers is None else int(workers)
+    if workers < 1:
+        raise FloatsError("--workers: must be >= 1")
+    tasks = list(tasks)
+    if workers == 1 or len(tasks) <= 1:
+        for t in tasks:
+            if should_stop():
+                return
+            yield sail_batch(t)
+        return
+    import multiprocessing as mp
+    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+
+    ctx = mp.get_context("forkserver") if "forkserver" in mp.get_all_start_methods() \
+        else mp.get_context("spawn")
+    if ctx.get_start_method() == "forkserver":
+        ctx.set_forkserver_preload(["floats.experiment.executors", "floats.control"])
+    pool = ProcessPoolExecutor(max_workers=min(workers, len(tasks)), mp_context=ctx,
+                               initializer=_ignore_sigint)
+    pending = iter(tasks)
+    inflight: set = set()
+    finished = False
+    try:
+        for t in pending:
+            inflight.add(pool.submit(sail_batch, t))
+            if len(inflight) >= 2 * workers:
+                break
+        while inflight:
+            done, inflight = wait(inflight, timeout=0.5, return_when=FIRST_COMPLETED)
+            if should_stop():
+                pending = iter(())
+                inflight = {f for f in inflight if not f.cancel()}
+            for _ in done:
+                for t in pending:  # keep the pool fed before handing the result over
+                    inflight.add(pool.submit(sail_batch, t))
+                    break
+            for fut in done:
+                if not fut.cancelled():
+                    yield fut.result()
+        finished = True
+    finally:
+        for fut in inflight:
+            fut.cancel()
+        if not finished:  # abandoned (second Ctrl-C, error): do not wait for running batches
+            for proc in list(getattr(pool, "_processes", {}).values()):
+                proc.terminate()
+        pool.shutdown(wait=finished, cancel_futures=True)
+
+
+def dask_executor(tasks: Iterable[BatchTask], *, workers: int | None = None,
+                  scheduler: str | None = None, should_stop: Callable[[], bool] = _never
+                  ) -> Iterator[BatchOutcome]:
+    """Sail ``tasks`` on a Dask cluster (``scheduler`` address, or a LocalCluster on
+    127.0.0.1); yield outcomes as batches finish. The workers need floats installed (and any
+    course or system file at the same path). Once ``should_stop()`` is true the batches not
+    finished yet are cancelled."""
+    try:
+        from distributed import Client, LocalCluster, as_completed
+    except ImportError:
+        raise FloatsError("--executor: dask needs the optional extra: "
+                          "pip install 'floats[dask]'") from None
+    tasks = list(tasks)
+    cluster = None
+    if scheduler:
+        try:
+            client = Client(scheduler, timeout="10s")
+        except (OSError, TimeoutError) as exc:
+            raise FloatsError(f"--scheduler: cannot reach {scheduler!r} ({exc})") from None
+    else:
+        import logging
+
+        n = default_workers() if workers is None else int(workers)
+        if n < 1:
+            raise FloatsError("--workers: must be >= 1")
+        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                               host="127.0.0.1", dashboard_address=None,
+                               silence_logs=logging.ERROR)
+        client = Client(cluster)
+    futures: list = []
+    try:
+        n_workers = max(1, len(client.scheduler_info().get("workers", {})) or (workers or 1))
+        pending = iter(tasks)
+        ac = as_completed()
+        for t in pending:
+            f = client.submit(sail_batch, t, pure=False)
+            futures.append(f)
+            ac.add(f)
+            if len(futures) >= 2 * n_workers:
+                break
+        for fut in ac:
+            if should_stop():
+                break
+            for t in pending:
+                f = client.submit(sail_batch, t, pure=False)
+                futures.append(f)
+                ac.add(f)
+                break
+            yield fut.result()
+            fut.release()
+    finally:
+        try:
+            unfinished = [f for f in futures if not f.done()]
+            if unfinished:
+                client.cancel(unfinished)
+        except Exception:  # noqa: BLE001 - best effort while shutting down
+            pass
+        client.close()
+        if cluster is not None:
+            cluster.close()

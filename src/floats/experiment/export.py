@@ -1,0 +1,74 @@
+"""Exporting an experiment's runs as CSV or Parquet (``floats export DIR --format csv|parquet``).
+
+One row per stored run, the columns of :func:`floats.experiment.store.read_runs` in that order
+(``error`` keeps only its first line in CSV). Parquet needs pyarrow (extra ``parquet``).
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from floats.errors import FloatsError
+from floats.experiment.store import read_runs
+
+__all__ = ["FORMATS", "export_runs"]
+
+FORMATS = ("csv", "parquet")
+
+
+def _cell(value) -> str:
+    if isinstance(value, float | np.floating):
+        v = float(value)
+        return "" if math.isnan(v) else repr(v)
+    if isinstance(value, bool | np.bool_):
+        return "true" if value else "false"
+    return str(value)
+
+
+def export_runs(exp_dir: str | Path, fmt: str = "csv", output: str | Path | None = None) -> str:
+    """Write the runs of ``exp_dir`` to ``output`` (default ``DIR/runs.csv`` /
+    ``DIR/runs.parquet``; ``"-"`` = stdout, CSV only). Returns where it wrote."""
+    if fmt not in FORMATS:
+        raise FloatsError(f"--format: must be one of {' | '.join(FORMATS)}, not {fmt!r}")
+    if fmt == "parquet":
+        try:
+            import pyarrow as pa
+            import pyarrow.parquet as pq
+        except ImportError:
+            raise FloatsError("--format: parquet needs pyarrow: pip install 'floats[parquet]'"
+                              ) from None
+    runs = read_runs(exp_dir)
+    runs["error"] = np.array([e.split("\n", 1)[0] for e in runs["error"]], dtype=str)
+    if output is None:
+        output = Path(exp_dir) / f"runs.{fmt}"
+    if str(output) == "-":
+        if fmt != "csv":
+            raise FloatsError("--output: '-' (stdout) is for CSV only")
+        _write_csv(runs, sys.stdout)
+        return "-"
+    out = Path(output)
+    if out.parent and not out.parent.exists():
+        raise FloatsError(f"--output: no such directory: {str(out.parent)!r}")
+    if fmt == "csv":
+        with out.open("w", newline="", encoding="utf-8") as fh:
+            _write_csv(runs, fh)
+    else:
+        table = pa.table({k: pa.array(v.tolist() if v.dtype.kind == "U" else v)
+                          for k, v in runs.items()})
+        pq.write_table(table, out)
+    return str(out)
+
+
+def _write_csv(runs: dict[str, np.ndarray], fh) -> None:
+    w = csv.writer(fh, lineterminator="\n")
+    names = list(runs)
+    w.writerow(names)
+    n = len(runs[names[0]]) if names else 0
+    cols = [runs[k].tolist() for k in names]
+    for i in range(n):
+        w.writerow([_cell(c[i]) for c in cols])

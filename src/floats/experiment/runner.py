@@ -1,0 +1,215 @@
+"""Running an experiment: plan, batch, sail, store, resume.
+
+:func:`run_experiment` opens (or creates) the store, works out which runs are missing, groups
+them into batches of one controller each (runs of the same course and wind next to each other,
+so a batch's boats finish at similar times), sails the batches on an executor and writes each
+finished batch in one transaction. Rerunning it on the same directory sails only what is
+missing; a SIGKILL at any moment loses at most the batches in flight.
+
+Ctrl-C (SIGINT): the first one stops starting new batches; the running ones finish and are
+written, then :class:`RunSummary` comes back with ``interrupted=True``. A second Ctrl-C stops at
+once (the running batches are lost, the store stays consistent).
+"""
+
+from __future__ import annotations
+
+import math
+import signal
+import threading
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+from floats.errors import FloatsError
+from floats.experiment.executors import (
+    EXECUTORS,
+    BatchTask,
+    dask_executor,
+    default_workers,
+    local_executor,
+)
+from floats.experiment.spec import ExperimentSpec, RunPlan
+from floats.experiment.store import Store
+
+__all__ = ["RunSummary", "Progress", "run_experiment", "make_batches", "auto_batch_size"]
+
+MIN_AUTO_BATCH = 16
+MAX_AUTO_BATCH = 512
+
+
+@dataclass(frozen=True)
+class Progress:
+    """Handed to the progress callback after every stored batch (and once at the start)."""
+
+    done: int          # runs stored in this session so far
+    todo: int          # runs this session set out to sail
+    failed: int        # of ``done``, how many failed
+    elapsed_s: float
+    stopping: bool = False
+
+
+@dataclass(frozen=True)
+class RunSummary:
+    exp_dir: str
+    name: str
+    total: int              # runs in the grid
+    already: int            # runs stored before this session
+    todo: int               # runs this session set out to sail
+    written: int            # runs stored by this session
+    failed: int             # of ``written``, how many failed
+    batches: int
+    batch_size: int
+    workers: int
+    executor: str
+    wall_time_s: float
+    simulated_s: float      # simulated seconds sailed by this session (control steps / rate)
+    interrupted: bool
+
+    @property
+    def runs_per_s(self) -> float:
+        return self.written / self.wall_time_s if self.wall_time_s > 0 else math.nan
+
+
+def auto_batch_size(n_runs: int, workers: int) -> int:
+    """About four batches per worker, between 16 and 512 runs each."""
+    if n_runs <= 0:
+        return MIN_AUTO_BATCH
+    return int(min(MAX_AUTO_BATCH, max(MIN_AUTO_BATCH, math.ceil(n_runs / (4 * workers)))))
+
+
+def make_batches(plans: Sequence[RunPlan], batch_size: int) -> list[list[RunPlan]]:
+    """Group runs by (controller, keep-trace) in study order and cut each group into
+    near-equal chunks of at most ``batch_size`` runs."""
+    if batch_size < 1:
+        raise FloatsError("--batch-size: must be >= 1")
+    groups: dict[tuple, list[RunPlan]] = {}
+    for p in plans:
+        groups.setdefault((p.controller, p.keep_trace), []).append(p)
+    batches: list[list[RunPlan]] = []
+    for runs in groups.values():
+        k = math.ceil(len(runs) / batch_size)
+        size, extra = divmod(len(runs), k)
+        start = 0
+        for j in range(k):
+            stop = start + size + (1 if j < extra else 0)
+            batches.append(runs[start:stop])
+            start = stop
+    return batches
+
+
+def _task(batch_id: int, spec: ExperimentSpec, runs: Sequence[RunPlan],
+          simulate: Callable | None) -> BatchTask:
+    return BatchTask(
+        batch_id=batch_id,
+        controller=runs[0].controller.to_controller_spec(),
+        keys=tuple(p.key for p in runs),
+        courses=tuple(p.course for p in runs),
+        winds=tuple(p.wind for p in runs),
+        seeds=tuple(p.seed for p in runs),
+        model=spec.model, rate_hz=spec.rate_hz, time_limit_s=spec.time_limit_s, dt_s=spec.dt_s,
+        keep_trace=runs[0].keep_trace, model_options=spec.model_options, simulate=simulate,
+    )
+
+
+class _Stop:
+    """SIGINT handling while the experiment runs (main thread only)."""
+
+    def __init__(self):
+        self.requested = False
+        self._old = None
+
+    def __enter__(self):
+        if threading.current_thread() is threading.main_thread():
+            self._old = signal.getsignal(signal.SIGINT)
+            signal.signal(signal.SIGINT, self._handle)
+        return self
+
+    def _handle(self, signum, frame):
+        if self.requested:
+            raise KeyboardInterrupt
+        self.requested = True
+
+    def __exit__(self, *exc):
+        if self._old is not None:
+            signal.signal(signal.SIGINT, self._old)
+
+
+def run_experiment(
+    spec: ExperimentSpec | None,
+    exp_dir: str | Path,
+    *,
+    executor: str = "local",
+    workers: int | None = None,
+    scheduler: str | None = None,
+    batch_size: int | None = None,
+    add: bool = False,
+    retry_failed: bool = False,
+    progress: Callable[[Progress], None] | None = None,
+    simulate: Callable | None = None,
+) -> RunSummary:
+    """Sail every run of ``spec`` missing from the store in ``exp_dir`` (``spec=None``: the
+    stored spec). ``batch_size`` None/0 → the spec's, else automatic. ``simulate`` replaces
+    ``floats.control.simulate`` (for tests; it must be picklable for process executors)."""
+    if executor not in EXECUTORS:
+        raise FloatsError(f"--executor: must be one of {' | '.join(EXECUTORS)}, not {executor!r}")
+    if workers is not None and workers < 1:
+        raise FloatsError("--workers: must be >= 1")
+    if batch_size is not None and batch_size < 0:
+        raise FloatsError("--batch-size: must be >= 1 (0 = automatic)")
+    if scheduler and executor != "dask":
+        raise FloatsError("--scheduler: only with --executor dask")
+    t0 = time.perf_counter()
+    n_workers = workers or default_workers()
+    store = Store.open(exp_dir, spec, add=add)
+    try:
+        eff = store.spec
+        total = eff.n_runs
+        todo = store.todo(retry_failed=retry_failed)
+        already = total - len(todo)
+        bs = batch_size or eff.batch_size or auto_batch_size(len(todo), n_workers)
+        batches = make_batches(todo, bs) if todo else []
+        tasks = [_task(i, eff, runs, simulate) for i, runs in enumerate(batches)]
+        rate = eff.rate_hz
+        store.begin_session(executor, n_workers, bs)
+        written = failed = 0
+        simulated = 0.0
+        interrupted = False
+        if progress:
+            progress(Progress(0, len(todo), 0, time.perf_counter() - t0))
+        with _Stop() as stop:
+            def should_stop() -> bool:
+                return stop.requested
+
+            if executor == "local":
+                gen = local_executor(tasks, workers=n_workers, should_stop=should_stop)
+            else:
+                gen = dask_executor(tasks, workers=workers, scheduler=scheduler,
+                                    should_stop=should_stop)
+            try:
+                for outcome in gen:
+                    store.write_batch(outcome.rows, outcome.traces, batch_id=outcome.batch_id)
+                    written += len(outcome.rows)
+                    for r in outcome.rows:
+                        if r["status"] == "failed":
+                            failed += 1
+                        else:
+                            simulated += (r.get("n_steps") or 0) / rate
+                    if progress:
+                        progress(Progress(written, len(todo), failed, time.perf_counter() - t0,
+                                          stop.requested))
+            except KeyboardInterrupt:
+                interrupted = True
+                gen.close()
+            finally:
+                gen.close()
+            interrupted = interrupted or (stop.requested and written < len(todo))
+        store.end_session(written, interrupted)
+    finally:
+        store.close()
+    return RunSummary(
+        exp_dir=str(exp_dir), name=eff.name, total=total, already=already, todo=len(todo),
+        written=written, failed=failed, batches=len(tasks), batch_size=bs, workers=n_workers,
+        executor=executor, wall_time_s=time.perf_counter() - t0, simulated_s=simulated,
+        interrupted=interrupted,
+    )

@@ -1,0 +1,655 @@
+"""Experiment grids: the TOML format, its validation, presets, and the list of runs it implies.
+
+A grid is a full factorial ``controllers × courses × winds × replicates``. The TOML format
+(documented with examples in ``docs/experiment.md``)::
+
+    name = "paper"
+    root_seed = 20120601
+    replicates = 30
+    courses = ["single-0", "single-25", "double-100", "my/course.toml"]
+    winds = ["A", "B", { base = "D", name = "D-wide", sd_fraction = 0.5 }]
+    model = "tracksail"          # boat model
+    rate_hz = 1.0                # control rate
+    time_limit_s = 600.0
+    dt_s = 0.1
+    keep_trace = "first"         # "none" | "first" (replicate 0 of every cell) | "all"
+    batch_size = 0               # runs per batch; 0 = automatic
+
+    [[controllers]]
+    kind = "t1"                  # "t1" | "it2" | "pid" | "file"
+
+    [[controllers]]
+    kind = "it2"
+    fou = [0, 5, 10, 15, 20, 25] # one controller per size
+    type_reduction = "exact"
+    system = "my_rudder.toml"    # optional: base T1 system (required for kind = "file")
+
+Every problem raises :class:`floats.errors.FloatsError` with a one-line message naming the field
+(``controllers[1].fou: must be >= 0``); nothing is written before a spec is valid.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import math
+import tomllib
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+from floats import __version__
+from floats.errors import FloatsError
+from floats.experiment.seeding import RESULTS_VERSION, run_key, wind_seed
+
+__all__ = [
+    "ControllerEntry",
+    "ExperimentSpec",
+    "RunPlan",
+    "KEEP_TRACE",
+    "CONTROLLER_KINDS",
+    "parse_spec",
+    "load_spec",
+    "load_preset",
+    "preset_names",
+    "preset_text",
+    "preset_info",
+    "spec_from_canonical",
+    "merge_specs",
+    "plan_runs",
+    "grid_identity",
+]
+
+KEEP_TRACE = ("none", "first", "all")
+CONTROLLER_KINDS = ("t1", "it2", "pid", "file")
+
+_TOP_KEYS = {
+    "name": str,
+    "description": str,
+    "root_seed": int,
+    "replicates": int,
+    "courses": list,
+    "winds": list,
+    "model": str,
+    "rate_hz": float,
+    "time_limit_s": float,
+    "dt_s": float,
+    "keep_trace": str,
+    "batch_size": int,
+    "controllers": list,
+    "model_options": dict,
+}
+_REQUIRED = ("controllers", "courses", "winds", "replicates")
+_CONTROLLER_KEYS = ("kind", "fou", "type_reduction", "system")
+# Fields that do not change any run's result: free to differ between a store and a config.
+_NOT_IDENTITY = ("name", "description", "batch_size")
+
+
+# ------------------------------------------------------------------------------------------
+# Data
+# ------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class ControllerEntry:
+    """One controller of the grid (an ``it2`` group with n FOU sizes expands to n entries).
+
+    ``fou`` is the FOU size in each input's units (0.0 for kinds other than ``it2``);
+    ``system`` the absolute path of the system file or None, ``system_sha256`` its content hash.
+    """
+
+    kind: str
+    fou: float = 0.0
+    type_reduction: str = "exact"
+    system: str | None = None
+    system_sha256: str | None = None
+
+    @property
+    def label(self) -> str:
+        """Short human name: ``t1``, ``it2-fou10``, ``pid``, ``file:rudder.toml``."""
+        base = self.kind
+        if self.kind == "it2" or (self.kind == "file" and self.fou):
+            base = f"{self.kind}-fou{self.fou:g}"
+        if self.system is not None:
+            base += f"[{Path(self.system).name}]"
+        if self.kind == "it2" and self.type_reduction != "exact":
+            base += f"/{self.type_reduction}"
+        return base
+
+    def identity(self) -> dict:
+        """What of the controller changes results (the file's content, not its path)."""
+        return {
+            "kind": self.kind,
+            "fou": float(self.fou),
+            "type_reduction": self.type_reduction,
+            "system_sha256": self.system_sha256,
+        }
+
+    def canonical(self) -> dict:
+        return {**self.identity(), "system": self.system}
+
+    def to_controller_spec(self):
+        """The :class:`floats.control.ControllerSpec` that ``simulate`` takes. A ``t1`` or
+        ``it2`` entry with its own system file becomes ``kind="file"`` (the file's type-1 system,
+        moved by ``fou``); the store still records it as ``t1`` / ``it2``."""
+        from floats.control import ControllerSpec
+
+        kind = "file" if self.system is not None else self.kind
+        return ControllerSpec(
+            kind=kind, fou=float(self.fou), type_reduction=self.type_reduction,
+            system_path=self.system,
+        )
+
+
+@dataclass(frozen=True)
+class ExperimentSpec:
+    """A validated grid. ``courses`` / ``winds`` hold :class:`floats.sim.Course` /
+    :class:`floats.sim.WindConfig` objects (frozen dataclasses)."""
+
+    controllers: tuple[ControllerEntry, ...]
+    courses: tuple[Any, ...]
+    winds: tuple[Any, ...]
+    replicates: int
+    root_seed: int = 0
+    model: str = "tracksail"
+    rate_hz: float = 1.0
+    time_limit_s: float = 600.0
+    dt_s: float = 0.1
+    keep_trace: str = "first"
+    batch_size: int = 0
+    model_options: tuple[tuple[str, Any], ...] = ()
+    name: str = "experiment"
+    description: str = ""
+
+    @property
+    def n_runs(self) -> int:
+        return len(self.controllers) * len(self.courses) * len(self.winds) * self.replicates
+
+    def canonical(self) -> dict:
+        """The spec as plain JSON-ready data (stored in the experiment's database)."""
+        return {
+            "name": self.name,
+            "description": self.description,
+            "root_seed": int(self.root_seed),
+            "replicates": int(self.replicates),
+            "model": self.model,
+            "rate_hz": float(self.rate_hz),
+            "time_limit_s": float(self.time_limit_s),
+            "dt_s": float(self.dt_s),
+            "keep_trace": self.keep_trace,
+            "batch_size": int(self.batch_size),
+            "model_options": dict(self.model_options),
+            "controllers": [c.canonical() for c in self.controllers],
+            "courses": [c.name for c in self.courses],
+            "winds": [w.name for w in self.winds],
+            "course_defs": {c.name: _as_dict(c) for c in self.courses},
+            "wind_defs": {w.name: _as_dict(w) for w in self.winds},
+            "floats_version": __version__,
+            "results_version": RESULTS_VERSION,
+        }
+
+
+@dataclass(frozen=True)
+class RunPlan:
+    """One run of the grid: what to sail, its key and its wind seed."""
+
+    index: int
+    key: str
+    controller: ControllerEntry
+    course: Any
+    wind: Any
+    replicate: int
+    seed: Any = field(repr=False)  # numpy SeedSequence
+    keep_trace: bool = False
+
+    @property
+    def course_name(self) -> str:
+        return self.course.name
+
+    @property
+    def wind_name(self) -> str:
+        return self.wind.name
+
+
+# ------------------------------------------------------------------------------------------
+# Resolving courses, winds and models through floats.sim (imported lazily)
+# ------------------------------------------------------------------------------------------
+def _as_dict(obj: Any) -> dict:
+    if dataclasses.is_dataclass(obj):
+        return {f.name: getattr(obj, f.name) for f in dataclasses.fields(obj)}
+    return dict(vars(obj))
+
+
+def _tupled(value: Any) -> Any:
+    if isinstance(value, list | tuple):
+        return tuple(_tupled(v) for v in value)
+    return value
+
+
+def _resolve_course(entry: Any, where: str, base_dir: Path | None):
+    from floats import sim
+
+    if not isinstance(entry, str) or not entry:
+        raise FloatsError(f"{where}: must be a course name or a path to a course TOML file")
+    target = entry
+    if entry.endswith(".toml") and base_dir is not None and not Path(entry).is_absolute():
+        target = str(base_dir / entry)
+    try:
+        return sim.get_course(target)
+    except FloatsError as exc:
+        raise FloatsError(f"{where}: {exc}") from None
+    except (OSError, KeyError, ValueError) as exc:
+        raise FloatsError(f"{where}: unknown course {entry!r} ({exc})") from None
+
+
+def _resolve_wind(entry: Any, where: str):
+    from floats import sim
+
+    if isinstance(entry, str) and entry:
+        try:
+            return sim.get_wind(entry)
+        except FloatsError as exc:
+            raise FloatsError(f"{where}: {exc}") from None
+        except (KeyError, ValueError) as exc:
+            raise FloatsError(f"{where}: unknown wind configuration {entry!r} ({exc})") from None
+    if isinstance(entry, dict):
+        if "base" not in entry or not isinstance(entry["base"], str):
+            raise FloatsError(f"{where}.base: required (the name of the wind to start from)")
+        if "name" not in entry or not isinstance(entry["name"], str) or not entry["name"]:
+            raise FloatsError(f"{where}.name: required (a new name for the modified wind)")
+        base = _resolve_wind(entry["base"], f"{where}.base")
+        fields = {f.name: f for f in dataclasses.fields(base)}
+        overrides = {}
+        for k, v in entry.items():
+            if k == "base":
+                continue
+            if k not in fields:
+                raise FloatsError(f"{where}.{k}: unknown field (known: {', '.join(fields)})")
+            overrides[k] = _tupled(v)
+        try:
+            wind = dataclasses.replace(base, **overrides)
+        except FloatsError as exc:
+            raise FloatsError(f"{where}: {exc}") from None
+        except (TypeError, ValueError) as exc:
+            raise FloatsError(f"{where}: {exc}") from None
+        return wind
+    raise FloatsError(f"{where}: must be a wind name or a table with 'base' and 'name'")
+
+
+def _check_model(model: str) -> None:
+    try:
+        from floats.control.episode import MODELS as known
+    except ImportError:  # pragma: no cover - control not importable yet
+        known = None
+    if known is not None and model not in known:
+        raise FloatsError(f"model: unknown boat model {model!r} (known: {', '.join(known)})")
+
+
+def _check_controller(entry: ControllerEntry, where: str) -> None:
+    """Build the controller once so that a bad type-reduction or system file fails now,
+    before anything is written, with the field named."""
+    try:
+        from floats.control import make_rudder
+    except ImportError:  # pragma: no cover - control not installed
+        return
+    try:
+        spec = entry.to_controller_spec()
+        if entry.system is not None and entry.kind in ("t1", "it2"):
+            from floats.control import fuzzy_system_for
+
+            if fuzzy_system_for(dataclasses.replace(spec, fou=0.0)).is_type2:
+                raise FloatsError(f"system: {entry.system!r} is type-2; kind {entry.kind!r} "
+                                  "needs a type-1 system (use kind = 'file' for a type-2 one)")
+        make_rudder(spec)
+    except FloatsError as exc:
+        raise FloatsError(f"{where}: {exc}") from None
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise FloatsError(f"{where}: {type(exc).__name__}: {exc}") from None
+
+
+# ------------------------------------------------------------------------------------------
+# Parsing
+# ------------------------------------------------------------------------------------------
+def _typed(value: Any, kind: type, where: str) -> Any:
+    if kind is float:
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise FloatsError(f"{where}: must be a number, not {type(value).__name__}")
+        value = float(value)
+        if not math.isfinite(value):
+            raise FloatsError(f"{where}: must be finite")
+        return value
+    if kind is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise FloatsError(f"{where}: must be an integer, not {type(value).__name__}")
+        return value
+    if not isinstance(value, kind):
+        raise FloatsError(f"{where}: must be a {kind.__name__}, not {type(value).__name__}")
+    return value
+
+
+def _sha256_file(path: Path, where: str) -> str:
+    try:
+        return hashlib.sha256(path.read_bytes()).hexdigest()
+    except OSError as exc:
+        raise FloatsError(f"{where}: cannot read {str(path)!r} ({exc.strerror})") from None
+
+
+def _parse_controllers(items: list, base_dir: Path | None) -> list[ControllerEntry]:
+    if not items:
+        raise FloatsError("controllers: at least one controller is required")
+    out: list[ControllerEntry] = []
+    seen: dict[tuple, str] = {}
+    for i, item in enumerate(items):
+        where = f"controllers[{i}]"
+        if not isinstance(item, dict):
+            raise FloatsError(f"{where}: must be a table ([[controllers]])")
+        for k in item:
+            if k not in _CONTROLLER_KEYS:
+                known = ", ".join(_CONTROLLER_KEYS)
+                raise FloatsError(f"{where}.{k}: unknown key (known: {known})")
+        if "kind" not in item:
+            raise FloatsError(f"{where}.kind: required ({' | '.join(CONTROLLER_KINDS)})")
+        kind = _typed(item["kind"], str, f"{where}.kind")
+        if kind not in CONTROLLER_KINDS:
+            known = " | ".join(CONTROLLER_KINDS)
+            raise FloatsError(f"{where}.kind: unknown kind {kind!r} ({known})")
+        tr = _typed(item.get("type_reduction", "exact"), str, f"{where}.type_reduction")
+        system = sha = None
+        if "system" in item:
+            if kind == "pid":
+                raise FloatsError(f"{where}.system: a pid controller takes no system file")
+            raw = _typed(item["system"], str, f"{where}.system")
+            p = Path(raw).expanduser()
+            if not p.is_absolute() and base_dir is not None:
+                p = base_dir / p
+            p = p.resolve()
+            sha = _sha256_file(p, f"{where}.system")
+            system = str(p)
+        elif kind == "file":
+            raise FloatsError(f"{where}.system: required for kind 'file'")
+        if kind == "it2" and "fou" not in item:
+            raise FloatsError(f"{where}.fou: required for kind 'it2' (a number or a list)")
+        if kind in ("it2", "file") and "fou" in item:
+            raw_fou = item["fou"]
+            fous = raw_fou if isinstance(raw_fou, list) else [raw_fou]
+            if not fous:
+                raise FloatsError(f"{where}.fou: must list at least one FOU size")
+            values = []
+            for j, f in enumerate(fous):
+                fw = f"{where}.fou" if not isinstance(raw_fou, list) else f"{where}.fou[{j}]"
+                v = _typed(f, float, fw)
+                if v < 0:
+                    raise FloatsError(f"{fw}: must be >= 0")
+                values.append(v)
+        else:
+            if "fou" in item:
+                raise FloatsError(f"{where}.fou: a {kind!r} controller has no FOU size "
+                                  "(only 'it2' and 'file')")
+            values = [0.0]
+        for v in values:
+            entry = ControllerEntry(kind, v, tr, system, sha)
+            ident = tuple(sorted(entry.identity().items()))
+            if ident in seen:
+                raise FloatsError(f"{where}: duplicate of {seen[ident]} ({entry.label})")
+            seen[ident] = where
+            out.append(entry)
+    return out
+
+
+def parse_spec(data: dict, *, base_dir: Path | str | None = None, check: bool = True,
+               default_name: str = "experiment") -> ExperimentSpec:
+    """Validate a grid given as parsed TOML. ``base_dir`` resolves relative paths (system
+    files, course files). ``check=False`` skips building each controller once."""
+    if not isinstance(data, dict):
+        raise FloatsError("config: must be a TOML table")
+    base = Path(base_dir) if base_dir is not None else None
+    for k in data:
+        if k not in _TOP_KEYS:
+            raise FloatsError(f"{k}: unknown key (known: {', '.join(_TOP_KEYS)})")
+    for k in _REQUIRED:
+        if k not in data:
+            raise FloatsError(f"{k}: required")
+    v = {k: _typed(data[k], t, k) for k, t in _TOP_KEYS.items() if k in data}
+
+    if v["replicates"] < 1:
+        raise FloatsError("replicates: must be >= 1")
+    root_seed = v.get("root_seed", 0)
+    if root_seed < 0:
+        raise FloatsError("root_seed: must be >= 0")
+    for k in ("rate_hz", "time_limit_s", "dt_s"):
+        if k in v and v[k] <= 0:
+            raise FloatsError(f"{k}: must be > 0")
+    dt_s = v.get("dt_s", 0.1)
+    rate_hz = v.get("rate_hz", 1.0)
+    if 1.0 / rate_hz < dt_s * (1 - 1e-9):
+        raise FloatsError(f"rate_hz: control period 1/{rate_hz:g} s is shorter than dt_s {dt_s:g}")
+    keep = v.get("keep_trace", "first")
+    if keep not in KEEP_TRACE:
+        raise FloatsError(f"keep_trace: must be one of {' | '.join(KEEP_TRACE)}, not {keep!r}")
+    batch_size = v.get("batch_size", 0)
+    if batch_size < 0:
+        raise FloatsError("batch_size: must be >= 0 (0 = automatic)")
+    model = v.get("model", "tracksail")
+
+    controllers = _parse_controllers(v["controllers"], base)
+    if not v["courses"]:
+        raise FloatsError("courses: at least one course is required")
+    if not v["winds"]:
+        raise FloatsError("winds: at least one wind configuration is required")
+    courses = [_resolve_course(c, f"courses[{i}]", base) for i, c in enumerate(v["courses"])]
+    winds = [_resolve_wind(w, f"winds[{i}]") for i, w in enumerate(v["winds"])]
+    _unique([c.name for c in courses], "courses")
+    _unique([w.name for w in winds], "winds")
+    _check_model(model)
+    if check:
+        for i, c in enumerate(controllers):
+            _check_controller(c, f"controllers[{i}]")
+    return ExperimentSpec(
+        controllers=tuple(controllers),
+        courses=tuple(courses),
+        winds=tuple(winds),
+        replicates=v["replicates"],
+        root_seed=root_seed,
+        model=model,
+        rate_hz=rate_hz,
+        time_limit_s=v.get("time_limit_s", 600.0),
+        dt_s=dt_s,
+        keep_trace=keep,
+        batch_size=batch_size,
+        model_options=_model_options(v.get("model_options", {})),
+        name=v.get("name", default_name),
+        description=v.get("description", ""),
+    )
+
+
+def _model_options(table: dict) -> tuple[tuple[str, Any], ...]:
+    """Boat-model options (passed to the simulator) as a sorted, hashable tuple."""
+    out = []
+    for k in sorted(table):
+        val = table[k]
+        if isinstance(val, dict):
+            raise FloatsError(f"model_options.{k}: must be a number, string, boolean or list")
+        out.append((k, _tupled(val)))
+    return tuple(out)
+
+
+def _unique(names: Sequence[str], where: str) -> None:
+    seen: set[str] = set()
+    for i, n in enumerate(names):
+        if n in seen:
+            raise FloatsError(f"{where}[{i}]: duplicate {n!r}")
+        seen.add(n)
+
+
+def _parse_toml_text(text: str, where: str) -> dict:
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise FloatsError(f"{where}: malformed TOML ({exc})") from None
+
+
+def load_spec(path: str | Path, *, check: bool = True) -> ExperimentSpec:
+    """Read and validate a grid TOML file."""
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise FloatsError(f"config: no such file: {str(p)!r}") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise FloatsError(f"config: cannot read {str(p)!r} ({exc})") from None
+    data = _parse_toml_text(text, str(p))
+    return parse_spec(data, base_dir=p.resolve().parent, check=check, default_name=p.stem)
+
+
+# ------------------------------------------------------------------------------------------
+# Presets
+# ------------------------------------------------------------------------------------------
+def preset_names() -> list[str]:
+    """Names of the built-in presets (``paper``, ``smoke``, ...)."""
+    folder = resources.files("floats.experiment").joinpath("presets")
+    return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".toml"))
+
+
+def preset_text(name: str) -> str:
+    """The TOML text of a preset (what ``floats presets show NAME`` prints)."""
+    if name not in preset_names():
+        raise FloatsError(f"preset: unknown preset {name!r} (known: {', '.join(preset_names())})")
+    return resources.files("floats.experiment").joinpath("presets", f"{name}.toml").read_text(
+        encoding="utf-8")
+
+
+def preset_info(name: str) -> dict:
+    """``{"name", "description", "runs"}`` of a preset, counted from its TOML without resolving
+    courses or building controllers (cheap: for ``floats presets``)."""
+    data = _parse_toml_text(preset_text(name), f"preset {name}")
+    n_ctrl = 0
+    for c in data.get("controllers", []):
+        fou = c.get("fou", [0])
+        n_ctrl += len(fou) if isinstance(fou, list) else 1
+    runs = n_ctrl * len(data.get("courses", [])) * len(data.get("winds", [])) * int(
+        data.get("replicates", 0))
+    return {"name": name, "description": data.get("description", ""), "runs": runs}
+
+
+def load_preset(name: str, *, check: bool = True) -> ExperimentSpec:
+    return parse_spec(_parse_toml_text(preset_text(name), f"preset {name}"), check=check,
+                      default_name=name)
+
+
+# ------------------------------------------------------------------------------------------
+# Canonical form ↔ spec, merging, the run list
+# ------------------------------------------------------------------------------------------
+def grid_identity(canonical: dict) -> dict:
+    """The part of a canonical spec that determines the set of runs and their results."""
+    return {k: v for k, v in canonical.items() if k not in _NOT_IDENTITY}
+
+
+def spec_from_canonical(canonical: dict, *, check_files: bool = True) -> ExperimentSpec:
+    """Rebuild an :class:`ExperimentSpec` from its stored canonical form (to resume without
+    the original config). Course and wind objects are rebuilt from their stored fields."""
+    from floats.sim.courses import Course as course_cls
+    from floats.sim.wind import WindConfig as wind_cls
+
+    controllers = []
+    for i, c in enumerate(canonical["controllers"]):
+        entry = ControllerEntry(c["kind"], float(c["fou"]), c["type_reduction"], c.get("system"),
+                                c.get("system_sha256"))
+        if check_files and entry.system is not None:
+            sha = _sha256_file(Path(entry.system), f"controllers[{i}].system")
+            if sha != entry.system_sha256:
+                raise FloatsError(
+                    f"controllers[{i}].system: {entry.system!r} changed since the experiment "
+                    "started (its SHA-256 differs)")
+        controllers.append(entry)
+    courses = tuple(
+        course_cls(**{k: _tupled(v) for k, v in canonical["course_defs"][n].items()})
+        for n in canonical["courses"])
+    winds = tuple(
+        wind_cls(**{k: _tupled(v) for k, v in canonical["wind_defs"][n].items()})
+        for n in canonical["winds"])
+    return ExperimentSpec(
+        controllers=tuple(controllers), courses=courses, winds=winds,
+        replicates=int(canonical["replicates"]), root_seed=int(canonical["root_seed"]),
+        model=canonical["model"], rate_hz=float(canonical["rate_hz"]),
+        time_limit_s=float(canonical["time_limit_s"]), dt_s=float(canonical["dt_s"]),
+        keep_trace=canonical["keep_trace"], batch_size=int(canonical.get("batch_size", 0)),
+        model_options=_model_options(canonical.get("model_options", {})),
+        name=canonical.get("name", "experiment"), description=canonical.get("description", ""),
+    )
+
+
+_MERGE_EQUAL = ("root_seed", "model", "rate_hz", "time_limit_s", "dt_s", "keep_trace",
+                "model_options")
+
+
+def merge_specs(old: ExperimentSpec, new: ExperimentSpec) -> ExperimentSpec:
+    """The grid ``old`` extended by ``new`` (``floats run --add``): the union of controllers,
+    courses and winds (old ones first, in their order) and the larger replicate count. The
+    settings that change every run (root seed, model, rate, time limit, dt, trace policy) must
+    agree; a course or wind of the same name must have the same definition."""
+    for k in _MERGE_EQUAL:
+        a, b = getattr(old, k), getattr(new, k)
+        if a != b:
+            raise FloatsError(
+                f"{k}: {b!r} differs from the experiment's {a!r}; --add only extends "
+                "controllers, courses, winds and replicates (use a new --out directory)")
+    controllers = list(old.controllers)
+    have = {c.identity().__repr__() for c in controllers}
+    for c in new.controllers:
+        if c.identity().__repr__() not in have:
+            controllers.append(c)
+
+    def union(a: Iterable, b: Iterable, what: str) -> tuple:
+        out = list(a)
+        by_name = {x.name: x for x in out}
+        for i, x in enumerate(b):
+            if x.name in by_name:
+                if _as_dict(by_name[x.name]) != _as_dict(x):
+                    raise FloatsError(f"{what}[{i}]: {x.name!r} differs from the experiment's "
+                                      f"{what[:-1]} of the same name")
+            else:
+                out.append(x)
+                by_name[x.name] = x
+        return tuple(out)
+
+    return dataclasses.replace(
+        old,
+        controllers=tuple(controllers),
+        courses=union(old.courses, new.courses, "courses"),
+        winds=union(old.winds, new.winds, "winds"),
+        replicates=max(old.replicates, new.replicates),
+        batch_size=new.batch_size,
+    )
+
+
+def run_identity(spec: ExperimentSpec, controller: ControllerEntry, course: Any, wind: Any,
+                 replicate: int) -> dict:
+    """Everything that changes one run's result (hashed into its key)."""
+    return {
+        "controller": controller.identity(),
+        "course": _as_dict(course),
+        "wind": _as_dict(wind),
+        "replicate": int(replicate),
+        "root_seed": int(spec.root_seed),
+        "model": spec.model,
+        "rate_hz": float(spec.rate_hz),
+        "time_limit_s": float(spec.time_limit_s),
+        "dt_s": float(spec.dt_s),
+        "model_options": dict(spec.model_options),
+        "floats_version": __version__,
+        "results_version": RESULTS_VERSION,
+    }
+
+
+def plan_runs(spec: ExperimentSpec) -> list[RunPlan]:
+    """Every run of the grid in study order (controller, course, wind, replicate)."""
+    plans: list[RunPlan] = []
+    for ctrl in spec.controllers:
+        for course in spec.courses:
+            for wind in spec.winds:
+                for r in range(spec.replicates):
+                    key = run_key(run_identity(spec, ctrl, course, wind, r))
+                    keep = spec.keep_trace == "all" or (spec.keep_trace == "first" and r == 0)
+                    seed = wind_seed(spec.root_seed, course.name, wind.name, r)
+                    plans.append(RunPlan(len(plans), key, ctrl, course, wind, r, seed, keep))
+    return plans
