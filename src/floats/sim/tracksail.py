@@ -1,0 +1,161 @@
+"""The Tracksail boat: kinematics without inertia, faithful to the Tracksail-AI simulator.
+
+State per boat: position ``(x, y)`` in metres (x east, y north) and the compass heading ``h``
+(degrees, 0 = north, clockwise). The wind comes from compass direction ``w`` at speed ``V``.
+Actuators: rudder ``r`` in [-90, 90] degrees (positive turns clockwise) and the sheet ``s`` in
+[0, 90] degrees (the largest angle the boom may swing out from the centreline).
+
+Sail and speed (recomputed every tick, no inertia)
+    ``theta = |wrap180(w - h)|`` in [0, 180] is the angle between the bow and where the wind comes
+    from. The boom sits at the wind's free (streaming) angle on the leeward side, which is
+    ``theta`` off the centreline (measured from the stern), limited by the sheet::
+
+        boom = min(theta, s)
+        u = V * |sin(theta - boom)|      # thrust speed along the heading, m/s
+
+    This is Tracksail's ``V * |sin(sail angle in the world - direction the wind blows towards)|``.
+    At the best trim ``s = max(0, theta - 90)`` it is ``V sin(theta)`` for ``theta < 90``, ``V``
+    beyond and 0 head to wind. A slack sheet (``s >= theta``) lets the sail luff: ``u = 0``.
+
+Leeway drift
+    The boat is also carried downwind, towards ``w + 180``, at ``drift * V`` (``drift = 0.05``)::
+
+        dx/dt = u sin(h) + drift V sin(w + 180)
+        dy/dt = u cos(h) + drift V cos(w + 180)
+
+    integrated with explicit Euler over the tick ``dt_s`` (0.1 s, Tracksail's tick).
+
+Turning (Tracksail's rudder threads)
+    Every 0.5 s of simulated time (every ``round(0.5 / dt_s)``-th tick, counted with integers),
+    after that tick's move, the heading changes by ``int(|r| / 10)`` degrees per rudder thread
+    towards the rudder side::
+
+        h <- (h + sign(r) * int(|r| / 10) * rudder_threads) mod 360
+
+    Tracksail runs two such threads in a session with one connected controller (a quirk of its
+    server), so ``rudder_threads = 2`` by default: up to 18 deg per 0.5 s at |r| = 90. Hence
+    |r| < 10 does nothing and an integer heading stays an integer. ``smooth=True`` instead turns
+    continuously, every tick, at ``r / 10 * rudder_threads`` degrees per 0.5 s (no integer steps,
+    no dead band).
+
+Sensors: ``speed_ms`` is ``u`` of the last tick (0 before the first), the speed through the water
+along the heading; the drift is not included (``distance_m`` integrates the speed over ground).
+
+Options (``World(..., model="tracksail", **options)``): ``rudder_threads`` (int >= 1, default 2),
+``smooth`` (bool, default False), ``drift`` (leeway fraction >= 0, default 0.05).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from floats.errors import FloatsError
+from floats.sim._common import after_move, wind_index, wrap180, wrap360
+
+__all__ = ["TracksailOptions", "tracksail_options", "polar_speed_ms", "advance"]
+
+TURN_PERIOD_S = 0.5
+
+
+@dataclass(frozen=True)
+class TracksailOptions:
+    rudder_threads: int = 2
+    smooth: bool = False
+    drift: float = 0.05
+
+
+def tracksail_options(dt_s: float, **options) -> TracksailOptions:
+    """Validate the model options (FloatsError naming the option)."""
+    known = {"rudder_threads", "smooth", "drift"}
+    for key in options:
+        if key not in known:
+            names = ", ".join(sorted(known))
+            raise FloatsError(f"model option {key!r}: unknown for 'tracksail' (known: {names})")
+    threads = options.get("rudder_threads", 2)
+    if isinstance(threads, bool) or not isinstance(threads, (int, np.integer)) or threads < 1:
+        raise FloatsError(f"rudder_threads: must be an integer >= 1, got {threads!r}")
+    smooth = options.get("smooth", False)
+    if not isinstance(smooth, (bool, np.bool_)):
+        raise FloatsError(f"smooth: must be true or false, got {smooth!r}")
+    drift = options.get("drift", 0.05)
+    try:
+        drift = float(drift)
+    except (TypeError, ValueError):
+        raise FloatsError(f"drift: expected a number, got {drift!r}") from None
+    if not math.isfinite(drift) or drift < 0:
+        raise FloatsError(f"drift: must be a finite number >= 0, got {drift!r}")
+    if not smooth:
+        tpt = TURN_PERIOD_S / dt_s
+        if abs(tpt - round(tpt)) > 1e-9 or round(tpt) < 1:
+            raise FloatsError(
+                f"dt_s: the tracksail model turns every 0.5 s, which must be a whole number of "
+                f"ticks (got dt_s={dt_s!r}); use smooth=True for other steps"
+            )
+    return TracksailOptions(int(threads), bool(smooth), drift)
+
+
+def polar_speed_ms(wind_angle_deg, wind_speed_ms, sheet_deg=None):
+    """Thrust speed ``u`` for the angle ``theta`` between bow and wind (any sign, degrees); with
+    ``sheet_deg=None`` at the best trim ``max(0, |theta| - 90)``. Array-friendly."""
+    theta = np.abs((np.asarray(wind_angle_deg, dtype=float) + 180.0) % 360.0 - 180.0)
+    sheet = np.maximum(0.0, theta - 90.0) if sheet_deg is None else np.asarray(sheet_deg, float)
+    boom = np.minimum(theta, sheet)
+    return np.asarray(wind_speed_ms, float) * np.abs(np.sin(np.radians(theta - boom)))
+
+
+@njit(cache=True)
+def advance(
+    n_ticks, x, y, heading, speed, dist, ticks, wp, active, finished, dnf,
+    wpx, wpy, n_wp, radius, wdir, wspd, tpp, rudder, sail,
+    dt, limit_ticks, threads, smooth, ticks_per_turn, drift,
+):  # fmt: skip
+    """Advance every active boat by up to ``n_ticks`` ticks (in place)."""
+    n = x.shape[0]
+    n_val = wdir.shape[1]
+    deg = math.pi / 180.0
+    turn_step = 0.0
+    for i in range(n):
+        if not active[i]:
+            continue
+        r = rudder[i]
+        s = sail[i]
+        if smooth:
+            turn_step = r / 10.0 * threads * (dt / 0.5)
+        else:
+            steps = math.floor(abs(r) / 10.0) * threads
+            turn_step = steps if r > 0 else -steps
+        h = heading[i]
+        hs = math.sin(h * deg)
+        hc = math.cos(h * deg)
+        for _ in range(n_ticks):
+            j = wind_index(ticks[i], tpp[i], n_val)
+            w = wdir[i, j]
+            v = wspd[i, j]
+            theta = abs(wrap180(w - h))
+            boom = theta if theta < s else s
+            u = v * abs(math.sin((theta - boom) * deg))
+            to = (w + 180.0) * deg
+            vx = u * hs + drift * v * math.sin(to)
+            vy = u * hc + drift * v * math.cos(to)
+            x[i] += vx * dt
+            y[i] += vy * dt
+            dist[i] += math.sqrt(vx * vx + vy * vy) * dt
+            speed[i] = u
+            ticks[i] += 1
+            if smooth:
+                h = wrap360(h + turn_step)
+                hs = math.sin(h * deg)
+                hc = math.cos(h * deg)
+            elif ticks[i] % ticks_per_turn == 0 and turn_step != 0.0:
+                h = wrap360(h + turn_step)
+                hs = math.sin(h * deg)
+                hc = math.cos(h * deg)
+            heading[i] = h
+            if not after_move(
+                i, x, y, ticks, wp, active, finished, dnf, wpx, wpy, n_wp, radius, limit_ticks
+            ):
+                break

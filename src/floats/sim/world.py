@@ -1,0 +1,337 @@
+"""The world: a batch of boats, each with its own course, wind and seed, stepped together.
+
+``World(courses, winds, seeds, model="tracksail", time_limit_s=600.0, dt_s=0.1, **options)``
+holds ``n = len(seeds)`` boats. ``courses`` and ``winds`` are one value for all boats (a name, a
+:class:`~floats.sim.courses.Course` / :class:`~floats.sim.wind.WindConfig`, or a TOML path for a
+course) or a sequence of ``n``.
+
+Wind: at creation each boat's whole wind series (for the time limit) is drawn from its own
+``numpy.random.default_rng(seed)`` (``seed`` an int >= 0 or a ``SeedSequence``), so a boat's wind
+depends only on its seed and wind config, never on the batch it runs in.
+
+Stepping: ``step(rudder_deg, sail_deg, ticks=1)`` holds the commands for ``ticks`` ticks of
+``dt_s`` and advances every active boat with a numba kernel that loops over boats (each boat's
+arithmetic is the same whatever the batch, so a batch of N gives, boat for boat, bit-identical
+states to N batches of one; one call with ``ticks=k`` is bit-identical to k calls).
+
+Commands: scalars (for every boat) or ``(n,)`` arrays. The rudder is clipped to [-90, 90] and the
+sheet to [0, 90]; **NaN commands are treated as 0** (rudder centred, sail sheeted in) and are
+recorded as 0 in the sensors. Commands given to finished / DNF boats are ignored.
+
+Time limit: a boat not finished after ``ceil(time_limit_s / dt_s)`` ticks is flagged DNF. Finished
+and DNF boats are frozen: every sensor, including ``time_s``, keeps its last value (so ``time_s``
+of a finished boat is its finish time).
+
+Sensors (``sensors()``, a frozen :class:`Sensors` of ``(n,)`` arrays)
+    ``time_s``; ``x_m``, ``y_m``; ``heading_deg`` (compass, [0, 360)); ``speed_ms`` (through the
+    water along the heading); ``wind_dir_deg`` (true, from) and ``wind_speed_ms`` at the boat's
+    current time; ``wind_angle_deg = (wind_dir - heading) mod 360`` (where the wind comes from,
+    relative to the bow, clockwise); ``waypoint_index`` (the current waypoint; equals the number
+    of waypoints once finished); ``waypoint_bearing_deg`` and ``waypoint_dist_m`` to the current
+    waypoint (to the last one once finished); ``cross_track_m``, the signed distance from the
+    current leg's line (from the previous waypoint, or the start, to the current waypoint),
+    positive when the boat is to the right of the leg's direction (0 for a zero-length leg);
+    ``distance_m`` sailed over ground; ``rudder_deg``, ``sail_deg`` (the commands in force);
+    ``finished``, ``dnf``, ``active``.
+
+``skip_waypoint(mask)`` moves the masked active boats on to their next waypoint (Tracksail's
+``set waypoint``); skipping the last one finishes the run at the boat's current time.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from floats.errors import FloatsError
+from floats.sim import dynamic, tracksail
+from floats.sim._common import wind_at, wrap360_array
+from floats.sim.courses import Course, get_course
+from floats.sim.wind import WindConfig, get_wind, n_periods, seed_key, wind_series
+
+__all__ = ["World", "Sensors", "MODELS"]
+
+MODELS: tuple[str, ...] = ("tracksail", "dynamic")
+
+
+@dataclass(frozen=True)
+class Sensors:
+    """Sensor readings of every boat, ``(n,)`` arrays (see the module docstring)."""
+
+    time_s: np.ndarray
+    x_m: np.ndarray
+    y_m: np.ndarray
+    heading_deg: np.ndarray
+    speed_ms: np.ndarray
+    wind_dir_deg: np.ndarray
+    wind_speed_ms: np.ndarray
+    wind_angle_deg: np.ndarray
+    waypoint_index: np.ndarray
+    waypoint_bearing_deg: np.ndarray
+    waypoint_dist_m: np.ndarray
+    cross_track_m: np.ndarray
+    distance_m: np.ndarray
+    rudder_deg: np.ndarray
+    sail_deg: np.ndarray
+    finished: np.ndarray
+    dnf: np.ndarray
+    active: np.ndarray
+
+
+def _per_boat(value, n: int, field: str, single_types: tuple) -> list:
+    if isinstance(value, single_types):
+        return [value] * n
+    if not isinstance(value, Sequence):
+        raise FloatsError(f"{field}: expected one value or a sequence of {n}, got {value!r}")
+    if len(value) != n:
+        raise FloatsError(f"{field}: got {len(value)} values for {n} boats (seeds)")
+    return list(value)
+
+
+def _finite_number(value, field: str) -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise FloatsError(f"{field}: expected a number, got {value!r}") from None
+    if not math.isfinite(v):
+        raise FloatsError(f"{field}: must be finite, got {value!r}")
+    return v
+
+
+class World:
+    """A batch of boats sailing their courses in their winds (see the module docstring)."""
+
+    def __init__(
+        self,
+        courses,
+        winds,
+        seeds,
+        model: str = "tracksail",
+        time_limit_s: float = 600.0,
+        dt_s: float = 0.1,
+        **model_options,
+    ) -> None:
+        if isinstance(seeds, (int, np.integer, np.random.SeedSequence, str)):
+            raise FloatsError("seeds: expected a sequence of seeds (one per boat)")
+        try:
+            seeds = list(seeds)
+        except TypeError:
+            raise FloatsError(f"seeds: expected a sequence of seeds, got {seeds!r}") from None
+        n = len(seeds)
+        if n < 1:
+            raise FloatsError("seeds: needs at least one seed (one boat)")
+        keys = [seed_key(s) for s in seeds]
+        self.n = n
+        self.seeds = tuple(seeds)
+
+        # time
+        self.dt_s = _finite_number(dt_s, "dt_s")
+        if self.dt_s <= 0:
+            raise FloatsError(f"dt_s: must be > 0, got {dt_s!r}")
+        self.time_limit_s = _finite_number(time_limit_s, "time_limit_s")
+        if self.time_limit_s < 0:
+            raise FloatsError(f"time_limit_s: must be >= 0, got {time_limit_s!r}")
+        self.limit_ticks = int(math.ceil(self.time_limit_s / self.dt_s - 1e-9))
+
+        # model
+        if model not in MODELS:
+            raise FloatsError(f"model: unknown model {model!r} (known: {', '.join(MODELS)})")
+        self.model = model
+        if model == "tracksail":
+            self.options = tracksail.tracksail_options(self.dt_s, **model_options)
+        else:
+            self.options = dynamic.dynamic_options(self.dt_s, **model_options)
+
+        # courses
+        course_list = _per_boat(courses, n, "courses", (str, Course, Path))
+        cache: dict = {}
+        for c in course_list:
+            if isinstance(c, (str, Course, Path)) and c not in cache:
+                cache[c] = get_course(c)
+        self.courses = tuple(
+            cache[c] if isinstance(c, (str, Course, Path)) else get_course(c) for c in course_list
+        )
+        self.n_waypoints = np.array([len(c.waypoints) for c in self.courses], dtype=np.int64)
+        m = int(self.n_waypoints.max())
+        self._wpx = np.zeros((n, m))
+        self._wpy = np.zeros((n, m))
+        self._legx = np.zeros((n, m))  # start of each leg
+        self._legy = np.zeros((n, m))
+        for i, c in enumerate(self.courses):
+            k = len(c.waypoints)
+            pts = np.asarray(c.waypoints, dtype=float)
+            self._wpx[i, :k], self._wpy[i, :k] = pts[:, 0], pts[:, 1]
+            self._wpx[i, k:], self._wpy[i, k:] = pts[-1, 0], pts[-1, 1]
+            starts = np.vstack([np.asarray(c.start_xy, float)[None, :], pts[:-1]])
+            self._legx[i, :k], self._legy[i, :k] = starts[:, 0], starts[:, 1]
+            self._legx[i, k:], self._legy[i, k:] = starts[-1, 0], starts[-1, 1]
+        self._radius = np.array([c.radius_m for c in self.courses])
+
+        # winds: each boat's series from its own Generator, cached per (seed, config)
+        wind_list = _per_boat(winds, n, "winds", (str, WindConfig))
+        wcache: dict = {}
+        for w in wind_list:
+            if isinstance(w, (str, WindConfig)) and w not in wcache:
+                wcache[w] = get_wind(w)
+        self.winds = tuple(
+            wcache[w] if isinstance(w, (str, WindConfig)) else get_wind(w) for w in wind_list
+        )
+        duration = self.limit_ticks * self.dt_s
+        p = max(n_periods(w, duration) for w in self.winds)
+        self._wdir = np.empty((n, p))
+        self._wspd = np.empty((n, p))
+        series_cache: dict = {}
+        for i, (w, key, seed) in enumerate(zip(self.winds, keys, seeds)):
+            ck = (w, key) if w.is_random else (w,)
+            if ck not in series_cache:
+                series_cache[ck] = wind_series(w, seed, duration)[1:]
+            d, s = series_cache[ck]
+            k = d.size
+            self._wdir[i, :k], self._wspd[i, :k] = d, s
+            self._wdir[i, k:], self._wspd[i, k:] = d[-1], s[-1]
+        tpp = np.array([w.period_s / self.dt_s for w in self.winds])
+        rounded = np.round(tpp)
+        self._tpp = np.where(np.abs(tpp - rounded) < 1e-9, rounded, tpp)
+
+        # state
+        self.tick = 0
+        self._x = np.array([c.start_xy[0] for c in self.courses], dtype=float)
+        self._y = np.array([c.start_xy[1] for c in self.courses], dtype=float)
+        self._heading = np.array([c.start_heading_deg for c in self.courses], dtype=float)
+        self._speed = np.zeros(n)
+        self._omega = np.zeros(n)
+        self._dist = np.zeros(n)
+        self._ticks = np.zeros(n, dtype=np.int64)
+        self._wp = np.zeros(n, dtype=np.int64)
+        self._rudder = np.zeros(n)
+        self._sail = np.zeros(n)
+        self._finished = np.zeros(n, dtype=bool)
+        self._dnf = np.zeros(n, dtype=bool)
+        self._active = np.ones(n, dtype=bool)
+        if self.limit_ticks == 0:
+            self._dnf[:] = True
+            self._active[:] = False
+
+    # ------------------------------------------------------------------ stepping
+    @property
+    def done(self) -> bool:
+        """True when no boat is active any more."""
+        return not bool(self._active.any())
+
+    @property
+    def active(self) -> np.ndarray:
+        return self._active.copy()
+
+    def _command(self, value, lo: float, field: str) -> np.ndarray:
+        try:
+            a = np.asarray(value, dtype=float)
+        except (TypeError, ValueError):
+            raise FloatsError(f"{field}: expected numbers, got {value!r}") from None
+        if a.ndim == 0:
+            a = np.full(self.n, float(a))
+        elif a.shape != (self.n,):
+            raise FloatsError(f"{field}: expected a scalar or shape ({self.n},), got {a.shape}")
+        a = np.clip(a, lo, 90.0)
+        a[np.isnan(a)] = 0.0
+        return a
+
+    def step(self, rudder_deg, sail_deg, ticks: int = 1) -> None:
+        """Hold ``rudder_deg`` / ``sail_deg`` for ``ticks`` ticks and advance the active boats."""
+        if isinstance(ticks, bool) or not isinstance(ticks, (int, np.integer)) or ticks < 0:
+            raise FloatsError(f"ticks: must be an integer >= 0, got {ticks!r}")
+        ticks = int(ticks)
+        r = self._command(rudder_deg, -90.0, "rudder_deg")
+        s = self._command(sail_deg, 0.0, "sail_deg")
+        act = self._active
+        self._rudder = np.where(act, r, self._rudder)
+        self._sail = np.where(act, s, self._sail)
+        self.tick += ticks
+        if ticks == 0 or not act.any():
+            return
+        common = (
+            self._x, self._y, self._heading, self._speed,
+        )  # fmt: skip
+        if self.model == "tracksail":
+            o = self.options
+            tracksail.advance(
+                ticks, *common, self._dist, self._ticks, self._wp, self._active,
+                self._finished, self._dnf, self._wpx, self._wpy, self.n_waypoints, self._radius,
+                self._wdir, self._wspd, self._tpp, self._rudder, self._sail,
+                self.dt_s, self.limit_ticks, float(o.rudder_threads), o.smooth,
+                int(round(tracksail.TURN_PERIOD_S / self.dt_s)) if not o.smooth else 1, o.drift,
+            )  # fmt: skip
+        else:
+            o = self.options
+            dynamic.advance(
+                ticks, *common, self._omega, self._dist, self._ticks, self._wp, self._active,
+                self._finished, self._dnf, self._wpx, self._wpy, self.n_waypoints, self._radius,
+                self._wdir, self._wspd, self._tpp, self._rudder, self._sail,
+                self.dt_s, self.limit_ticks, o.rudder_max_deg / 90.0, np.asarray(o.params),
+            )  # fmt: skip
+
+    def skip_waypoint(self, mask=True) -> None:
+        """Move the masked active boats to their next waypoint; past the last one, finish."""
+        m = np.asarray(mask, dtype=bool)
+        if m.ndim == 0:
+            m = np.full(self.n, bool(m))
+        elif m.shape != (self.n,):
+            raise FloatsError(f"mask: expected a scalar or shape ({self.n},), got {m.shape}")
+        m = m & self._active
+        self._wp[m] += 1
+        done = m & (self._wp >= self.n_waypoints)
+        self._finished[done] = True
+        self._active[done] = False
+
+    # ------------------------------------------------------------------ sensing
+    def sensors(self) -> Sensors:
+        """The current readings of every boat (new arrays, safe to keep)."""
+        rows = np.arange(self.n)
+        k = np.minimum(self._wp, self.n_waypoints - 1)
+        wx, wy = self._wpx[rows, k], self._wpy[rows, k]
+        ax, ay = self._legx[rows, k], self._legy[rows, k]
+        dx, dy = wx - self._x, wy - self._y
+        bearing = wrap360_array(np.degrees(np.arctan2(dx, dy)))
+        dist = np.hypot(dx, dy)
+        ux, uy = wx - ax, wy - ay
+        leg = np.hypot(ux, uy)
+        px, py = self._x - ax, self._y - ay
+        with np.errstate(invalid="ignore", divide="ignore"):
+            xt = np.where(leg > 0, (uy * px - ux * py) / np.where(leg > 0, leg, 1.0), 0.0)
+        wdir = wind_at(self._ticks, self._tpp, self._wdir)
+        wspd = wind_at(self._ticks, self._tpp, self._wspd)
+        heading = self._heading.copy()
+        return Sensors(
+            time_s=self._ticks * self.dt_s,
+            x_m=self._x.copy(),
+            y_m=self._y.copy(),
+            heading_deg=heading,
+            speed_ms=self._speed.copy(),
+            wind_dir_deg=wdir,
+            wind_speed_ms=wspd,
+            wind_angle_deg=wrap360_array(wdir - heading),
+            waypoint_index=self._wp.copy(),
+            waypoint_bearing_deg=bearing,
+            waypoint_dist_m=dist,
+            cross_track_m=xt,
+            distance_m=self._dist.copy(),
+            rudder_deg=self._rudder.copy(),
+            sail_deg=self._sail.copy(),
+            finished=self._finished.copy(),
+            dnf=self._dnf.copy(),
+            active=self._active.copy(),
+        )
+
+    def waypoints(self, i: int) -> np.ndarray:
+        """Boat ``i``'s waypoints, shape (k, 2) metres."""
+        k = int(self.n_waypoints[i])
+        return np.stack([self._wpx[i, :k], self._wpy[i, :k]], axis=1)
+
+    def wind_series(self, i: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Boat ``i``'s precomputed wind: ``(start_s, dir_deg, speed_ms)`` per period."""
+        p = self.winds[i].period_s
+        m = self._wdir.shape[1]
+        return np.arange(m) * p, self._wdir[i].copy(), self._wspd[i].copy()

@@ -1,0 +1,68 @@
+"""Courses: the seven study layouts, TOML files, errors."""
+
+import math
+
+import pytest
+
+from floats.errors import FloatsError
+from floats.sim import STUDY_COURSES, Course, get_course
+
+
+def test_study_courses():
+    assert STUDY_COURSES == (
+        "single-0", "single-25", "single-50", "single-100", "double-25", "double-50", "double-100",
+    )
+    assert get_course("single-0").waypoints == ((0, 250), (0, 500))
+    assert get_course("single-50").waypoints == ((0, 250), (50, 500))
+    assert get_course("double-100").waypoints == ((0, 250), (100, 500), (0, 750))
+    for name in STUDY_COURSES:
+        c = get_course(name)
+        assert c.start_xy == (0, 0) and c.start_heading_deg == 0 and c.radius_m == 15
+        assert c.has_turns == (name != "single-0")
+    c = get_course("single-100")
+    turn = math.degrees(math.atan2(100, 250))
+    assert turn == pytest.approx(21.8, abs=0.05)
+    assert c.length_m == pytest.approx(250 + math.hypot(100, 250))
+
+
+def test_python_course_and_toml(tmp_path):
+    c = Course("one", [(3, 4)])
+    assert c.waypoints == ((3.0, 4.0),) and not c.has_turns
+    assert Course("l", [(0, 10), (10, 10)]).has_turns
+    p = tmp_path / "zig.toml"
+    p.write_text('waypoints = [[0, 100], [30, 200]]\nradius_m = 10\nstart_heading_deg = 370\n')
+    c = get_course(str(p))
+    assert c.name == "zig" and c.waypoints == ((0, 100), (30, 200)) and c.radius_m == 10
+    assert c.start_heading_deg == 10
+    assert get_course(p) == c
+
+
+@pytest.mark.parametrize(
+    "make, field",
+    [
+        (lambda: get_course("single-7"), "course"),
+        (lambda: get_course("double-0"), "course"),
+        (lambda: get_course(42), "course"),
+        (lambda: Course("e", []), "course.waypoints"),
+        (lambda: Course("e", [(1, 2, 3)]), "course.waypoints"),
+        (lambda: Course("e", [(1, float("nan"))]), "course.waypoints"),
+        (lambda: Course("e", [(1, 2)], radius_m=0), "course.radius_m"),
+        (lambda: get_course("/nonexistent/c.toml"), "course"),
+    ],
+)
+def test_bad_courses(make, field):
+    with pytest.raises(FloatsError, match=field):
+        make()
+
+
+def test_bad_toml(tmp_path):
+    p = tmp_path / "bad.toml"
+    p.write_text("waypoints = []\n")
+    with pytest.raises(FloatsError, match="course.waypoints"):
+        get_course(str(p))
+    p.write_text("waypoints = [[1, 2]]\ncolour = 'red'\n")
+    with pytest.raises(FloatsError, match="colour"):
+        get_course(str(p))
+    p.write_text("waypoints = [[1, 2]\n")
+    with pytest.raises(FloatsError, match="TOML"):
+        get_course(str(p))
