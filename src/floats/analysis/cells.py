@@ -192,14 +192,21 @@ def order_winds(names) -> tuple[str, ...]:
     return tuple(known + rest)
 
 
-def course_has_turns(name: str) -> bool:
-    """Whether a course's path turns anywhere (``single-0`` does not). Uses the simulator's
-    course table when available, else the study's naming (``*-0`` is straight)."""
+def course_has_turns(name: str, course_def=None) -> bool:
+    """Whether a course's path turns anywhere (``single-0`` does not). Uses ``course_def`` (a
+    mapping with ``waypoints`` and optional ``start_xy``, as in the spec's ``course_defs``),
+    else the simulator's course table, else the study's naming (``*-0`` is straight)."""
     try:
-        from floats.sim import get_course
+        if course_def is not None:
+            start = course_def.get("start_xy", (0.0, 0.0))
+            pts = np.array([start, *course_def["waypoints"]], dtype=np.float64)
+        else:
+            from floats.sim import get_course
 
-        course = get_course(name)
-        pts = np.array([course.start_xy, *course.waypoints], dtype=np.float64)
+            course = get_course(name)
+            pts = np.array([course.start_xy, *course.waypoints], dtype=np.float64)
+        if pts.ndim != 2 or pts.shape[1] != 2 or pts.shape[0] < 2:
+            raise ValueError("not a path")
     except Exception:
         return not re.search(r"-0+$", name)
     legs = np.diff(pts, axis=0)
@@ -231,8 +238,9 @@ def _fmt_fou(fou: float) -> str:
 # the analysis
 
 
-def analyse(runs, config: AnalysisConfig | None = None) -> Analysis:
-    """Compute every number of the study from a columnar runs dict."""
+def analyse(runs, config: AnalysisConfig | None = None, *, course_defs=None) -> Analysis:
+    """Compute every number of the study from a columnar runs dict. ``course_defs`` (name ->
+    mapping with ``waypoints``, as the spec's ``course_defs``) tells which courses turn."""
     config = config or AnalysisConfig()
     r = check_runs(runs)
     n = r["key"].shape[0]
@@ -265,7 +273,8 @@ def analyse(runs, config: AnalysisConfig | None = None) -> Analysis:
     cells = _cells(r, groups, usable, courses, winds, show_tr)
     comparisons = _comparisons(r, groups, usable, score, courses, winds, fous, trs, config)
     sanity = _sanity(r, groups, usable, courses, winds, trs)
-    turn_courses = tuple(c for c in courses if course_has_turns(c))
+    course_defs = course_defs or {}
+    turn_courses = tuple(c for c in courses if course_has_turns(c, course_defs.get(c)))
     best = _best(comparisons, courses, winds, trs)
     chosen = _choose_fou(config, fous, best, turn_courses)
     if config.fou is not None and float(config.fou) not in fous:

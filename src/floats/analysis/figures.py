@@ -1,0 +1,347 @@
+"""The study's figures, each written as PNG and SVG (matplotlib, Agg, no pyplot state).
+
+- ``membership_functions``: the T1 rudder controller's input sets and the IT2 footprints at
+  FOU 10 and 20 (``floats.control.default_rudder_system`` / ``floats.fuzzy.fou_shift``);
+- ``rmse_vs_fou_<course>``: median RMSE against FOU size, one line per wind config;
+- ``rmse_diff_<course>``: median RMSE difference (best IT2 - T1) per wind config; green circle =
+  significant improvement, red cross = significant loss, black hash = no significant change;
+- ``course_<course>``: one trajectory per wind config (replicate 0, from kept traces) over the
+  waypoints, T1 and IT2 at the chosen FOU side by side;
+- ``rmse_by_wind_fou<F>``: median RMSE per wind config for every course, T1 and IT2 at FOU F.
+
+matplotlib is imported inside the functions (the analysis package imports without it).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from floats.analysis.cells import TEST_NAMES, Analysis
+from floats.analysis.tables import fmt_fou
+
+__all__ = [
+    "FigureFile",
+    "course_figure",
+    "membership_figure",
+    "rmse_by_wind_figure",
+    "rmse_diff_figure",
+    "rmse_vs_fou_figure",
+]
+
+DPI = 110
+
+
+@dataclass(frozen=True)
+class FigureFile:
+    """A written figure: ``png`` and ``svg`` paths, and the caption the report shows."""
+
+    name: str
+    title: str
+    caption: str
+    png: Path
+    svg: Path
+
+
+def _new_figure(width_in: float, height_in: float):
+    from matplotlib.figure import Figure
+
+    return Figure(figsize=(width_in, height_in), layout="constrained")
+
+
+def _save(fig, out_dir: Path, name: str, title: str, caption: str) -> FigureFile:
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    png = out_dir / f"{name}.png"
+    svg = out_dir / f"{name}.svg"
+    import matplotlib
+
+    with matplotlib.rc_context({"svg.hashsalt": "floats"}):  # stable ids: same data, same SVG
+        fig.savefig(png, dpi=DPI, metadata={"Software": None})
+        fig.savefig(svg, metadata={"Date": None, "Creator": None})
+    return FigureFile(name, title, caption, png, svg)
+
+
+def _wind_colours(winds: Sequence[str]) -> dict[str, tuple]:
+    from matplotlib import colormaps
+
+    cmap = colormaps["tab10"]
+    return {w: cmap(i % 10) for i, w in enumerate(winds)}
+
+
+def _slug(name: str) -> str:
+    import re
+
+    return re.sub(r"[^A-Za-z0-9]+", "-", name).strip("-")
+
+
+# ------------------------------------------------------------------------------------------
+
+
+def rmse_vs_fou_figure(a: Analysis, course: str, out_dir) -> FigureFile | None:
+    """Median RMSE against FOU size for one course, a line per wind config."""
+    c = a.cells
+    in_course = c["course"] == course
+    if not in_course.any() or not a.fous:
+        return None
+    fig = _new_figure(6.4, 4.2)
+    ax = fig.add_subplot()
+    colours = _wind_colours(a.winds)
+    trs = sorted(set(c["type_reduction"][in_course & (c["controller"] == "it2")].tolist()))
+    styles = ["-", "--", ":", "-."]
+    for wind in a.winds:
+        m = in_course & (c["wind"] == wind)
+        t1 = m & (c["controller"] == "t1")
+        for j, tr in enumerate(trs):
+            it2 = m & (c["controller"] == "it2") & (c["type_reduction"] == tr)
+            if it2.any():
+                order = np.argsort(c["fou"][it2])
+                label = wind if j == 0 else None
+                ax.plot(c["fou"][it2][order], c["median_rmse_deg"][it2][order],
+                        styles[j % 4], marker="o", ms=4, color=colours[wind], label=label)
+        if t1.any():
+            ax.plot(np.zeros(int(t1.sum())), c["median_rmse_deg"][t1], "s", ms=9,
+                    mfc="none", color=colours[wind])
+    ax.set_xlabel("FOU size (input units)")
+    ax.set_ylabel("median RMSE of heading error (deg)")
+    ax.set_xticks(list(a.fous))
+    ax.set_title(f"{course}: RMSE against FOU size")
+    ax.grid(alpha=0.3)
+    ax.legend(title="wind", ncols=3, fontsize=8, title_fontsize=8)
+    caption = ("Median RMSE over runs for IT2 at each FOU size, one line per wind config; the "
+               "open squares at FOU 0 are T1 (which FOU 0 reproduces).")
+    if len(trs) > 1:
+        caption += f" Line styles: type reductions {', '.join(trs)}."
+    return _save(fig, out_dir, f"rmse_vs_fou_{_slug(course)}",
+                 f"{course}: RMSE against FOU size", caption)
+
+
+def rmse_diff_figure(a: Analysis, course: str, out_dir) -> FigureFile | None:
+    """Median RMSE difference (best IT2 - T1) per wind config, marked by significance."""
+    b = a.best
+    m = b["course"] == course
+    if not m.any():
+        return None
+    fig = _new_figure(6.4, 4.0)
+    ax = fig.add_subplot()
+    pos = {w: i for i, w in enumerate(a.winds)}
+    x = np.array([pos[w] for w in b["wind"][m]], dtype=float)
+    y = b["diff_median_rmse_deg"][m]
+    verdict = b["verdict"][m]
+    ax.axhline(0.0, color="0.5", lw=0.8)
+    styles = {
+        "better": dict(marker="o", color="green", mfc="green", ms=8, ls="none",
+                       label="significant improvement"),
+        "worse": dict(marker="x", color="red", ms=9, mew=2, ls="none",
+                      label="significant loss"),
+        "no change": dict(marker="$\\#$", color="black", ms=10, ls="none",
+                          label="no significant change"),
+    }
+    for v, style in styles.items():
+        sel = verdict == v
+        ax.plot(x[sel], y[sel], **style) if sel.any() else ax.plot([], [], **style)
+    span = float(np.nanmax(np.abs(y))) if np.isfinite(y).any() else 1.0
+    span = span or 1.0
+    for xi, yi, f in zip(x, y, b["best_fou"][m]):
+        if np.isfinite(yi):
+            ax.annotate(f"FOU {fmt_fou(f)}", (xi, yi), textcoords="offset points",
+                        xytext=(0, 9), ha="center", fontsize=7, color="0.3")
+    ax.set_ylim(-1.35 * span, 1.35 * span)
+    ax.set_xticks(range(len(a.winds)), a.winds)
+    ax.set_xlim(-0.6, len(a.winds) - 0.4)
+    ax.set_xlabel("wind config")
+    ax.set_ylabel("median RMSE, best IT2 − T1 (deg)")
+    ax.set_title(f"{course}: best IT2 against T1")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8, loc="best")
+    caption = (f"Difference of median RMSE between the best IT2 FOU (labelled) and T1 per wind "
+               f"config; below zero IT2 is better. Marker: {TEST_NAMES[a.config.test]}, one-"
+               f"sided p < {a.config.alpha:g} (raw p).")
+    return _save(fig, out_dir, f"rmse_diff_{_slug(course)}",
+                 f"{course}: best IT2 − T1", caption)
+
+
+def rmse_by_wind_figure(a: Analysis, fou: float, out_dir) -> FigureFile | None:
+    """Median RMSE per wind config for every course: T1 (left) and IT2 at ``fou`` (right)."""
+    c = a.cells
+    fig = _new_figure(10.0, 4.2)
+    axes = fig.subplots(1, 2, sharey=True)
+    from matplotlib import colormaps
+
+    cmap = colormaps["tab10"]
+    pos = {w: i for i, w in enumerate(a.winds)}
+    drawn = False
+    for ax, (ctl, title) in zip(axes, (("t1", "T1"), ("it2", f"IT2 FOU {fmt_fou(fou)}"))):
+        for i, course in enumerate(a.courses):
+            m = (c["course"] == course) & (c["controller"] == ctl)
+            if ctl == "it2":
+                m &= c["fou"] == fou
+            if not m.any():
+                continue
+            xs = np.array([pos[w] for w in c["wind"][m]])
+            order = np.argsort(xs, kind="stable")
+            ax.plot(xs[order], c["median_rmse_deg"][m][order], "-o", ms=4, color=cmap(i % 10),
+                    label=course)
+            drawn = True
+        ax.set_xticks(range(len(a.winds)), a.winds)
+        ax.set_xlabel("wind config")
+        ax.set_title(title)
+        ax.grid(alpha=0.3)
+    if not drawn:
+        return None
+    axes[0].set_ylabel("median RMSE of heading error (deg)")
+    axes[1].legend(title="course", fontsize=8, title_fontsize=8)
+    return _save(fig, out_dir, f"rmse_by_wind_fou{fmt_fou(fou)}",
+                 f"RMSE per wind config at FOU {fmt_fou(fou)}",
+                 f"Median RMSE per wind config for every course: T1 (left) and IT2 at FOU "
+                 f"{fmt_fou(fou)} (right).")
+
+
+def course_figure(
+    course: str,
+    course_def: Mapping | None,
+    traces: Mapping[str, Mapping[str, Mapping[str, np.ndarray]]],
+    winds: Sequence[str],
+    out_dir,
+) -> FigureFile | None:
+    """Trajectories over a course's waypoints: ``traces[panel][wind]`` is a trace dict (with
+    ``x_m``, ``y_m``); one panel per key of ``traces`` (e.g. ``"T1"``, ``"IT2 FOU 10"``)."""
+    panels = [(k, v) for k, v in traces.items() if v]
+    if not panels:
+        return None
+    from matplotlib.patches import Ellipse
+
+    fig = _new_figure(3.4 * len(panels) + 1.2, 6.0)
+    axes = np.atleast_1d(fig.subplots(1, len(panels), sharex=True, sharey=True))
+    colours = _wind_colours(winds)
+    wps = np.array((course_def or {}).get("waypoints", ()), dtype=float).reshape(-1, 2)
+    start = np.array((course_def or {}).get("start_xy", (0.0, 0.0)), dtype=float)
+    radius = float((course_def or {}).get("radius_m", 15.0))
+    xs = [wps[:, 0], [start[0]]]
+    for ax, (label, by_wind) in zip(axes, panels):
+        for wind in winds:
+            tr = by_wind.get(wind)
+            if tr is None:
+                continue
+            x, y = np.asarray(tr["x_m"], float), np.asarray(tr["y_m"], float)
+            ax.plot(x, y, lw=1.0, color=colours[wind], label=wind)
+            xs.append(x)
+        if wps.size:
+            ax.plot(np.r_[start[0], wps[:, 0]], np.r_[start[1], wps[:, 1]], ":", color="0.4",
+                    lw=0.8)
+        ax.plot(*start, marker="^", color="k", ms=7, ls="none")
+        ax.set_title(label)
+        ax.set_xlabel("x, east (m)")
+        ax.grid(alpha=0.3)
+    allx = np.concatenate([np.asarray(v, float).ravel() for v in xs])
+    allx = allx[np.isfinite(allx)]
+    lo, hi = (allx.min(), allx.max()) if allx.size else (-50.0, 50.0)
+    pad = max(0.15 * (hi - lo), 2.5 * radius)
+    for ax in axes:
+        ax.set_xlim(lo - pad, hi + pad)
+        for i, (wx, wy) in enumerate(wps):
+            # a circle in metres (an ellipse on screen when the axes are stretched)
+            ax.add_patch(Ellipse((wx, wy), 2 * radius, 2 * radius, fill=False, color="k",
+                                 lw=1.0))
+            ax.annotate(f"WP{i}", (wx, wy), textcoords="offset points", xytext=(8, -3),
+                        fontsize=7)
+    axes[0].set_ylabel("y, north (m)")
+    axes[-1].legend(title="wind", fontsize=7, title_fontsize=7, loc="lower right")
+    fig.suptitle(f"{course}: trajectories (replicate 0)")
+    return _save(fig, out_dir, f"course_{_slug(course)}", f"{course}: trajectories",
+                 f"One trajectory per wind config (replicate 0: the same wind series for every "
+                 f"controller) over the waypoints (circles of {radius:g} m, the reach radius); "
+                 f"start at the triangle. The x axis is stretched.")
+
+
+def membership_figure(system, out_dir, fous: Sequence[float] = (10.0, 20.0)) -> FigureFile:
+    """The T1 rudder system's input sets, and the IT2 systems' at each FOU with the
+    footprint (between lower and upper MF) shaded."""
+    from floats.fuzzy import fou_shift
+
+    systems = [("T1", system)] + [(f"IT2 FOU {fmt_fou(f)}", fou_shift(system, f)) for f in fous]
+    inputs = list(_input_variables(system))
+    fig = _new_figure(4.0 * len(systems), 2.6 * len(inputs))
+    axes = np.atleast_2d(fig.subplots(len(inputs), len(systems), sharey=True, squeeze=False))
+    from matplotlib import colormaps
+
+    cmap = colormaps["tab10"]
+    for col, (label, sys_) in enumerate(systems):
+        for row, var in enumerate(_input_variables(sys_)):
+            ax = axes[row, col]
+            lo, hi = _universe(var)
+            x = np.linspace(lo, hi, 1201)
+            for k, (name, lower, upper) in enumerate(_set_curves(var, x)):
+                colour = cmap(k % 10)
+                ax.plot(x, upper, color=colour, lw=1.2, label=name)
+                if not np.array_equal(lower, upper):
+                    ax.plot(x, lower, color=colour, lw=0.8, ls="--")
+                    ax.fill_between(x, lower, upper, color=colour, alpha=0.25, lw=0)
+            ax.set_xlim(lo, hi)
+            ax.set_ylim(0, 1.05)
+            ax.set_title(f"{label}: {_var_name(var)}", fontsize=9)
+            ax.grid(alpha=0.3)
+            if col == 0:
+                ax.set_ylabel("membership")
+            if row == len(inputs) - 1:
+                ax.set_xlabel("input value (deg or deg per step)")
+            if col == len(systems) - 1:
+                ax.legend(fontsize=6, loc="upper right")
+    return _save(fig, out_dir, "membership_functions", "Membership functions",
+                 "The rudder controller's input sets: T1 (left) and IT2 made by shifting each "
+                 f"set's centre by up to ± the FOU size ({', '.join(fmt_fou(f) for f in fous)}); "
+                 "solid = upper MF, dashed = lower MF, shaded = footprint of uncertainty.")
+
+
+# ---- duck-typed access to the fuzzy engine's variables (see floats.fuzzy) -------------------
+
+
+def _input_variables(system):
+    for name in ("inputs", "input_variables", "variables"):
+        v = getattr(system, name, None)
+        if v is not None:
+            return tuple(v.values()) if isinstance(v, Mapping) else tuple(v)
+    raise TypeError("fuzzy system: cannot find its input variables")
+
+
+def _var_name(var) -> str:
+    return str(getattr(var, "name", "input"))
+
+
+def _universe(var) -> tuple[float, float]:
+    for name in ("universe", "range", "bounds", "domain"):
+        v = getattr(var, name, None)
+        if v is not None:
+            return float(v[0]), float(v[1])
+    return float(var.lo), float(var.hi)
+
+
+def _set_curves(var, x: np.ndarray):
+    sets = getattr(var, "sets", None) or getattr(var, "terms", None)
+    items = sets.items() if isinstance(sets, Mapping) else [(getattr(s, "name", str(i)), s)
+                                                           for i, s in enumerate(sets)]
+    for name, s in items:
+        lower, upper = _membership(s, x)
+        yield str(name), lower, upper
+
+
+def _membership(s, x):
+    for lo_name, up_name in (("lower", "upper"), ("lmf", "umf")):
+        lo, up = getattr(s, lo_name, None), getattr(s, up_name, None)
+        if lo is not None and up is not None:
+            return _eval_mf(lo, x), _eval_mf(up, x)
+    y = _eval_mf(getattr(s, "mf", s), x)
+    return y, y
+
+
+def _eval_mf(mf, x):
+    if mf is None:
+        return np.zeros_like(x)
+    for meth in ("__call__", "evaluate", "membership", "mu"):
+        f = getattr(mf, meth, None)
+        if callable(f):
+            return np.asarray(f(x), dtype=float)
+    raise TypeError("fuzzy set: cannot evaluate its membership function")

@@ -1,0 +1,492 @@
+"""The HTML report of an experiment: ``DIR/report/index.html`` with the setup, the sanity check,
+the tables, the figures and a plain-language summary written from the numbers.
+
+The page is self-contained: inline CSS, no script, no network; figures are PNG files referenced
+by relative path (``figures/…``, each with its SVG beside it), tables are inline HTML with links
+to their CSV / Markdown / LaTeX files (``tables/…``).
+
+- :func:`build_report` -- from an experiment directory (reads it through
+  ``floats.experiment.store``);
+- :func:`write_report` -- from the data itself (runs columns, spec dict, a trace reader), so it
+  works without a store;
+- :func:`summary_text` -- the plain-language summary of an :class:`Analysis`;
+- :func:`reproduce` -- run the ``paper`` preset (resumable) and build its report.
+"""
+
+from __future__ import annotations
+
+import html
+import json
+import math
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from floats.analysis.cells import TEST_NAMES, Analysis, AnalysisConfig, analyse, arm_label
+from floats.analysis.figures import (
+    FigureFile,
+    course_figure,
+    membership_figure,
+    rmse_by_wind_figure,
+    rmse_diff_figure,
+    rmse_vs_fou_figure,
+)
+from floats.analysis.tables import Table, fmt_fou, study_tables, write_tables
+from floats.errors import FloatsError
+
+__all__ = ["Report", "build_report", "reproduce", "summary_text", "write_report"]
+
+TraceReader = Callable[[str], Mapping[str, np.ndarray] | None]
+
+
+@dataclass(frozen=True)
+class Report:
+    """What :func:`write_report` wrote."""
+
+    index: Path
+    analysis: Analysis
+    tables: tuple[Table, ...]
+    table_files: tuple[Path, ...]
+    figures: tuple[FigureFile, ...]
+    summary: str
+    notes: tuple[str, ...]
+
+
+def build_report(exp_dir, *, fou: float | None = None, alpha: float = 0.0005,
+                 test: str = "ranksum", dnf: str = "worst") -> Report:
+    """Analyse the experiment in ``exp_dir`` and write ``exp_dir/report/index.html``."""
+    from floats.experiment import store
+
+    exp_dir = Path(exp_dir)
+    if not exp_dir.is_dir():
+        raise FloatsError(f"experiment: no such directory {str(exp_dir)!r}")
+    config = AnalysisConfig(alpha=alpha, test=test, fou=fou, dnf=dnf)
+    spec = store.read_spec(exp_dir)
+    runs = store.read_runs(exp_dir)
+    if runs["key"].size == 0:
+        raise FloatsError(f"experiment: {str(exp_dir)!r} has no finished runs yet")
+    return write_report(runs, spec, exp_dir / "report", config=config,
+                        trace_reader=lambda key: store.read_trace(exp_dir, key))
+
+
+def reproduce(out_dir="floats-paper", *, preset: str = "paper", executor: str = "local",
+              workers: int | None = None, scheduler: str | None = None, progress=None,
+              fou: float | None = None, alpha: float = 0.0005, test: str = "ranksum",
+              dnf: str = "worst"):
+    """Run (or resume) a preset grid (the study's ``paper`` by default) into ``out_dir`` through
+    the experiment rig, then build its report. Returns ``(run_summary, report)``; ``report`` is
+    None when the run was interrupted (rerun to resume: finished runs are kept)."""
+    from floats.experiment import run_experiment
+    from floats.experiment.spec import load_preset
+
+    AnalysisConfig(alpha=alpha, test=test, fou=fou, dnf=dnf)  # bad options fail before sailing
+    summary = run_experiment(load_preset(preset), out_dir, executor=executor, workers=workers,
+                             scheduler=scheduler, progress=progress)
+    if summary.interrupted:
+        return summary, None
+    return summary, build_report(out_dir, fou=fou, alpha=alpha, test=test, dnf=dnf)
+
+
+# ------------------------------------------------------------------------------------------
+
+
+def write_report(
+    runs: Mapping[str, np.ndarray],
+    spec: Mapping,
+    out_dir,
+    *,
+    config: AnalysisConfig | None = None,
+    trace_reader: TraceReader | None = None,
+    rudder_system=None,
+) -> Report:
+    """Analyse ``runs`` and write the report into ``out_dir`` (``index.html``, ``tables/``,
+    ``figures/``). ``trace_reader(key)`` returns a run's kept trace or None;
+    ``rudder_system`` is the T1 system whose sets are plotted (default: the shipped one)."""
+    config = config or AnalysisConfig()
+    out = Path(out_dir)
+    (out / "tables").mkdir(parents=True, exist_ok=True)
+    (out / "figures").mkdir(parents=True, exist_ok=True)
+    course_defs = dict(spec.get("course_defs") or {})
+    analysis = analyse(dict(runs), config, course_defs=course_defs)
+    notes = list(analysis.notes)
+
+    tables = tuple(study_tables(analysis))
+    table_files = tuple(write_tables(tables, out / "tables"))
+
+    figs: list[FigureFile] = []
+    fig_dir = out / "figures"
+    try:
+        system = rudder_system
+        if system is None:
+            from floats.control import default_rudder_system
+
+            system = default_rudder_system()
+        figs.append(membership_figure(system, fig_dir))
+    except ImportError as exc:  # the fuzzy engine / controllers are not installed
+        notes.append(f"Membership-function figure skipped: {exc}.")
+    for course in analysis.courses:
+        for make in (rmse_vs_fou_figure, rmse_diff_figure):
+            f = make(analysis, course, fig_dir)
+            if f is not None:
+                figs.append(f)
+    if analysis.chosen_fou is not None:
+        f = rmse_by_wind_figure(analysis, analysis.chosen_fou, fig_dir)
+        if f is not None:
+            figs.append(f)
+    n_course_figs = 0
+    if trace_reader is not None:
+        for course in analysis.courses:
+            traces = _course_traces(runs, analysis, course, trace_reader)
+            f = course_figure(course, course_defs.get(course), traces, analysis.winds, fig_dir)
+            if f is not None:
+                figs.append(f)
+                n_course_figs += 1
+    if n_course_figs < len(analysis.courses):
+        notes.append(f"Course plots drawn for {n_course_figs} of {len(analysis.courses)} "
+                     "courses: the others have no kept traces (keep_trace = \"first\" keeps "
+                     "replicate 0 of every cell).")
+
+    summary = summary_text(analysis, runs)
+    index = out / "index.html"
+    index.write_text(
+        render_html(analysis, spec, summary, tables, figs, tuple(notes), out),
+        encoding="utf-8",
+    )
+    return Report(index, analysis, tables, table_files, tuple(figs), summary, tuple(notes))
+
+
+def _course_traces(runs, a: Analysis, course: str, reader: TraceReader) -> dict:
+    """``{panel label: {wind: trace}}`` for T1 and IT2 at the chosen FOU, lowest replicate."""
+    ctl = np.asarray(runs["controller"]).astype(str)
+    crs = np.asarray(runs["course"]).astype(str)
+    wnd = np.asarray(runs["wind"]).astype(str)
+    fou = np.asarray(runs["fou"], dtype=float)
+    rep = np.asarray(runs["replicate"])
+    status = np.asarray(runs["status"]).astype(str)
+    keys = np.asarray(runs["key"]).astype(str)
+    panels = {"T1": ctl == "t1"}
+    if a.chosen_fou is not None:
+        panels[arm_label("it2", a.chosen_fou)] = (ctl == "it2") & (fou == a.chosen_fou)
+    out: dict[str, dict] = {}
+    for label, arm in panels.items():
+        by_wind = {}
+        for wind in a.winds:
+            idx = np.flatnonzero(arm & (crs == course) & (wnd == wind) & (status == "done"))
+            if idx.size == 0:
+                continue
+            for i in idx[np.argsort(rep[idx], kind="stable")][:1]:
+                tr = reader(str(keys[i]))
+                if tr is not None and "x_m" in tr and "y_m" in tr:
+                    by_wind[wind] = tr
+        if by_wind:
+            out[label] = by_wind
+    return out
+
+
+# ------------------------------------------------------------------------------------------
+# the summary, from the numbers
+
+
+def _fou_list(fous) -> str:
+    return ", ".join(fmt_fou(f) for f in fous)
+
+
+def _plural(n: int, word: str, plural: str | None = None) -> str:
+    return f"{n} {word if n == 1 else (plural or word + 's')}"
+
+
+def summary_text(a: Analysis, runs: Mapping[str, np.ndarray]) -> str:
+    """A short plain-language summary of what the numbers say."""
+    cfg = a.config
+    c, s, b, k = a.cells, a.sanity, a.best, a.counts
+    parts: list[str] = []
+    n_runs = int(c["n_runs"].sum())
+    n_failed = int(c["n_failed"].sum())
+    dnf_t1 = int(c["dnf"][c["controller"] == "t1"].sum())
+    dnf_it2 = int(c["dnf"][c["controller"] == "it2"].sum())
+    parts.append(
+        f"{n_runs} runs: T1 and IT2 at FOU {_fou_list(a.fous) or '–'} on "
+        f"{_plural(len(a.courses), 'course')} × {_plural(len(a.winds), 'wind config')}. "
+        + (f"{n_failed} runs failed (no metrics). " if n_failed else "")
+        + (f"{_plural(dnf_t1 + dnf_it2, 'run')} did not finish in time (T1 {dnf_t1}, IT2 "
+           f"{dnf_it2}); they are counted and rank worst in the tests."
+           if dnf_t1 + dnf_it2 and cfg.dnf == "worst" else
+           f"{_plural(dnf_t1 + dnf_it2, 'run')} did not finish in time (T1 {dnf_t1}, IT2 "
+           f"{dnf_it2})." if dnf_t1 + dnf_it2 else "Every run finished.")
+    )
+    # sanity
+    ran = s["verdict"] != "not run"
+    n_ok = int((s["verdict"][ran] == "identical").sum())
+    if ran.any():
+        if n_ok == int(ran.sum()):
+            parts.append(f"Sanity check passed: T1 and IT2 FOU 0 gave identical results in all "
+                         f"{n_ok} (course, wind) cells.")
+        else:
+            bad = [f"{cc}/{w}" for cc, w, v in zip(s["course"], s["wind"], s["verdict"])
+                   if v.startswith("differs")]
+            parts.append(f"Sanity check FAILED: T1 and IT2 FOU 0 differ in {len(bad)} of "
+                         f"{int(ran.sum())} cells ({', '.join(bad[:6])}"
+                         f"{', …' if len(bad) > 6 else ''}); the comparisons below are suspect.")
+    else:
+        parts.append("No IT2 FOU 0 runs, so the sanity check could not be made.")
+    # counts
+    tot = (k["test"] == cfg.test) & (k["course"] == "all courses with turns")
+    if tot.any() and int(k["n_comparisons"][tot][0]):
+        i = int(np.flatnonzero(tot)[0])
+        parts.append(
+            f"On the courses with turns ({', '.join(a.turn_courses)}), IT2 was significantly "
+            f"better than T1 in {int(k['better'][i])} and significantly worse in "
+            f"{int(k['worse'][i])} of {int(k['n_comparisons'][i])} cells (wind × FOU; "
+            f"{TEST_NAMES[cfg.test]}, p < {cfg.alpha:g}); after Holm adjustment "
+            f"{int(k['better_holm'][i])} better / {int(k['worse_holm'][i])} worse, after "
+            f"Benjamini-Hochberg {int(k['better_bh'][i])} / {int(k['worse_bh'][i])}."
+        )
+        other = "signedrank" if cfg.test == "ranksum" else "ranksum"
+        j = np.flatnonzero((k["test"] == other) & (k["course"] == "all courses with turns"))
+        if j.size:
+            j = int(j[0])
+            parts.append(f"The {'paired signed-rank' if other == 'signedrank' else 'rank-sum'} "
+                         f"test gives {int(k['better'][j])} better / {int(k['worse'][j])} worse.")
+    elif a.fous:
+        parts.append("No course with turns has T1-vs-IT2 comparisons, so nothing is counted.")
+    # best FOU
+    if b["course"].size:
+        turn = np.isin(b["course"], list(a.turn_courses))
+        sel = turn if turn.any() else np.ones(b["course"].size, bool)
+        vals, cnt = np.unique(b["best_fou"][sel], return_counts=True)
+        order = np.argsort(-cnt, kind="stable")
+        ranking = ", ".join(f"FOU {fmt_fou(vals[i])} in {cnt[i]}" for i in order)
+        parts.append(f"The best FOU (lowest median RMSE among FOU > 0) of the "
+                     f"{int(sel.sum())} (course, wind) cells{' with turns' if turn.any() else ''}"
+                     f" was {ranking}.")
+        by_wind = []
+        for wind in a.winds:
+            m = sel & (b["wind"] == wind)
+            if not m.any():
+                continue
+            nb = int((b["verdict"][m] == "better").sum())
+            nw = int((b["verdict"][m] == "worse").sum())
+            fs = b["best_fou"][m]
+            common = fmt_fou(np.unique(fs)[np.argmax(np.unique(fs, return_counts=True)[1])])
+            by_wind.append(f"{wind}: best FOU mostly {common}, {nb} better / {nw} worse")
+        if by_wind:
+            parts.append("Best IT2 against T1 by wind config (courses): "
+                         + "; ".join(by_wind) + ".")
+        d = b["diff_median_rmse_deg"]
+        if np.isfinite(d[sel]).any():
+            i = int(np.flatnonzero(sel)[np.nanargmin(d[sel])])
+            if d[i] < 0:
+                parts.append(
+                    f"Largest improvement: {b['course'][i]}, wind {b['wind'][i]}, FOU "
+                    f"{fmt_fou(b['best_fou'][i])}: median RMSE {b['median_rmse_t1_deg'][i]:.2f}° "
+                    f"(T1) → {b['median_rmse_best_deg'][i]:.2f}° (IT2), p = "
+                    f"{_p(b[f'p_{cfg.test}_better'][i])}.")
+            j = int(np.flatnonzero(sel)[np.nanargmax(d[sel])])
+            if d[j] > 0:
+                parts.append(
+                    f"Even its best FOU left IT2 behind T1 most in {b['course'][j]}, wind "
+                    f"{b['wind'][j]}: {b['median_rmse_t1_deg'][j]:.2f}° (T1) vs "
+                    f"{b['median_rmse_best_deg'][j]:.2f}° (IT2 FOU {fmt_fou(b['best_fou'][j])}).")
+    return " ".join(parts)
+
+
+def _p(v) -> str:
+    v = float(v)
+    return f"{v:.1e}" if v < 0.001 else f"{v:.3f}"
+
+
+# ------------------------------------------------------------------------------------------
+# HTML
+
+CSS = """
+body{font-family:system-ui,-apple-system,"Segoe UI",Roboto,sans-serif;margin:0;color:#1b1b1b;
+background:#fafafa;line-height:1.45}
+main{max-width:1150px;margin:0 auto;padding:1.2em 2em 4em;background:#fff}
+h1{font-size:1.7em;margin-bottom:.2em}h2{border-bottom:2px solid #ddd;padding-bottom:.2em;
+margin-top:2em}h3{margin-top:1.5em}
+nav ul{columns:2;font-size:.95em}
+.summary{background:#eef5ee;border-left:4px solid #4a8a4a;padding:.8em 1.1em}
+.note{font-size:.85em;color:#555;margin:.2em 0 .5em}
+figure{margin:1.2em 0}figcaption{font-weight:600}
+figure.plot img{max-width:100%;height:auto;border:1px solid #e4e4e4}
+figure.plot figcaption{font-weight:400;font-size:.9em;color:#333}
+.tablewrap{overflow-x:auto}
+table{border-collapse:collapse;font-size:.82em;margin:.3em 0}
+th,td{border:1px solid #d8d8d8;padding:.2em .5em;text-align:right;white-space:nowrap}
+th{background:#f0f0f0}td.t,th.t{text-align:left}
+td.better{background:#dff0d8}td.worse{background:#f6d6d6}td.ok{background:#dff0d8}
+.files{font-size:.8em}.files a{margin-right:.6em}
+pre{background:#f4f4f4;padding:.8em;overflow-x:auto;font-size:.8em}
+dl.setup{display:grid;grid-template-columns:max-content auto;gap:.2em 1.2em}
+dl.setup dt{font-weight:600}dl.setup dd{margin:0}
+.warn{background:#fff4e0;border-left:4px solid #d08a00;padding:.5em 1em}
+"""
+
+
+def _rel(path: Path, root: Path) -> str:
+    return Path(path).resolve().relative_to(root.resolve()).as_posix()
+
+
+def _table_block(t: Table, root: Path) -> str:
+    links = " ".join(
+        f'<a href="tables/{html.escape(t.name)}.{ext}">{ext.upper()}</a>'
+        for ext in ("csv", "md", "tex") if (root / "tables" / f"{t.name}.{ext}").is_file()
+    )
+    return (f'<div class="tablewrap">{t.to_html()}</div>'
+            f'<p class="files">{t.n_rows} rows · {links}</p>')
+
+
+def _figure_block(f: FigureFile, root: Path) -> str:
+    png, svg = _rel(f.png, root), _rel(f.svg, root)
+    return (f'<figure class="plot" id="fig-{html.escape(f.name)}">'
+            f'<img src="{html.escape(png)}" alt="{html.escape(f.title)}">'
+            f"<figcaption><b>{html.escape(f.title)}.</b> {html.escape(f.caption)} "
+            f'<a href="{html.escape(svg)}">SVG</a></figcaption></figure>')
+
+
+def _setup_block(spec: Mapping, a: Analysis) -> str:
+    rows = []
+    for key, label in (("name", "Experiment"), ("description", "Description"),
+                       ("model", "Boat model"), ("rate_hz", "Control rate (Hz)"),
+                       ("time_limit_s", "Time limit (s)"), ("dt_s", "Integration step (s)"),
+                       ("replicates", "Replicates per cell"), ("root_seed", "Root seed"),
+                       ("floats_version", "floats version")):
+        if key in spec:
+            rows.append((label, str(spec[key])))
+    ctl = spec.get("controllers")
+    if ctl:
+        rows.append(("Controllers", "; ".join(
+            ", ".join(f"{k}={v}" for k, v in (c.items() if isinstance(c, Mapping) else [])
+                      if v not in (None, "", [], {})) for c in ctl)))
+    rows.append(("Courses", ", ".join(a.courses) + f" (with turns: "
+                 f"{', '.join(a.turn_courses) or 'none'})"))
+    rows.append(("Wind configs", ", ".join(a.winds)))
+    rows.append(("Test", f"{TEST_NAMES[a.config.test]}; significant at p < {a.config.alpha:g}"))
+    rows.append(("Fixed FOU for tables", "–" if a.chosen_fou is None else fmt_fou(a.chosen_fou)
+                 + ("" if a.config.fou is not None else " (the FOU best in most cells)")))
+    rows.append(("DNF in tests", "rank worst" if a.config.dnf == "worst"
+                 else "RMSE of the sailed part"))
+    dl = "".join(f"<dt>{html.escape(k)}</dt><dd>{html.escape(v)}</dd>" for k, v in rows)
+    full = html.escape(json.dumps(_jsonable(spec), indent=2, sort_keys=True))
+    return (f'<dl class="setup">{dl}</dl><details><summary>The full experiment spec '
+            f"(canonical JSON)</summary><pre>{full}</pre></details>")
+
+
+def _jsonable(obj):
+    if isinstance(obj, Mapping):
+        return {str(k): _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, np.generic):
+        return obj.item()
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return str(obj)
+    return obj
+
+
+def render_html(a: Analysis, spec: Mapping, summary: str, tables, figures, notes,
+                root: Path) -> str:
+    root = Path(root)
+    by_name = {t.name: t for t in tables}
+    fig_by = {f.name: f for f in figures}
+    sec: list[tuple[str, str, str]] = []  # (id, title, body)
+
+    body = f'<p class="summary">{html.escape(summary)}</p>'
+    if notes:
+        body += "<ul>" + "".join(f'<li class="note">{html.escape(n)}</li>' for n in notes) + "</ul>"
+    sec.append(("summary", "Summary", body))
+    sec.append(("setup", "Setup", _setup_block(spec, a)))
+    sanity = by_name.get("sanity_check")
+    body = _table_block(sanity, root) if sanity else ""
+    if sanity is not None and any(v.startswith("differs") for v in a.sanity["verdict"]):
+        body = '<p class="warn">Some cells differ between T1 and IT2 FOU 0.</p>' + body
+    sec.append(("sanity", "Sanity check: T1 vs IT2 FOU 0", body))
+    counts = by_name.get("significance_counts")
+    if counts:
+        sec.append(("counts", "Count of significant cells", _table_block(counts, root)))
+
+    mf = fig_by.get("membership_functions")
+    if mf:
+        sec.append(("membership", "Membership functions", _figure_block(mf, root)))
+    fw = [f for n, f in fig_by.items() if n.startswith("rmse_by_wind_fou")]
+    if fw:
+        sec.append(("by-wind", "RMSE per wind config at a fixed FOU",
+                    "".join(_figure_block(f, root) for f in fw)))
+
+    for course in a.courses:
+        slug = _course_slug(course)
+        parts = []
+        for name in (f"rmse_vs_fou_{slug}", f"rmse_diff_{slug}"):
+            if name in fig_by:
+                parts.append(_figure_block(fig_by[name], root))
+        for t in tables:
+            if t.name.endswith(f"_{slug}") and (t.name.startswith("rmse_fou")
+                                                or t.name.startswith("best_fou")):
+                parts.append(_table_block(t, root))
+        if f"course_{slug}" in fig_by:
+            parts.append(_figure_block(fig_by[f"course_{slug}"], root))
+        turns = "" if course in a.turn_courses else " (no turns: not counted)"
+        sec.append((f"course-{slug}", f"Course {course}{turns}", "".join(parts)))
+
+    for name, title in (("cells", "All cells"), ("comparisons", "All comparisons")):
+        if name in by_name:
+            sec.append((name, title, _table_block(by_name[name], root)))
+    sec.append(("method", "Method", _method_html(a)))
+
+    nav = "".join(f'<li><a href="#{i}">{html.escape(t)}</a></li>' for i, t, _ in sec)
+    sections = "".join(f'<section id="{i}"><h2>{html.escape(t)}</h2>{b}</section>'
+                       for i, t, b in sec)
+    title = f"floats report: {spec.get('name', 'experiment')}"
+    return (
+        "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"
+        "<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">"
+        f"<title>{html.escape(title)}</title><link rel=\"icon\" href=\"data:,\">"
+        f"<style>{CSS}</style></head><body><main>"
+        f"<h1>{html.escape(title)}</h1>"
+        "<p class=\"note\">When does an interval type-2 fuzzy controller beat a type-1 "
+        "controller on an autonomous sailing boat in noisy wind, and how does FOU size interact "
+        "with noise?</p>"
+        f"<nav><ul>{nav}</ul></nav>{sections}</main></body></html>\n"
+    )
+
+
+def _course_slug(course: str) -> str:
+    import re
+
+    return re.sub(r"[^A-Za-z0-9]+", "-", course).strip("-")
+
+
+def _method_html(a: Analysis) -> str:
+    cfg = a.config
+    items = [
+        "Metric: RMSE of the heading error e = desired − heading (wrapped to ±180°), sampled at "
+        "every control step from start to finish (degrees); lower is better.",
+        "Cell = course × wind config × controller (T1, or IT2 at one FOU size). Replicate k of "
+        "a (course, wind) uses the same wind series for every controller (common random "
+        "numbers), so T1 and IT2 runs pair by replicate.",
+        "Rank-sum: one-sided Mann-Whitney U (Wilcoxon rank-sum), independent samples. "
+        "Signed-rank: one-sided Wilcoxon signed-rank on paired differences IT2 − T1; zero "
+        "differences are dropped (Wilcoxon's treatment); all-zero differences = identical "
+        "samples, reported as p = 1. Both directions (IT2 better, IT2 worse) are tested. "
+        "p-values from scipy (exact for small samples without ties, else the normal "
+        "approximation with tie and continuity correction).",
+        f"These pages use the {TEST_NAMES[cfg.test]}; significant = p < {cfg.alpha:g} on the "
+        "raw p-value, as in the study. Holm (family-wise) and Benjamini-Hochberg (false "
+        "discovery rate) adjusted p-values, over every T1-vs-IT2 comparison of the experiment "
+        "separately per test and direction, are given beside the raw ones and in the counts.",
+        "A12 (Vargha-Delaney) = P(IT2 RMSE < T1 RMSE) + ½ P(equal); 0.5 = no effect; "
+        "|A12 − 0.5| < 0.06 negligible, < 0.14 small, < 0.21 medium, else large.",
+        "Best FOU per (course, wind) = the IT2 FOU size > 0 with the lowest median RMSE (ties: "
+        "fewer DNFs, then the smaller FOU); FOU 0 is the sanity check, not a candidate. Its "
+        "p-value is that of the one comparison, not corrected for picking the best.",
+        "DNF (did not finish by the time limit) runs are counted and shown. Their RMSE over the "
+        "sailed part enters the medians; "
+        + ("in the tests a DNF ranks worse than every finished run (RMSE + 1000°)."
+           if cfg.dnf == "worst" else "the tests use that RMSE too.")
+        + " Failed runs (the simulation raised) have no metrics, are counted and left out.",
+        "Counted cells: wind × FOU (> 0) on the courses with turns "
+        f"({', '.join(a.turn_courses) or 'none'}).",
+    ]
+    return "<ul>" + "".join(f"<li>{html.escape(x)}</li>" for x in items) + "</ul>"
