@@ -1,1 +1,67 @@
-"""floats.fuzzy"""
+"""floats.fuzzy: type-1 and interval type-2 Mamdani fuzzy systems, batch-first and compiled.
+
+Public API::
+
+    Triangle, Trapezoid, Gaussian, PiecewiseLinear     type-1 membership functions
+    IntervalSet, ShiftedSet, LagSet                    interval type-2 sets
+    Term, Variable, Rule, rule_table, FuzzySystem      building systems
+    fou_shift(system, fou)                             IT2 by moving every input set sideways
+    system.evaluate(x, type_reduction=None) -> Inference(y, yl, yr)
+    load_system(path), save_system(system, path)       TOML (docs/fuzzy-toml.md)
+    centroid_interval(x, lower, upper, algorithm)      type-reduce one IT2 set on points x
+
+The numba kernels are compiled on first use (and cached on disk), not at import.
+"""
+
+from floats.fuzzy.io import dumps_system, load_system, loads_system, save_system
+from floats.fuzzy.sets import (
+    Gaussian,
+    IntervalSet,
+    LagSet,
+    PiecewiseLinear,
+    ShiftedSet,
+    Term,
+    Trapezoid,
+    Triangle,
+    upper_lower,
+)
+from floats.fuzzy.system import (
+    ALGORITHMS,
+    FORMS,
+    FuzzySystem,
+    Inference,
+    Rule,
+    Variable,
+    fou_shift,
+    parse_type_reduction,
+    rule_table,
+    type1_of,
+)
+from floats.fuzzy.typereduce import centroid_interval
+
+__all__ = [
+    "ALGORITHMS",
+    "FORMS",
+    "FuzzySystem",
+    "Gaussian",
+    "Inference",
+    "IntervalSet",
+    "LagSet",
+    "PiecewiseLinear",
+    "Rule",
+    "ShiftedSet",
+    "Term",
+    "Trapezoid",
+    "Triangle",
+    "Variable",
+    "centroid_interval",
+    "dumps_system",
+    "fou_shift",
+    "load_system",
+    "loads_system",
+    "parse_type_reduction",
+    "rule_table",
+    "save_system",
+    "type1_of",
+    "upper_lower",
+]

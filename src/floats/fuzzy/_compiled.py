@@ -1,0 +1,125 @@
+"""The compiled form of a :class:`~floats.fuzzy.system.FuzzySystem`: flat arrays for the kernels,
+built once per system object (cached on it), plus the thin per-call wrapper."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from floats.errors import FloatsError
+from floats.fuzzy import _kernels
+from floats.fuzzy.sets import encode_term
+from floats.fuzzy.system import ALGORITHMS, FORMS, Inference, parse_type_reduction
+
+
+class CompiledSystem:
+    """Arrays describing one system; ``evaluate`` calls the kernel."""
+
+    def __init__(self, system):
+        self.system = system
+        self.n_inputs = len(system.inputs)
+        self.is_t1 = not system.is_type2
+        points: list = []
+        set_var, cu, mu, pu, cl, ml, pl = [], [], [], [], [], [], []
+        index = {}
+        for j, var in enumerate(system.inputs):
+            for t in var.terms:
+                (a, b, c), (d, e, f) = encode_term(t.mf, points)
+                index[(var.name, t.label)] = len(set_var)
+                set_var.append(j)
+                cu.append(a)
+                mu.append(b)
+                pu.append(c)
+                cl.append(d)
+                ml.append(e)
+                pl.append(f)
+        self.ulo = np.array([v.universe[0] for v in system.inputs])
+        self.uhi = np.array([v.universe[1] for v in system.inputs])
+        self.set_var = np.array(set_var, dtype=np.int64)
+        self.code_u = np.array(cu, dtype=np.int64)
+        self.mod_u = np.array(mu, dtype=np.int64)
+        self.par_u = np.array(pu, dtype=np.float64)
+        self.code_l = np.array(cl, dtype=np.int64)
+        self.mod_l = np.array(ml, dtype=np.int64)
+        self.par_l = np.array(pl, dtype=np.float64)
+        self.plx = np.array([p[0] for p in points] or [0.0])
+        self.ply = np.array([p[1] for p in points] or [0.0])
+        names = system.input_names
+        out_labels = system.output.labels
+        self.ante = np.full((len(system.rules), self.n_inputs), -1, dtype=np.int64)
+        self.weight = np.empty(len(system.rules))
+        self.cons = np.empty(len(system.rules), dtype=np.int64)
+        for r, rule in enumerate(system.rules):
+            for name, label in rule.antecedent:
+                self.ante[r, names.index(name)] = index[(name, label)]
+            self.weight[r] = rule.weight
+            self.cons[r] = out_labels.index(rule.consequent)
+        lo, hi = system.output.universe
+        self.grid = np.linspace(lo, hi, system.n_points)
+        fine = np.linspace(lo, hi, system.set_centroid_points)
+        k = len(out_labels)
+        self.cgrid = np.empty((k, system.n_points))
+        self.slo = np.zeros(k, dtype=np.int64)
+        self.shi = np.zeros(k, dtype=np.int64)
+        self.ccent = np.empty(k)
+        for i, t in enumerate(system.output.terms):
+            (code, mod, par), _ = encode_term(t.mf, plist := [])
+            px = np.array([p[0] for p in plist] or [0.0])
+            py = np.array([p[1] for p in plist] or [0.0])
+            par = np.array(par)
+            vals = _kernels.mf_values(code, mod, par, px, py, self.grid)
+            self.cgrid[i] = vals
+            nz = np.nonzero(vals > 0.0)[0]
+            if nz.size:
+                self.slo[i] = nz[0]
+                self.shi[i] = nz[-1] + 1
+            fv = _kernels.mf_values(code, mod, par, px, py, fine)
+            if not np.any(fv > 0.0):
+                raise FloatsError(
+                    f"output.sets.{t.label}: the set is zero over the whole output universe"
+                )
+            self.ccent[i] = _kernels.centroid(fine, fv, 0, fine.shape[0])
+        self.corder = np.argsort(self.ccent, kind="stable").astype(np.int64)
+        self.and_prod = system.and_op == "prod"
+        self.imp_prod = system.implication == "prod"
+        self.no_fire = float(system.no_fire_value)
+        self._tr_cache: dict = {}
+        self.default_tr = self.parse(None)
+
+    def parse(self, type_reduction):
+        hit = self._tr_cache.get(type_reduction)
+        if hit is None:
+            s = self.system
+            form, alg = parse_type_reduction(type_reduction, s.defuzzification, s.type_reduction)
+            hit = (FORMS[form], ALGORITHMS[alg])
+            self._tr_cache[type_reduction] = hit
+        return hit
+
+    def evaluate(self, x, type_reduction=None) -> Inference:
+        form, alg = self.default_tr if type_reduction is None else self.parse(type_reduction)
+        x = np.asarray(x, dtype=np.float64)
+        if x.ndim == 1:
+            x = x.reshape(1, -1)
+        if x.ndim != 2 or x.shape[1] != self.n_inputs:
+            raise FloatsError(
+                f"x: expected shape (n, {self.n_inputs}) with columns "
+                f"{', '.join(self.system.input_names)}, got {x.shape}"
+            )
+        if not x.flags.c_contiguous:
+            x = np.ascontiguousarray(x)
+        n = x.shape[0]
+        y = np.empty(n)
+        yl = np.empty(n)
+        yr = np.empty(n)
+        _kernels.infer(
+            x, self.ulo, self.uhi, self.set_var,
+            self.code_u, self.mod_u, self.par_u, self.code_l, self.mod_l, self.par_l,
+            self.plx, self.ply, self.ante, self.weight, self.cons,
+            self.grid, self.cgrid, self.slo, self.shi, self.ccent, self.corder,
+            self.is_t1, self.and_prod, self.imp_prod, form, alg, self.no_fire,
+            y, yl, yr,
+        )
+        return Inference(y, yl, yr)
+
+
+def compile_system(system) -> CompiledSystem:
+    return CompiledSystem(system)

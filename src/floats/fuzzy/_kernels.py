@@ -1,0 +1,581 @@
+"""Numba kernels of the fuzzy engine (compiled on first use, cached on disk).
+
+Everything per row lives here: membership evaluation, firing, aggregation and every
+type-reduction. One function computes each quantity (a T1 centroid, a firing strength, an
+aggregated set) and every path calls that same function, which is what makes an IT2 system
+whose lower MFs equal its upper MFs give bit for bit the T1 answer.
+
+Encodings (built by :mod:`floats.fuzzy._compiled`):
+
+* a membership function is ``code`` (0 trapezoid, 1 Gaussian, 2 piecewise linear), ``mod``
+  (0 plain, 1 union of horizontal moves in [-s, s], 2 intersection of those moves, 3 lower MF
+  made by scale/lag from the plain MF) and ``par`` (10 floats):
+
+  - trapezoid: a, b, c, d, height (a triangle has b == c; shoulders use a = b = -inf or
+    c = d = inf);
+  - Gaussian: mean, sigma, -, -, height;
+  - piecewise linear: offset, count into the flat point arrays ``plx``/``ply``, -, -, height;
+  - par[5] = s for mods 1 and 2; par[5..7] = scale, lag_left, lag_right and par[8..9] = the
+    core [lo, hi] of the plain MF (where it reaches its height) for mod 3.
+* type-reduction algorithm codes: 0 exact, 1 KM, 2 EKM, 3 EIASC, 4 Nie-Tan, 5 Wu-Mendel,
+  6 Begian-Melek-Mendel; form codes: 0 centroid, 1 centre of sets.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+ALG_EXACT, ALG_KM, ALG_EKM, ALG_EIASC, ALG_NT, ALG_WM, ALG_BMM = range(7)
+FORM_CENTROID, FORM_COS = 0, 1
+
+
+# ---------------------------------------------------------------------------------------------
+# membership functions
+@njit(cache=True)
+def _plain(code, par, plx, ply, x):
+    h = par[4]
+    if code == 0:
+        a = par[0]
+        b = par[1]
+        c = par[2]
+        d = par[3]
+        if x < a or x > d:
+            return 0.0
+        if x < b:
+            return h * (x - a) / (b - a)
+        if x <= c:
+            return h
+        return h * (d - x) / (d - c)
+    if code == 1:
+        z = (x - par[0]) / par[1]
+        return h * np.exp(-0.5 * z * z)
+    off = int(par[0])
+    cnt = int(par[1])
+    if x <= plx[off]:
+        return ply[off]
+    last = off + cnt - 1
+    if x >= plx[last]:
+        return ply[last]
+    for i in range(off, last):
+        if plx[i] <= x < plx[i + 1]:
+            return ply[i] + (ply[i + 1] - ply[i]) * (x - plx[i]) / (plx[i + 1] - plx[i])
+    return ply[last]
+
+
+@njit(cache=True)
+def _sweep(code, par, plx, ply, x, s, union):
+    """max (union) or min (intersection) of the plain MF over centres moved by t in [-s, s]."""
+    v1 = _plain(code, par, plx, ply, x - s)
+    v2 = _plain(code, par, plx, ply, x + s)
+    lo = x - s
+    hi = x + s
+    if union:
+        v = max(v1, v2)
+        if code == 0:
+            if lo <= par[2] and hi >= par[1]:
+                v = par[4]
+        elif code == 1:
+            if lo <= par[0] <= hi:
+                v = par[4]
+        else:
+            off = int(par[0])
+            for i in range(off, off + int(par[1])):
+                if lo <= plx[i] <= hi and ply[i] > v:
+                    v = ply[i]
+        return v
+    v = min(v1, v2)
+    if code == 2:
+        off = int(par[0])
+        for i in range(off, off + int(par[1])):
+            if lo <= plx[i] <= hi and ply[i] < v:
+                v = ply[i]
+    return v
+
+
+@njit(cache=True)
+def mf_value(code, mod, par, plx, ply, x):
+    """Membership of one (already clipped) input value ``x``."""
+    if mod == 0:
+        return _plain(code, par, plx, ply, x)
+    if mod == 1 or mod == 2:
+        s = par[5]
+        if s == 0.0:
+            return _plain(code, par, plx, ply, x)
+        return _sweep(code, par, plx, ply, x, s, mod == 1)
+    # mod 3: lower MF from scale and lag of the plain (upper) MF
+    u = _plain(code, par, plx, ply, x)
+    scale = par[5]
+    if x < par[8]:
+        lag = par[6]
+    elif x > par[9]:
+        lag = par[7]
+    else:
+        lag = 0.0
+    if scale == 1.0 and lag == 0.0:
+        return u
+    h = par[4]
+    if h <= 0.0:
+        return 0.0
+    v = (u / h - lag) / (1.0 - lag)
+    if v <= 0.0:
+        return 0.0
+    if v > 1.0:
+        v = 1.0
+    return scale * h * v
+
+
+@njit(cache=True)
+def mf_values(code, mod, par, plx, ply, xs):
+    """Membership of every value of ``xs`` (no clipping): for plots, tests and output grids."""
+    out = np.empty(xs.shape[0])
+    for i in range(xs.shape[0]):
+        out[i] = mf_value(code, mod, par, plx, ply, xs[i])
+    return out
+
+
+# ---------------------------------------------------------------------------------------------
+# type-reduction over sorted points x[lo:hi] with lower weights l and upper weights u
+@njit(cache=True)
+def centroid(x, w, lo, hi):
+    """sum(x w) / sum(w): the one T1 centroid every path uses."""
+    num = 0.0
+    den = 0.0
+    for i in range(lo, hi):
+        num += x[i] * w[i]
+        den += w[i]
+    return num / den
+
+
+@njit(cache=True)
+def _switch_sums(x, l, u, lo, hi, k, left_upper):
+    """Numerator and denominator with weights u at i <= k and l above (left_upper), or the
+    reverse."""
+    num = 0.0
+    den = 0.0
+    for i in range(lo, hi):
+        if (i <= k) == left_upper:
+            num += x[i] * u[i]
+            den += u[i]
+        else:
+            num += x[i] * l[i]
+            den += l[i]
+    return num, den
+
+
+@njit(cache=True)
+def _find_switch(x, lo, hi, y):
+    """Largest k in [lo, hi - 2] with x[k] <= y (lo if none)."""
+    k = lo
+    for i in range(lo, hi - 1):
+        if x[i] <= y:
+            k = i
+        else:
+            break
+    return k
+
+
+@njit(cache=True)
+def _exact(x, l, u, lo, hi, cu, sxl, sl):
+    yl = cu
+    yr = cu
+    if sl > 0.0:
+        c0 = sxl / sl
+        yl = min(yl, c0)
+        yr = max(yr, c0)
+    num = sxl
+    den = sl
+    for i in range(lo, hi):
+        dlt = u[i] - l[i]
+        num += x[i] * dlt
+        den += dlt
+        if den > 0.0:
+            r = num / den
+            if r < yl:
+                yl = r
+    num = sxl
+    den = sl
+    for i in range(hi - 1, lo - 1, -1):
+        dlt = u[i] - l[i]
+        num += x[i] * dlt
+        den += dlt
+        if den > 0.0:
+            r = num / den
+            if r > yr:
+                yr = r
+    return yl, yr
+
+
+@njit(cache=True)
+def _km_side(x, l, u, lo, hi, cu, right):
+    # start from the midpoint weights
+    num = 0.0
+    den = 0.0
+    for i in range(lo, hi):
+        th = 0.5 * (l[i] + u[i])
+        num += x[i] * th
+        den += th
+    y = num / den
+    k = -1
+    for _ in range(hi - lo + 2):
+        kn = _find_switch(x, lo, hi, y)
+        if kn == k:
+            break
+        k = kn
+        num, den = _switch_sums(x, l, u, lo, hi, k, not right)
+        if den <= 0.0:
+            y = cu
+            break
+        y = num / den
+    return y
+
+
+@njit(cache=True)
+def _ekm_side(x, l, u, lo, hi, cu, right):
+    n = hi - lo
+    if right:
+        k = lo + int(np.round(n / 1.7)) - 1
+    else:
+        k = lo + int(np.round(n / 2.4)) - 1
+    k = min(max(k, lo), hi - 2)
+    num, den = _switch_sums(x, l, u, lo, hi, k, not right)
+    if den <= 0.0:
+        return cu
+    y = num / den
+    for _ in range(n + 2):
+        kn = _find_switch(x, lo, hi, y)  # 0-based, like k
+        if kn == k:
+            break
+        if kn > k:
+            a = 0.0
+            b = 0.0
+            for i in range(k + 1, kn + 1):
+                a += x[i] * (u[i] - l[i])
+                b += u[i] - l[i]
+        else:
+            a = 0.0
+            b = 0.0
+            for i in range(kn + 1, k + 1):
+                a -= x[i] * (u[i] - l[i])
+                b -= u[i] - l[i]
+        if right:  # points k+1..kn move from u to l (or back)
+            num -= a
+            den -= b
+        else:
+            num += a
+            den += b
+        k = kn
+        if den <= 0.0:
+            return cu
+        y = num / den
+    return y
+
+
+@njit(cache=True)
+def _eiasc(x, l, u, lo, hi, sxl, sl):
+    num = sxl
+    den = sl
+    yl = np.nan
+    for k in range(lo, hi):
+        num += x[k] * (u[k] - l[k])
+        den += u[k] - l[k]
+        if den > 0.0:
+            yl = num / den
+            if k == hi - 1 or yl <= x[k + 1]:
+                break
+    num = sxl
+    den = sl
+    yr = np.nan
+    for k in range(hi - 1, lo - 1, -1):
+        num += x[k] * (u[k] - l[k])
+        den += u[k] - l[k]
+        if den > 0.0:
+            yr = num / den
+            if k == lo or yr >= x[k - 1]:
+                break
+    return yl, yr
+
+
+@njit(cache=True)
+def _wu_mendel(x, l, u, lo, hi, cu, sxl, sl):
+    x1 = x[lo]
+    xm = x[hi - 1]
+    if sl <= 0.0:
+        return x1, xm
+    su = 0.0
+    for i in range(lo, hi):
+        su += u[i]
+    c0 = sxl / sl
+    yl_out = min(c0, cu)  # outer (upper) bound of yl
+    yr_in = max(c0, cu)  # inner (lower) bound of yr: a max (pyit2fls takes a min here)
+    spread = 0.0
+    la = 0.0  # sum l (x - x1)
+    ub = 0.0  # sum u (xm - x)
+    ua = 0.0  # sum u (x - x1)
+    lb = 0.0  # sum l (xm - x)
+    for i in range(lo, hi):
+        spread += u[i] - l[i]
+        la += l[i] * (x[i] - x1)
+        ub += u[i] * (xm - x[i])
+        ua += u[i] * (x[i] - x1)
+        lb += l[i] * (xm - x[i])
+    factor = spread / (su * sl)
+    tl = 0.0
+    if la + ub > 0.0:
+        tl = la * ub / (la + ub)
+    tr = 0.0
+    if ua + lb > 0.0:
+        tr = ua * lb / (ua + lb)
+    yl_in = yl_out - factor * tl
+    yr_out = yr_in + factor * tr
+    return 0.5 * (yl_out + yl_in), 0.5 * (yr_in + yr_out)
+
+
+@njit(cache=True)
+def reduce_interval(x, l, u, lo, hi, alg, out):
+    """Type-reduce the IT2 set (l, u) over sorted points x[lo:hi]; write y, yl, yr to out.
+
+    ``u`` must be > 0 somewhere in the range. If l == u over the whole range the answer is the
+    T1 centroid of u, for every algorithm (same arithmetic as the T1 path)."""
+    same = True
+    for i in range(lo, hi):
+        if l[i] != u[i]:
+            same = False
+            break
+    cu = centroid(x, u, lo, hi)
+    if same:
+        out[0] = cu
+        if alg == ALG_NT or alg == ALG_BMM:
+            out[1] = np.nan
+            out[2] = np.nan
+        else:
+            out[1] = cu
+            out[2] = cu
+        return
+    if hi - lo == 1:
+        out[0] = x[lo]
+        out[1] = x[lo]
+        out[2] = x[lo]
+        if alg == ALG_NT or alg == ALG_BMM:
+            out[1] = np.nan
+            out[2] = np.nan
+        return
+    sxl = 0.0
+    sl = 0.0
+    for i in range(lo, hi):
+        sxl += x[i] * l[i]
+        sl += l[i]
+    if alg == ALG_NT:
+        num = 0.0
+        den = 0.0
+        for i in range(lo, hi):
+            num += x[i] * (l[i] + u[i])
+            den += l[i] + u[i]
+        out[0] = num / den
+        out[1] = np.nan
+        out[2] = np.nan
+        return
+    if alg == ALG_BMM:
+        if sl > 0.0:
+            out[0] = 0.5 * (sxl / sl) + 0.5 * cu
+        else:
+            out[0] = cu
+        out[1] = np.nan
+        out[2] = np.nan
+        return
+    if alg == ALG_EXACT:
+        yl, yr = _exact(x, l, u, lo, hi, cu, sxl, sl)
+    elif alg == ALG_KM:
+        yl = _km_side(x, l, u, lo, hi, cu, False)
+        yr = _km_side(x, l, u, lo, hi, cu, True)
+    elif alg == ALG_EKM:
+        yl = _ekm_side(x, l, u, lo, hi, cu, False)
+        yr = _ekm_side(x, l, u, lo, hi, cu, True)
+    elif alg == ALG_EIASC:
+        yl, yr = _eiasc(x, l, u, lo, hi, sxl, sl)
+    else:
+        yl, yr = _wu_mendel(x, l, u, lo, hi, cu, sxl, sl)
+    # the true yl <= centroid(u) <= yr: keep rounding from crossing them over
+    if yl > cu:
+        yl = cu
+    if yr < cu:
+        yr = cu
+    out[0] = 0.5 * (yl + yr)
+    out[1] = yl
+    out[2] = yr
+
+
+# ---------------------------------------------------------------------------------------------
+# the whole inference
+@njit(cache=True)
+def infer(
+    xin,  # (n, n_inputs) float64
+    ulo,  # (n_inputs,) universe lower ends
+    uhi,  # (n_inputs,) universe upper ends
+    set_var,  # (M,) input index of each antecedent set
+    code_u, mod_u, par_u,  # upper MFs (M,), (M,), (M, 10)
+    code_l, mod_l, par_l,  # lower MFs
+    plx, ply,  # piecewise-linear points
+    ante,  # (R, n_inputs) int: antecedent set index, -1 = not used
+    weight,  # (R,)
+    cons,  # (R,) consequent index
+    grid,  # (N,) output points
+    cgrid,  # (K, N) consequent MFs on the grid
+    slo, shi,  # (K,) support [slo, shi) of each consequent on the grid
+    ccent,  # (K,) consequent centroids (centre of sets)
+    corder,  # (K,) consequents sorted by centroid
+    is_t1, and_prod, imp_prod, form, alg, no_fire,
+    out_y, out_yl, out_yr,
+):
+    n = xin.shape[0]
+    n_in = xin.shape[1]
+    m_sets = set_var.shape[0]
+    n_rules = ante.shape[0]
+    k_cons = cgrid.shape[0]
+    n_grid = grid.shape[0]
+    mu_u = np.empty(m_sets)
+    mu_l = np.empty(m_sets)
+    fu = np.empty(k_cons)
+    fl = np.empty(k_cons)
+    agg_u = np.zeros(n_grid)
+    agg_l = np.zeros(n_grid)
+    pts = np.empty(k_cons)
+    wl = np.empty(k_cons)
+    wu = np.empty(k_cons)
+    res = np.empty(3)
+    xr = np.empty(n_in)
+    for row in range(n):
+        bad = False
+        for j in range(n_in):
+            v = xin[row, j]
+            if np.isnan(v):
+                bad = True
+            elif v < ulo[j]:
+                v = ulo[j]
+            elif v > uhi[j]:
+                v = uhi[j]
+            xr[j] = v
+        if bad:
+            out_y[row] = np.nan
+            out_yl[row] = np.nan
+            out_yr[row] = np.nan
+            continue
+        for m in range(m_sets):
+            v = xr[set_var[m]]
+            mu_u[m] = mf_value(code_u[m], mod_u[m], par_u[m], plx, ply, v)
+            if not is_t1:
+                mu_l[m] = mf_value(code_l[m], mod_l[m], par_l[m], plx, ply, v)
+        for k in range(k_cons):
+            fu[k] = 0.0
+            fl[k] = 0.0
+        for r in range(n_rules):
+            f_u = 1.0
+            f_l = 1.0
+            for j in range(n_in):
+                m = ante[r, j]
+                if m < 0:
+                    continue
+                if and_prod:
+                    f_u = f_u * mu_u[m]
+                    if not is_t1:
+                        f_l = f_l * mu_l[m]
+                else:
+                    f_u = min(f_u, mu_u[m])
+                    if not is_t1:
+                        f_l = min(f_l, mu_l[m])
+            f_u = f_u * weight[r]
+            f_l = f_l * weight[r]
+            k = cons[r]
+            if form == FORM_COS:  # per-rule centre of sets: firing adds up per consequent
+                fu[k] += f_u
+                if not is_t1:
+                    fl[k] += f_l
+            else:  # max aggregation: the max firing per consequent is all that matters
+                if f_u > fu[k]:
+                    fu[k] = f_u
+                if not is_t1 and f_l > fl[k]:
+                    fl[k] = f_l
+        if is_t1:
+            for k in range(k_cons):
+                fl[k] = fu[k]
+        if form == FORM_COS:
+            cnt = 0
+            for q in range(k_cons):
+                k = corder[q]
+                if fu[k] > 0.0:
+                    pts[cnt] = ccent[k]
+                    wu[cnt] = fu[k]
+                    wl[cnt] = fl[k]
+                    cnt += 1
+            if cnt == 0:
+                out_y[row] = no_fire
+                out_yl[row] = no_fire
+                out_yr[row] = no_fire
+                continue
+            if is_t1:
+                y = centroid(pts, wu, 0, cnt)
+                out_y[row] = y
+                out_yl[row] = y
+                out_yr[row] = y
+            else:
+                reduce_interval(pts, wl, wu, 0, cnt, alg, res)
+                out_y[row] = res[0]
+                out_yl[row] = res[1]
+                out_yr[row] = res[2]
+            continue
+        lo = n_grid
+        hi = 0
+        for k in range(k_cons):
+            if fu[k] > 0.0 and shi[k] > slo[k]:
+                if slo[k] < lo:
+                    lo = slo[k]
+                if shi[k] > hi:
+                    hi = shi[k]
+        if lo >= hi:
+            out_y[row] = no_fire
+            out_yl[row] = no_fire
+            out_yr[row] = no_fire
+            continue
+        for i in range(lo, hi):
+            agg_u[i] = 0.0
+            agg_l[i] = 0.0
+        for k in range(k_cons):
+            f_u = fu[k]
+            if f_u <= 0.0:
+                continue
+            f_l = fl[k]
+            for i in range(slo[k], shi[k]):
+                c = cgrid[k, i]
+                if imp_prod:
+                    vu = f_u * c
+                else:
+                    vu = min(f_u, c)
+                if vu > agg_u[i]:
+                    agg_u[i] = vu
+                if not is_t1:
+                    if imp_prod:
+                        vl = f_l * c
+                    else:
+                        vl = min(f_l, c)
+                    if vl > agg_l[i]:
+                        agg_l[i] = vl
+        # trim zero ends (products can underflow)
+        while lo < hi and agg_u[lo] <= 0.0:
+            lo += 1
+        while hi > lo and agg_u[hi - 1] <= 0.0:
+            hi -= 1
+        if lo >= hi:
+            out_y[row] = no_fire
+            out_yl[row] = no_fire
+            out_yr[row] = no_fire
+            continue
+        if is_t1:
+            y = centroid(grid, agg_u, lo, hi)
+            out_y[row] = y
+            out_yl[row] = y
+            out_yr[row] = y
+        else:
+            reduce_interval(grid, agg_l, agg_u, lo, hi, alg, res)
+            out_y[row] = res[0]
+            out_yl[row] = res[1]
+            out_yr[row] = res[2]

@@ -1,0 +1,378 @@
+"""Membership functions: type-1 shapes and the three ways to make an interval type-2 set.
+
+Type-1 shapes (frozen dataclasses, all parameters in the variable's own units):
+
+* :class:`Triangle` ``(a, b, c)``: feet a and c, apex b. ``a == b`` or ``b == c`` gives a
+  right-angled (half) triangle whose vertical side has membership ``height``.
+* :class:`Trapezoid` ``(a, b, c, d)``: feet a, d, shoulders b, c. Open shoulders use infinities:
+  ``Trapezoid(-inf, -inf, c, d)`` is 1 everywhere left of c (a left shoulder) and
+  ``Trapezoid(a, b, inf, inf)`` a right shoulder. An infinite foot needs the matching shoulder
+  infinite too.
+* :class:`Gaussian` ``(mean, sigma)``: ``height * exp(-(x - mean)^2 / (2 sigma^2))``.
+* :class:`PiecewiseLinear` ``(points)``: straight lines between (x, y) points with
+  non-decreasing x; constant (first / last y) outside the points. Equal x give a vertical jump.
+
+Every shape has a ``height`` in (0, 1] (default 1).
+
+Interval type-2 sets (an upper and a lower MF, lower <= upper everywhere):
+
+* :class:`IntervalSet` ``(upper, lower)``: both MFs given explicitly.
+* :class:`ShiftedSet` ``(base, fou)``: the set's position is uncertain by ``fou`` units either
+  way (SPEC: centre uncertain in [c - fou, c + fou]). Upper MF = union of all moved copies
+  (for a triangle of half-width w: the trapezoid (c-w-fou, c-fou, c+fou, c+w+fou)), lower MF =
+  their intersection (a triangle with feet c-w+fou, c+w-fou and apex height (w-fou)/w; empty
+  when fou >= w). ``fou = 0`` gives lower == upper == base, bit for bit.
+* :class:`LagSet` ``(upper, scale, lag)``: in the style of MATLAB's LowerScale / LowerLag. The
+  lower MF is ``scale * height * clip((u(x)/height - lag) / (1 - lag), 0, 1)``, where u is the
+  upper MF and lag is ``lag[0]`` left of the upper MF's core (where it reaches its height) and
+  ``lag[1]`` right of it: the lower MF starts where the upper one reaches ``lag`` (as a fraction
+  of its height) and peaks at ``scale`` times the upper's height. For triangles and trapezoids
+  the lower MF is again a triangle / trapezoid.
+
+Membership values are evaluated by the engine's compiled kernels, so what a plot or a test
+sees is exactly what inference uses: ``upper_lower(term, x)``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import ClassVar
+
+import numpy as np
+
+from floats.errors import FloatsError
+
+__all__ = [
+    "Triangle",
+    "Trapezoid",
+    "Gaussian",
+    "PiecewiseLinear",
+    "IntervalSet",
+    "ShiftedSet",
+    "LagSet",
+    "Term",
+    "T1_KINDS",
+    "is_type1_mf",
+    "upper_lower",
+]
+
+N_PAR = 10
+
+
+def _num(name: str, value) -> float:
+    if isinstance(value, bool):
+        raise FloatsError(f"{name}: expected a number, got {value!r}")
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise FloatsError(f"{name}: expected a number, got {value!r}") from None
+    if math.isnan(v):
+        raise FloatsError(f"{name}: NaN is not allowed")
+    return v
+
+
+def _height(value) -> float:
+    h = _num("height", value)
+    if not 0.0 < h <= 1.0:
+        raise FloatsError(f"height: must be in (0, 1], got {h}")
+    return h
+
+
+@dataclass(frozen=True)
+class Trapezoid:
+    a: float
+    b: float
+    c: float
+    d: float
+    height: float = 1.0
+    kind: ClassVar[str] = "trapezoid"
+
+    def __post_init__(self):
+        vals = [_num(k, getattr(self, k)) for k in ("a", "b", "c", "d")]
+        for k, v in zip(("a", "b", "c", "d"), vals):
+            object.__setattr__(self, k, v)
+        object.__setattr__(self, "height", _height(self.height))
+        a, b, c, d = vals
+        if not a <= b <= c <= d:
+            raise FloatsError(f"params: {self.kind} needs a <= b <= c <= d, got {self.params}")
+        if (a == -math.inf) != (b == -math.inf) or (c == math.inf) != (d == math.inf):
+            raise FloatsError(
+                f"params: an infinite foot needs an infinite shoulder on the same side "
+                f"(a = b = -inf or c = d = inf), got {self.params}"
+            )
+        if a == math.inf or d == -math.inf or b == math.inf or c == -math.inf:
+            raise FloatsError(f"params: {self.kind} lies entirely at infinity: {self.params}")
+
+    @property
+    def params(self) -> tuple[float, ...]:
+        return (self.a, self.b, self.c, self.d)
+
+    @property
+    def core(self) -> tuple[float, float]:
+        return (self.b, self.c)
+
+    def _encode(self, points: list) -> tuple[int, list[float]]:
+        return 0, [self.a, self.b, self.c, self.d, self.height]
+
+
+@dataclass(frozen=True)
+class Triangle:
+    a: float
+    b: float
+    c: float
+    height: float = 1.0
+    kind: ClassVar[str] = "triangle"
+
+    def __post_init__(self):
+        vals = [_num(k, getattr(self, k)) for k in ("a", "b", "c")]
+        for k, v in zip(("a", "b", "c"), vals):
+            object.__setattr__(self, k, v)
+        object.__setattr__(self, "height", _height(self.height))
+        if not all(math.isfinite(v) for v in vals):
+            raise FloatsError(f"params: triangle needs finite a, b, c, got {self.params}")
+        if not vals[0] <= vals[1] <= vals[2]:
+            raise FloatsError(f"params: triangle needs a <= b <= c, got {self.params}")
+
+    @property
+    def params(self) -> tuple[float, ...]:
+        return (self.a, self.b, self.c)
+
+    @property
+    def core(self) -> tuple[float, float]:
+        return (self.b, self.b)
+
+    def _encode(self, points: list) -> tuple[int, list[float]]:
+        return 0, [self.a, self.b, self.b, self.c, self.height]
+
+
+@dataclass(frozen=True)
+class Gaussian:
+    mean: float
+    sigma: float
+    height: float = 1.0
+    kind: ClassVar[str] = "gaussian"
+
+    def __post_init__(self):
+        m = _num("mean", self.mean)
+        s = _num("sigma", self.sigma)
+        if not math.isfinite(m):
+            raise FloatsError(f"params: gaussian mean must be finite, got {m}")
+        if not (math.isfinite(s) and s > 0):
+            raise FloatsError(f"params: gaussian sigma must be finite and > 0, got {s}")
+        object.__setattr__(self, "mean", m)
+        object.__setattr__(self, "sigma", s)
+        object.__setattr__(self, "height", _height(self.height))
+
+    @property
+    def params(self) -> tuple[float, ...]:
+        return (self.mean, self.sigma)
+
+    @property
+    def core(self) -> tuple[float, float]:
+        return (self.mean, self.mean)
+
+    def _encode(self, points: list) -> tuple[int, list[float]]:
+        return 1, [self.mean, self.sigma, 0.0, 0.0, self.height]
+
+
+@dataclass(frozen=True)
+class PiecewiseLinear:
+    points: tuple[tuple[float, float], ...]
+    kind: ClassVar[str] = "piecewise"
+
+    def __post_init__(self):
+        try:
+            pts = tuple((_num("points x", p[0]), _num("points y", p[1])) for p in self.points)
+            bad_len = any(len(p) != 2 for p in self.points)
+        except (TypeError, IndexError, KeyError):
+            raise FloatsError("points: expected a list of [x, y] pairs") from None
+        if bad_len or len(pts) < 2:
+            raise FloatsError("points: expected at least two [x, y] pairs")
+        xs = [p[0] for p in pts]
+        ys = [p[1] for p in pts]
+        if not all(math.isfinite(v) for v in xs):
+            raise FloatsError("points: x values must be finite")
+        if any(x2 < x1 for x1, x2 in zip(xs, xs[1:])):
+            raise FloatsError("points: x values must be non-decreasing")
+        if any(not 0.0 <= y <= 1.0 for y in ys):
+            raise FloatsError("points: y values must be in [0, 1]")
+        if max(ys) <= 0.0:
+            raise FloatsError("points: all y values are 0 (an empty set)")
+        object.__setattr__(self, "points", pts)
+
+    @property
+    def height(self) -> float:
+        return max(p[1] for p in self.points)
+
+    @property
+    def params(self) -> tuple[float, ...]:
+        return ()
+
+    @property
+    def core(self) -> tuple[float, float]:
+        h = self.height
+        xs = [p[0] for p in self.points if p[1] == h]
+        return (xs[0], xs[-1])
+
+    def _encode(self, points: list) -> tuple[int, list[float]]:
+        off = len(points)
+        points.extend(self.points)
+        return 2, [float(off), float(len(self.points)), 0.0, 0.0, self.height]
+
+
+T1_KINDS = {"triangle": Triangle, "trapezoid": Trapezoid, "gaussian": Gaussian,
+            "piecewise": PiecewiseLinear}
+T1MF = Triangle | Trapezoid | Gaussian | PiecewiseLinear
+
+
+def is_type1_mf(mf) -> bool:
+    return isinstance(mf, (Triangle, Trapezoid, Gaussian, PiecewiseLinear))
+
+
+def _check_t1(name: str, mf) -> None:
+    if not is_type1_mf(mf):
+        raise FloatsError(f"{name}: expected a type-1 membership function, got {type(mf).__name__}")
+
+
+@dataclass(frozen=True)
+class IntervalSet:
+    """IT2 set with explicit upper and lower MFs (lower <= upper is checked on the variable's
+    universe when the variable is built)."""
+
+    upper: T1MF
+    lower: T1MF
+
+    def __post_init__(self):
+        _check_t1("upper", self.upper)
+        _check_t1("lower", self.lower)
+
+
+@dataclass(frozen=True)
+class ShiftedSet:
+    """IT2 set made by moving ``base`` horizontally by up to ``fou`` units either way."""
+
+    base: T1MF
+    fou: float
+
+    def __post_init__(self):
+        _check_t1("base", self.base)
+        s = _num("fou", self.fou)
+        if not (math.isfinite(s) and s >= 0):
+            raise FloatsError(f"fou: must be a finite number >= 0, got {s}")
+        object.__setattr__(self, "fou", s)
+
+    @property
+    def upper(self):
+        return self.base
+
+
+@dataclass(frozen=True)
+class LagSet:
+    """IT2 set whose lower MF is the upper one scaled and lagged (MATLAB LowerScale/LowerLag
+    style; see the module docstring)."""
+
+    upper: T1MF
+    scale: float = 1.0
+    lag: tuple[float, float] = (0.0, 0.0)
+
+    def __post_init__(self):
+        _check_t1("upper", self.upper)
+        s = _num("lower_scale", self.scale)
+        if not 0.0 < s <= 1.0:
+            raise FloatsError(f"lower_scale: must be in (0, 1], got {s}")
+        lag = self.lag
+        if isinstance(lag, (int, float)) and not isinstance(lag, bool):
+            lag = (lag, lag)
+        try:
+            lag = tuple(_num("lower_lag", v) for v in lag)
+        except TypeError:
+            raise FloatsError("lower_lag: expected a number or two numbers") from None
+        if len(lag) != 2 or not all(0.0 <= v < 1.0 for v in lag):
+            raise FloatsError(f"lower_lag: expected one or two numbers in [0, 1), got {lag}")
+        object.__setattr__(self, "scale", s)
+        object.__setattr__(self, "lag", lag)
+
+
+IT2_TYPES = (IntervalSet, ShiftedSet, LagSet)
+
+
+@dataclass(frozen=True)
+class Term:
+    """A linguistic term: a label and its set (a type-1 MF or an IT2 set)."""
+
+    label: str
+    mf: object
+
+    def __post_init__(self):
+        if not isinstance(self.label, str) or not self.label.strip():
+            raise FloatsError(f"label: expected a non-empty string, got {self.label!r}")
+        if not (is_type1_mf(self.mf) or isinstance(self.mf, IT2_TYPES)):
+            raise FloatsError(f"sets.{self.label}: not a membership function: {self.mf!r}")
+
+    @property
+    def is_type2(self) -> bool:
+        return isinstance(self.mf, IT2_TYPES)
+
+
+def _pad(vals: list[float]) -> list[float]:
+    return vals + [0.0] * (N_PAR - len(vals))
+
+
+def encode_term(mf, points: list) -> tuple[tuple[int, int, list[float]], tuple[int, int, list]]:
+    """((code, mod, par) of the upper MF, (code, mod, par) of the lower MF); piecewise points
+    are appended to ``points``."""
+    if is_type1_mf(mf):
+        code, par = mf._encode(points)
+        enc = (code, 0, _pad(par))
+        return enc, enc
+    if isinstance(mf, IntervalSet):
+        cu, pu = mf.upper._encode(points)
+        cl, pl = mf.lower._encode(points)
+        return (cu, 0, _pad(pu)), (cl, 0, _pad(pl))
+    if isinstance(mf, ShiftedSet):
+        code, par = mf.base._encode(points)
+        return (code, 1, _pad(par + [mf.fou])), (code, 2, _pad(par + [mf.fou]))
+    if isinstance(mf, LagSet):
+        code, par = mf.upper._encode(points)
+        lo, hi = mf.upper.core
+        lower = par + [mf.scale, mf.lag[0], mf.lag[1], lo, hi]
+        return (code, 0, _pad(par)), (code, 3, _pad(lower))
+    raise FloatsError(f"set: not a membership function: {mf!r}")
+
+
+def upper_lower(mf, x) -> tuple[np.ndarray, np.ndarray]:
+    """Upper and lower membership of the values ``x`` (no clipping to a universe) for a type-1
+    MF (both equal) or an IT2 set, computed by the engine's own kernel."""
+    from floats.fuzzy import _kernels
+
+    xs = np.ascontiguousarray(np.atleast_1d(np.asarray(x, dtype=np.float64)).ravel())
+    points: list = []
+    (cu, mu, pu), (cl, ml, pl) = encode_term(mf, points)
+    plx = np.array([p[0] for p in points] or [0.0])
+    ply = np.array([p[1] for p in points] or [0.0])
+    up = _kernels.mf_values(cu, mu, np.array(pu), plx, ply, xs)
+    if not (is_type1_mf(mf)):
+        lo = _kernels.mf_values(cl, ml, np.array(pl), plx, ply, xs)
+    else:
+        lo = up.copy()
+    shape = np.shape(x)
+    return up.reshape(shape), lo.reshape(shape)
+
+
+def breakpoints(mf) -> list[float]:
+    """Finite x positions where an MF's slope may change (used to check lower <= upper)."""
+    if isinstance(mf, (Triangle, Trapezoid)):
+        return [v for v in mf.params if math.isfinite(v)]
+    if isinstance(mf, Gaussian):
+        return [mf.mean]
+    if isinstance(mf, PiecewiseLinear):
+        return [p[0] for p in mf.points]
+    if isinstance(mf, IntervalSet):
+        return breakpoints(mf.upper) + breakpoints(mf.lower)
+    if isinstance(mf, ShiftedSet):
+        b = breakpoints(mf.base)
+        return b + [v - mf.fou for v in b] + [v + mf.fou for v in b]
+    if isinstance(mf, LagSet):
+        return breakpoints(mf.upper)
+    return []
