@@ -341,9 +341,9 @@ class Store:
             new_keys = {p.key for p in plans}
             if not old <= new_keys:  # pragma: no cover - merge_specs keeps every old run
                 raise FloatsError("--add: the extended grid lost runs of the experiment")
-            con.execute("DELETE FROM plan")
-            con.executemany(
-                "INSERT INTO plan VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
+            con.executemany(  # new runs inserted; existing ones get their new position
+                "INSERT INTO plan VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?) "
+                "ON CONFLICT(key) DO UPDATE SET idx = excluded.idx",
                 [(p.key, p.index, p.controller.label, p.controller.kind, p.controller.fou,
                   p.controller.type_reduction, p.controller.system, p.course_name, p.wind_name,
                   p.replicate) for p in plans])

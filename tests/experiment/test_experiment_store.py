@@ -1,0 +1,154 @@
+"""The SQLite store: round trip, read API, spec identity, --add, one transaction per batch."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import sqlite3
+
+import numpy as np
+import pytest
+from floats.errors import FloatsError
+from floats.experiment.spec import parse_spec
+from floats.experiment.store import (
+    RUN_COLUMNS,
+    Store,
+    decode_trace,
+    encode_trace,
+    read_runs,
+    read_spec,
+    read_trace,
+    status,
+    store_path,
+)
+
+GRID = {
+    "name": "st", "root_seed": 5, "replicates": 2, "courses": ["single-0", "double-50"],
+    "winds": ["A", "I"], "controllers": [{"kind": "t1"}, {"kind": "it2", "fou": [10]}],
+}
+
+
+def _spec(**kw):
+    return parse_spec(dict(GRID, **kw), check=False)
+
+
+def _row(key, i, status="done"):
+    if status == "failed":
+        return {"key": key, "status": "failed", "wall_time_s": 0.5, "error": "ValueError: x\ntb"}
+    return {"key": key, "status": "done", "rmse_deg": 1.0 + i, "finished": i % 3 != 0,
+            "finish_time_s": None if i % 3 == 0 else 90.0 + i, "distance_m": 500.0 + i,
+            "mean_cross_track_m": 0.5, "rudder_effort_deg": 2.0, "n_steps": 90 + i,
+            "wall_time_s": 0.01}
+
+
+def _digest(path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def test_round_trip_and_read_api(tmp_path):
+    spec = _spec()
+    with Store.open(tmp_path, spec) as store:
+        todo = store.todo()
+        assert len(todo) == spec.n_runs == 16
+        trace = {"time_s": np.arange(4.0), "x_m": np.array([0.0, 1.5, 2.5, np.nan])}
+        store.write_batch([_row(p.key, i) for i, p in enumerate(todo[:5])],
+                          {todo[0].key: encode_trace(trace)}, batch_id=0)
+        store.write_batch([_row(todo[5].key, 5, "failed")], batch_id=1)
+        assert len(store.todo()) == 10 and len(store.todo(retry_failed=True)) == 11
+    runs = read_runs(tmp_path)
+    assert list(runs) == list(RUN_COLUMNS)
+    assert all(len(v) == 6 for v in runs.values())
+    assert list(runs["key"]) == [p.key for p in todo[:6]]  # study order
+    assert runs["status"].tolist() == ["done"] * 5 + ["failed"]
+    assert runs["controller"][0] == "t1" and runs["fou"][0] == 0.0
+    assert runs["replicate"].tolist() == [p.replicate for p in todo[:6]]
+    assert runs["course"].tolist() == [p.course_name for p in todo[:6]]
+    assert runs["rmse_deg"][:5].tolist() == [1.0, 2.0, 3.0, 4.0, 5.0]
+    assert np.isnan(runs["rmse_deg"][5]) and np.isnan(runs["finish_time_s"][0])  # DNF
+    assert runs["finished"].dtype == bool and runs["finished"][:5].tolist() == [
+        False, True, True, False, True]
+    assert runs["n_steps"].dtype == np.int64 and runs["error"][5].startswith("ValueError")
+    got = read_trace(tmp_path, todo[0].key)
+    assert set(got) == set(trace) and np.array_equal(got["x_m"], trace["x_m"], equal_nan=True)
+    assert read_trace(tmp_path, todo[1].key) is None and read_trace(tmp_path, "nokey") is None
+    spec_back = read_spec(tmp_path)
+    assert spec_back["name"] == "st" and spec_back["replicates"] == 2
+    assert spec_back["controllers"][1]["fou"] == 10.0
+    assert spec_back["course_defs"]["double-50"]["waypoints"][1] == [50.0, 500.0]
+    st = status(tmp_path)
+    assert (st["total"], st["done"], st["failed"], st["missing"]) == (16, 5, 1, 10)
+    assert st["by_controller"]["t1"] == {"total": 8, "done": 5, "failed": 1, "missing": 2}
+
+
+def test_empty_store_reads_typed_empty_columns(tmp_path):
+    Store.open(tmp_path, _spec()).close()
+    runs = read_runs(tmp_path)
+    assert runs["rmse_deg"].dtype == np.float64 and len(runs["key"]) == 0
+
+
+def test_a_run_is_stored_once_and_a_failed_batch_leaves_nothing(tmp_path):
+    with Store.open(tmp_path, _spec()) as store:
+        todo = store.todo()
+        store.write_batch([_row(todo[0].key, 0)])
+        with pytest.raises(sqlite3.IntegrityError):
+            store.write_batch([_row(todo[1].key, 1), _row(todo[0].key, 0)])
+        assert store.stored_keys() == {todo[0].key}  # the whole second batch rolled back
+        # a failed run may be replaced (--retry-failed), a done one never
+        store.write_batch([_row(todo[2].key, 2, "failed")])
+        store.write_batch([_row(todo[2].key, 2)])
+        assert store.stored_keys("done") == {todo[0].key, todo[2].key}
+
+
+def test_different_spec_refused_and_store_untouched(tmp_path):
+    with Store.open(tmp_path, _spec()) as store:
+        store.write_batch([_row(store.todo()[0].key, 0)])
+    before = _digest(store_path(tmp_path))
+    with pytest.raises(FloatsError, match=r"^--out: .* holds a different experiment .*'replicates'"):
+        Store.open(tmp_path, _spec(replicates=3))
+    assert _digest(store_path(tmp_path)) == before
+    # name / batch size do not change the grid: accepted
+    Store.open(tmp_path, _spec(name="renamed", batch_size=3)).close()
+    assert read_spec(tmp_path)["name"] == "st"
+
+
+def test_add_extends_the_grid_and_keeps_runs(tmp_path):
+    with Store.open(tmp_path, _spec()) as store:
+        first = store.todo()[0].key
+        store.write_batch([_row(first, 0)])
+    with Store.open(tmp_path, _spec(controllers=[{"kind": "pid"}], replicates=3),
+                    add=True) as store:
+        assert store.spec.n_runs == 3 * 2 * 2 * 3
+        assert first not in {p.key for p in store.todo()}
+    spec = read_spec(tmp_path)
+    assert [c["kind"] for c in spec["controllers"]] == ["t1", "it2", "pid"]
+    assert status(tmp_path)["total"] == 36 and status(tmp_path)["done"] == 1
+    with sqlite3.connect(store_path(tmp_path)) as con:
+        modes = [m for (m,) in con.execute("SELECT mode FROM specs ORDER BY id")]
+    assert modes == ["create", "add"]
+    # resuming without a config uses the stored (extended) spec
+    with Store.open(tmp_path, None) as store:
+        assert store.spec.n_runs == 36
+
+
+def test_reading_missing_or_foreign_store(tmp_path):
+    with pytest.raises(FloatsError, match=r"^experiment: no floats experiment"):
+        read_runs(tmp_path)
+    (tmp_path / "floats.sqlite").write_bytes(b"not a database at all" * 10)
+    with pytest.raises(FloatsError, match=r"^experiment: .* is not a floats store"):
+        read_spec(tmp_path)
+    with pytest.raises(FloatsError, match=r"^--out: no floats experiment .* to resume"):
+        Store.open(tmp_path / "nothing", None)
+
+
+def test_trace_codec_round_trip():
+    t = {"a": np.arange(5, dtype=np.int64), "b": np.linspace(0, 1, 7)}
+    back = decode_trace(encode_trace(t))
+    assert all(np.array_equal(back[k], t[k]) and back[k].dtype == t[k].dtype for k in t)
+
+
+def test_versions_recorded(tmp_path):
+    Store.open(tmp_path, _spec()).close()
+    with sqlite3.connect(store_path(tmp_path)) as con:
+        v = json.loads(con.execute("SELECT value FROM meta WHERE name='versions'").fetchone()[0])
+        mode = con.execute("PRAGMA journal_mode").fetchone()[0]
+    assert {"floats", "numpy", "python"} <= set(v) and mode == "wal"
