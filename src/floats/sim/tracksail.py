@@ -54,9 +54,11 @@ import numpy as np
 from numba import njit
 
 from floats.errors import FloatsError
-from floats.sim._common import after_move, wind_index, wrap180, wrap360
+from floats.sim._common import next_change_tick, wind_index, wrap360
 
-__all__ = ["TracksailOptions", "tracksail_options", "polar_speed_ms", "advance"]
+__all__ = [
+    "TracksailOptions", "tracksail_options", "polar_speed_ms", "drift_velocity", "advance",
+]
 
 TURN_PERIOD_S = 0.5
 
@@ -108,12 +110,32 @@ def polar_speed_ms(wind_angle_deg, wind_speed_ms, sheet_deg=None):
 
 
 @njit(cache=True)
+def drift_velocity(wdir, wspd, drift):
+    """Leeway drift velocity per wind value: ``drift * V * (sin, cos)(w + 180)``, (n, P) each.
+    Scalar libm calls (not numpy's SIMD paths) so that every element is computed the same way
+    whatever the batch."""
+    dvx = np.empty_like(wdir)
+    dvy = np.empty_like(wdir)
+    deg = math.pi / 180.0
+    for i in range(wdir.shape[0]):
+        for j in range(wdir.shape[1]):
+            to = (wdir[i, j] + 180.0) * deg
+            dvx[i, j] = drift * wspd[i, j] * math.sin(to)
+            dvy[i, j] = drift * wspd[i, j] * math.cos(to)
+    return dvx, dvy
+
+
+@njit(cache=True)
 def advance(
     n_ticks, x, y, heading, speed, dist, ticks, wp, active, finished, dnf,
-    wpx, wpy, n_wp, radius, wdir, wspd, tpp, rudder, sail,
-    dt, limit_ticks, threads, smooth, ticks_per_turn, drift,
+    wpx, wpy, n_wp, radius, wdir, wspd, dvx, dvy, tpp, rudder, sail,
+    dt, limit_ticks, threads, smooth, ticks_per_turn,
 ):  # fmt: skip
-    """Advance every active boat by up to ``n_ticks`` ticks (in place)."""
+    """Advance every active boat by up to ``n_ticks`` ticks (in place).
+
+    Per boat the state lives in locals for the call; the velocity only changes when the wind value
+    or the heading does, so it is recomputed only then (the same arithmetic either way, so the
+    results do not depend on how the ticks are grouped into calls)."""
     n = x.shape[0]
     n_val = wdir.shape[1]
     deg = math.pi / 180.0
@@ -128,34 +150,70 @@ def advance(
         else:
             steps = math.floor(abs(r) / 10.0) * threads
             turn_step = steps if r > 0 else -steps
+        xi = x[i]
+        yi = y[i]
+        di = dist[i]
+        ti = ticks[i]
         h = heading[i]
-        hs = math.sin(h * deg)
-        hc = math.cos(h * deg)
+        k = wp[i]
+        wx = wpx[i, k]
+        wy = wpy[i, k]
+        r2 = radius[i] * radius[i]
+        j = wind_index(ti, tpp[i], n_val)
+        next_change = next_change_tick(j, tpp[i], n_val)
+        to_turn = ticks_per_turn - ti % ticks_per_turn
+        vx = 0.0
+        vy = 0.0
+        sp = 0.0
+        u = speed[i]
+        dirty = True
         for _ in range(n_ticks):
-            j = wind_index(ticks[i], tpp[i], n_val)
-            w = wdir[i, j]
-            v = wspd[i, j]
-            theta = abs(wrap180(w - h))
-            boom = theta if theta < s else s
-            u = v * abs(math.sin((theta - boom) * deg))
-            to = (w + 180.0) * deg
-            vx = u * hs + drift * v * math.sin(to)
-            vy = u * hc + drift * v * math.cos(to)
-            x[i] += vx * dt
-            y[i] += vy * dt
-            dist[i] += math.sqrt(vx * vx + vy * vy) * dt
-            speed[i] = u
-            ticks[i] += 1
+            if ti >= next_change:
+                j = wind_index(ti, tpp[i], n_val)
+                next_change = next_change_tick(j, tpp[i], n_val)
+                dirty = True
+            if dirty:
+                theta = abs(wdir[i, j] - h)  # both in [0, 360)
+                if theta > 180.0:
+                    theta = 360.0 - theta
+                boom = theta if theta < s else s
+                u = wspd[i, j] * abs(math.sin((theta - boom) * deg))
+                vx = u * math.sin(h * deg) + dvx[i, j]
+                vy = u * math.cos(h * deg) + dvy[i, j]
+                sp = math.sqrt(vx * vx + vy * vy)
+                dirty = False
+            xi += vx * dt
+            yi += vy * dt
+            di += sp * dt
+            ti += 1
             if smooth:
                 h = wrap360(h + turn_step)
-                hs = math.sin(h * deg)
-                hc = math.cos(h * deg)
-            elif ticks[i] % ticks_per_turn == 0 and turn_step != 0.0:
-                h = wrap360(h + turn_step)
-                hs = math.sin(h * deg)
-                hc = math.cos(h * deg)
-            heading[i] = h
-            if not after_move(
-                i, x, y, ticks, wp, active, finished, dnf, wpx, wpy, n_wp, radius, limit_ticks
-            ):
+                dirty = True
+            else:
+                to_turn -= 1
+                if to_turn == 0:
+                    to_turn = ticks_per_turn
+                    if turn_step != 0.0:
+                        h = wrap360(h + turn_step)
+                        dirty = True
+            dx = wx - xi
+            dy = wy - yi
+            if dx * dx + dy * dy <= r2:
+                k += 1
+                if k >= n_wp[i]:
+                    finished[i] = True
+                    active[i] = False
+                    break
+                wx = wpx[i, k]
+                wy = wpy[i, k]
+            if ti >= limit_ticks:
+                dnf[i] = True
+                active[i] = False
                 break
+        x[i] = xi
+        y[i] = yi
+        dist[i] = di
+        ticks[i] = ti
+        heading[i] = h
+        speed[i] = u
+        wp[i] = k

@@ -49,7 +49,7 @@ import numpy as np
 
 from floats.errors import FloatsError
 from floats.sim import dynamic, tracksail
-from floats.sim._common import wind_at, wrap360_array
+from floats.sim._common import sense
 from floats.sim.courses import Course, get_course
 from floats.sim.wind import WindConfig, get_wind, n_periods, seed_key, wind_series
 
@@ -196,6 +196,10 @@ class World:
         tpp = np.array([w.period_s / self.dt_s for w in self.winds])
         rounded = np.round(tpp)
         self._tpp = np.where(np.abs(tpp - rounded) < 1e-9, rounded, tpp)
+        if model == "tracksail":
+            self._dvx, self._dvy = tracksail.drift_velocity(
+                self._wdir, self._wspd, self.options.drift
+            )
 
         # state
         self.tick = 0
@@ -260,9 +264,9 @@ class World:
             tracksail.advance(
                 ticks, *common, self._dist, self._ticks, self._wp, self._active,
                 self._finished, self._dnf, self._wpx, self._wpy, self.n_waypoints, self._radius,
-                self._wdir, self._wspd, self._tpp, self._rudder, self._sail,
-                self.dt_s, self.limit_ticks, float(o.rudder_threads), o.smooth,
-                int(round(tracksail.TURN_PERIOD_S / self.dt_s)) if not o.smooth else 1, o.drift,
+                self._wdir, self._wspd, self._dvx, self._dvy, self._tpp, self._rudder,
+                self._sail, self.dt_s, self.limit_ticks, float(o.rudder_threads), o.smooth,
+                int(round(tracksail.TURN_PERIOD_S / self.dt_s)) if not o.smooth else 1,
             )  # fmt: skip
         else:
             o = self.options
@@ -289,30 +293,19 @@ class World:
     # ------------------------------------------------------------------ sensing
     def sensors(self) -> Sensors:
         """The current readings of every boat (new arrays, safe to keep)."""
-        rows = np.arange(self.n)
-        k = np.minimum(self._wp, self.n_waypoints - 1)
-        wx, wy = self._wpx[rows, k], self._wpy[rows, k]
-        ax, ay = self._legx[rows, k], self._legy[rows, k]
-        dx, dy = wx - self._x, wy - self._y
-        bearing = wrap360_array(np.degrees(np.arctan2(dx, dy)))
-        dist = np.hypot(dx, dy)
-        ux, uy = wx - ax, wy - ay
-        leg = np.hypot(ux, uy)
-        px, py = self._x - ax, self._y - ay
-        with np.errstate(invalid="ignore", divide="ignore"):
-            xt = np.where(leg > 0, (uy * px - ux * py) / np.where(leg > 0, leg, 1.0), 0.0)
-        wdir = wind_at(self._ticks, self._tpp, self._wdir)
-        wspd = wind_at(self._ticks, self._tpp, self._wspd)
-        heading = self._heading.copy()
+        wdir, wspd, wangle, bearing, dist, xt = sense(
+            self._x, self._y, self._heading, self._ticks, self._wp, self.n_waypoints,
+            self._wpx, self._wpy, self._legx, self._legy, self._wdir, self._wspd, self._tpp,
+        )  # fmt: skip
         return Sensors(
             time_s=self._ticks * self.dt_s,
             x_m=self._x.copy(),
             y_m=self._y.copy(),
-            heading_deg=heading,
+            heading_deg=self._heading.copy(),
             speed_ms=self._speed.copy(),
             wind_dir_deg=wdir,
             wind_speed_ms=wspd,
-            wind_angle_deg=wrap360_array(wdir - heading),
+            wind_angle_deg=wangle,
             waypoint_index=self._wp.copy(),
             waypoint_bearing_deg=bearing,
             waypoint_dist_m=dist,

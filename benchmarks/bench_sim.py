@@ -1,0 +1,72 @@
+"""Boat-ticks per second of the simulator (issue 3's floor: >= 1e7 at 10^4 boats, one core).
+
+Drives ``World`` with a scripted rudder and sail (a slow sinusoidal rudder sweep and the best-trim
+sheet, recomputed once per simulated second as a 1 Hz controller would), on one core
+(``os.sched_setaffinity(0, {0})``), and prints a table of boat-ticks per second for each batch
+size. Kernels are compiled (and cached) before timing; each measurement is the best of
+``--repeats`` runs.
+
+    .venv/bin/python benchmarks/bench_sim.py [--sizes 1 100 10000] [--seconds 60] [--repeats 3]
+        [--model tracksail|dynamic] [--ticks-per-call 10]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import time
+
+import numpy as np
+
+from floats.sim import STUDY_COURSES, WIND_CONFIGS, World
+
+
+def make_world(n: int, model: str, seconds: float) -> World:
+    courses = [STUDY_COURSES[i % 7] for i in range(n)]
+    winds = [WIND_CONFIGS[i % 9] for i in range(n)]
+    return World(courses, winds, list(range(n)), model=model, time_limit_s=seconds)
+
+
+def run(n: int, model: str, seconds: float, ticks_per_call: int) -> tuple[float, int]:
+    world = make_world(n, model, seconds)
+    phase = np.linspace(0.0, 2 * np.pi, n, endpoint=False)
+    steps = int(round(seconds / (world.dt_s * ticks_per_call)))
+    boat_ticks = 0
+    t0 = time.perf_counter()
+    for k in range(steps):
+        s = world.sensors()
+        rudder = 60.0 * np.sin(0.05 * k + phase)
+        theta = np.abs((s.wind_angle_deg + 180.0) % 360.0 - 180.0)
+        sheet = np.maximum(0.0, theta - 90.0)
+        boat_ticks += int(s.active.sum()) * ticks_per_call
+        world.step(rudder, sheet, ticks=ticks_per_call)
+    elapsed = time.perf_counter() - t0
+    return elapsed, boat_ticks
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--sizes", type=int, nargs="+", default=[1, 100, 10_000])
+    ap.add_argument("--seconds", type=float, default=60.0, help="simulated seconds per run")
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--model", default="tracksail", choices=["tracksail", "dynamic"])
+    ap.add_argument("--ticks-per-call", type=int, default=10,
+                    help="ticks per World.step call (10 = a 1 Hz controller at dt 0.1 s)")
+    args = ap.parse_args()
+    if hasattr(os, "sched_setaffinity"):
+        os.sched_setaffinity(0, {0})
+    run(4, args.model, 2.0, args.ticks_per_call)  # compile / load the cached kernels
+
+    print(f"model={args.model}  simulated {args.seconds:g} s per run  "
+          f"ticks per step() call={args.ticks_per_call}  best of {args.repeats}  one core")
+    print(f"{'boats':>8} {'boat-ticks':>12} {'best s':>9} {'boat-ticks/s':>14}")
+    for n in args.sizes:
+        best = None
+        for _ in range(args.repeats):
+            elapsed, bt = run(n, args.model, args.seconds, args.ticks_per_call)
+            best = elapsed if best is None else min(best, elapsed)
+        print(f"{n:>8} {bt:>12,} {best:>9.4f} {bt / best:>14,.0f}")
+
+
+if __name__ == "__main__":
+    main()
