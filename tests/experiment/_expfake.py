@@ -8,6 +8,7 @@ simulate; ``poisoned_simulate`` raises whenever its batch contains replicate 2 o
 from __future__ import annotations
 
 import numpy as np
+
 from floats.control import RunResult
 
 

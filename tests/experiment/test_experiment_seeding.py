@@ -6,6 +6,7 @@ import subprocess
 import sys
 
 import numpy as np
+
 from floats.experiment.seeding import canonical_json, run_key, stable_int, wind_seed
 from floats.experiment.spec import parse_spec, plan_runs
 
@@ -42,7 +43,7 @@ def test_common_random_numbers_across_controllers():
     for p in plans:
         by_cell.setdefault((p.course_name, p.wind_name, p.replicate), []).append(p)
     assert len(by_cell) == 2 * 2 * 3
-    for (course, wind, rep), runs in by_cell.items():
+    for runs in by_cell.values():
         assert len(runs) == 4  # t1, it2 fou 0, it2 fou 10, pid
         entropies = {tuple(r.seed.entropy) for r in runs}
         assert len(entropies) == 1, "every controller of a cell must sail the same wind"

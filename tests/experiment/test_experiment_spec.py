@@ -5,6 +5,9 @@ from __future__ import annotations
 import tomllib
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
 from floats.errors import FloatsError
 from floats.experiment.spec import (
     grid_identity,
@@ -18,8 +21,6 @@ from floats.experiment.spec import (
     preset_text,
     spec_from_canonical,
 )
-from hypothesis import given, settings
-from hypothesis import strategies as st
 
 BASE = {
     "name": "t",
@@ -121,8 +122,10 @@ def test_missing_required_keys():
 
 def test_bad_type_reduction_is_caught_before_running():
     d = _with(controllers=[{"kind": "it2", "fou": 5, "type_reduction": "guess"}])
-    with pytest.raises(FloatsError, match=r"^controllers\[0\]: "):
-        parse_spec(d)
+    with pytest.raises(FloatsError, match=r"^controllers\[0\]\.type_reduction: unknown"):
+        parse_spec(d, check=False)
+    ok = _with(controllers=[{"kind": "it2", "fou": 5, "type_reduction": "ekm"}])
+    assert parse_spec(ok).controllers[0].type_reduction == "ekm"
 
 
 def test_malformed_toml_and_missing_file(tmp_path):

@@ -8,6 +8,7 @@ import sqlite3
 
 import numpy as np
 import pytest
+
 from floats.errors import FloatsError
 from floats.experiment.spec import parse_spec
 from floats.experiment.store import (
@@ -103,7 +104,8 @@ def test_different_spec_refused_and_store_untouched(tmp_path):
     with Store.open(tmp_path, _spec()) as store:
         store.write_batch([_row(store.todo()[0].key, 0)])
     before = _digest(store_path(tmp_path))
-    with pytest.raises(FloatsError, match=r"^--out: .* holds a different experiment .*'replicates'"):
+    with pytest.raises(FloatsError,
+                       match=r"^--out: .* holds a different experiment .*'replicates'"):
         Store.open(tmp_path, _spec(replicates=3))
     assert _digest(store_path(tmp_path)) == before
     # name / batch size do not change the grid: accepted

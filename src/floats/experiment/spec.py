@@ -334,6 +334,17 @@ def _sha256_file(path: Path, where: str) -> str:
         raise FloatsError(f"{where}: cannot read {str(path)!r} ({exc.strerror})") from None
 
 
+def _check_type_reduction(name: str, where: str) -> None:
+    from floats.fuzzy import parse_type_reduction
+
+    try:
+        parse_type_reduction(name)
+    except FloatsError as exc:
+        msg = str(exc)
+        msg = msg[len("type_reduction: "):] if msg.startswith("type_reduction: ") else msg
+        raise FloatsError(f"{where}: {msg}") from None
+
+
 def _parse_controllers(items: list, base_dir: Path | None) -> list[ControllerEntry]:
     if not items:
         raise FloatsError("controllers: at least one controller is required")
@@ -354,6 +365,7 @@ def _parse_controllers(items: list, base_dir: Path | None) -> list[ControllerEnt
             known = " | ".join(CONTROLLER_KINDS)
             raise FloatsError(f"{where}.kind: unknown kind {kind!r} ({known})")
         tr = _typed(item.get("type_reduction", "exact"), str, f"{where}.type_reduction")
+        _check_type_reduction(tr, f"{where}.type_reduction")
         system = sha = None
         if "system" in item:
             if kind == "pid":

@@ -1,0 +1,145 @@
+"""The experiment commands: presets, run, status, export; bad input is one line, exit 2."""
+
+from __future__ import annotations
+
+import csv
+import hashlib
+import json
+import subprocess
+import sys
+import tomllib
+
+import pytest
+
+from floats.cli import main
+from floats.experiment.spec import preset_text
+from floats.experiment.store import read_runs, store_path
+
+GOOD = """\
+name = "cli"
+root_seed = 1
+replicates = 1
+courses = ["single-0", "single-25"]
+winds = ["A", "E"]
+time_limit_s = 200.0
+
+[[controllers]]
+kind = "t1"
+
+[[controllers]]
+kind = "it2"
+fou = [10]
+"""
+
+
+def _digest(path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+@pytest.fixture(scope="module")
+def experiment(tmp_path_factory):
+    d = tmp_path_factory.mktemp("cli")
+    cfg = d / "grid.toml"
+    cfg.write_text(GOOD)
+    out = d / "exp"
+    assert main(["run", str(cfg), "--out", str(out), "--workers", "1", "--quiet"]) == 0
+    return cfg, out
+
+
+def test_presets_list_and_show(capsys):
+    assert main(["presets"]) == 0
+    out = capsys.readouterr().out
+    assert "paper" in out and "13230 runs" in out and "smoke" in out
+    assert main(["presets", "show", "paper"]) == 0
+    shown = capsys.readouterr().out
+    assert shown == preset_text("paper") and tomllib.loads(shown)["replicates"] == 30
+
+
+def test_presets_show_unknown(capsys):
+    assert main(["presets", "show", "nope"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("floats presets: error: preset: unknown preset 'nope'")
+    assert err.count("\n") == 1
+
+
+def test_run_status_export(experiment, capsys, tmp_path):
+    cfg, out = experiment
+    assert main(["status", str(out), "--json"]) == 0
+    st = json.loads(capsys.readouterr().out)
+    assert (st["total"], st["done"], st["failed"], st["missing"]) == (8, 8, 0, 0)
+    assert main(["status", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "missing" in text and "it2-fou10" in text
+    # the same command again: nothing to do
+    assert main(["run", str(cfg), "--out", str(out), "--quiet"]) == 0
+    assert "sailed 0 runs" in capsys.readouterr().out
+    # export
+    target = tmp_path / "runs.csv"
+    assert main(["export", str(out), "--format", "csv", "--output", str(target)]) == 0
+    rows = list(csv.DictReader(target.open()))
+    runs = read_runs(out)
+    assert [r["key"] for r in rows] == list(runs["key"])
+    assert [float(r["rmse_deg"]) for r in rows] == runs["rmse_deg"].tolist()
+    pq = pytest.importorskip("pyarrow.parquet")
+    assert main(["export", str(out), "--format", "parquet"]) == 0
+    table = pq.read_table(out / "runs.parquet")
+    assert table.column("rmse_deg").to_pylist() == runs["rmse_deg"].tolist()
+    assert table.column("controller").to_pylist() == runs["controller"].tolist()
+
+
+def test_export_parquet_without_pyarrow(experiment, capsys, monkeypatch):
+    monkeypatch.setitem(sys.modules, "pyarrow", None)
+    assert main(["export", str(experiment[1]), "--format", "parquet"]) == 2
+    assert "parquet needs pyarrow" in capsys.readouterr().err
+
+
+BAD = [
+    ("malformed", "replicates = = 1\n", "malformed TOML"),
+    ("unknown course", GOOD.replace('"single-25"', '"single-7"'), "courses[1]: "),
+    ("negative fou", GOOD.replace("fou = [10]", "fou = [10, -5]"),
+     "controllers[1].fou[1]: must be >= 0"),
+    ("zero replicates", GOOD.replace("replicates = 1", "replicates = 0"),
+     "replicates: must be >= 1"),
+    ("unknown key", "colour = 'red'\n" + GOOD, "colour: unknown key"),
+    ("unknown controller key", GOOD.replace('kind = "t1"', 'kind = "t1"\ngain = 2'),
+     "controllers[0].gain: unknown key"),
+    ("different grid", GOOD.replace("replicates = 1", "replicates = 2"),
+     "holds a different experiment"),
+]
+
+
+@pytest.mark.parametrize("what, text, message", BAD, ids=[b[0] for b in BAD])
+def test_bad_spec_one_line_exit_2_store_untouched(experiment, tmp_path, capsys, what, text,
+                                                 message):
+    _, out = experiment
+    before = _digest(store_path(out))
+    cfg = tmp_path / "bad.toml"
+    cfg.write_text(text)
+    assert main(["run", str(cfg), "--out", str(out), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("floats run: error: ") and err.count("\n") == 1, err
+    assert message in err
+    assert _digest(store_path(out)) == before
+
+
+def test_cli_errors_in_a_real_process(tmp_path):
+    """No traceback from the installed command, exit 2, for bad input and bad options."""
+    cfg = tmp_path / "g.toml"
+    cfg.write_text(GOOD.replace("fou = [10]", "fou = -1"))
+    cases = [
+        ["run", str(cfg), "--out", str(tmp_path / "o")],
+        ["run", "--preset", "paper", str(cfg), "--out", str(tmp_path / "o")],
+        ["run", "--preset", "nope", "--out", str(tmp_path / "o")],
+        ["run", str(tmp_path / "missing.toml"), "--out", str(tmp_path / "o")],
+        ["run", "--out", str(tmp_path / "o")],
+        ["status", str(tmp_path / "o")],
+        ["export", str(tmp_path / "o")],
+        ["run", "--preset", "smoke", "--out", str(tmp_path / "o"), "--workers", "0"],
+    ]
+    for argv in cases:
+        p = subprocess.run([sys.executable, "-m", "floats.cli", *argv], capture_output=True,
+                           text=True, timeout=120)
+        assert p.returncode == 2, (argv, p.stderr)
+        assert p.stderr.count("\n") == 1 and "Traceback" not in p.stderr, (argv, p.stderr)
+        assert p.stderr.startswith("floats ") and ": error: " in p.stderr
+    assert not (tmp_path / "o").exists()
