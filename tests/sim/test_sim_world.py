@@ -195,3 +195,14 @@ def test_bad_commands():
         w.step(0.0, 0.0, ticks=-1)
     with pytest.raises(FloatsError, match="mask"):
         w.skip_waypoint([True])
+
+
+def test_numpy_arrays_of_names_and_seeds():
+    names = np.array(["single-0", "double-25"])
+    w = World(names, np.array(["A", "I"]), np.arange(2))
+    assert w.courses[1].name == "double-25" and w.winds[1].name == "I"
+
+
+def test_dynamic_needs_small_dt():
+    with pytest.raises(FloatsError, match="dt_s"):
+        World("single-0", "A", [0], model="dynamic", dt_s=0.5)

@@ -4,10 +4,11 @@ Per boat ``i`` the world keeps its own tick count ``ticks[i]`` (an integer, neve
 float): the boat's time is ``ticks[i] * dt_s``. Wind value ``j`` of boat ``i`` holds while
 ``j <= ticks[i] / ticks_per_period[i] < j + 1``.
 
-After each move (``after_move``): if the boat is within ``radius`` of its current waypoint the
-waypoint index advances (at most one waypoint per tick); passing the last one finishes the run.
-A boat still running when its tick count reaches ``limit_ticks`` is a DNF. Finished and DNF boats
-are frozen: no kernel touches their state again.
+After each move (``after_move``; the Tracksail kernel applies the same rules inline): if the
+boat is within ``radius`` of its current waypoint the waypoint index advances (at most one
+waypoint per tick); passing the last one finishes the run. A boat still running when its tick
+count reaches ``limit_ticks`` is a DNF. Finished and DNF boats are frozen: no kernel touches
+their state again.
 """
 
 from __future__ import annotations
@@ -111,17 +112,3 @@ def sense(x, y, heading, ticks, wp, n_wp, wpx, wpy, legx, legy, wdir, wspd, tpp)
         else:
             out_xt[i] = 0.0
     return out_wd, out_ws, out_wa, out_b, out_d, out_xt
-
-
-def wind_at(ticks: np.ndarray, ticks_per_period: np.ndarray, series: np.ndarray) -> np.ndarray:
-    """Vectorised :func:`wind_index` lookup: the current value of each boat's series."""
-    j = np.floor((ticks + 1e-6) / ticks_per_period).astype(np.int64)
-    np.minimum(j, series.shape[1] - 1, out=j)
-    return series[np.arange(series.shape[0]), j]
-
-
-def wrap360_array(a: np.ndarray) -> np.ndarray:
-    """Vectorised :func:`wrap360`."""
-    r = np.mod(a, 360.0)
-    r[r >= 360.0] -= 360.0
-    return r

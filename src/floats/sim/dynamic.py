@@ -50,7 +50,11 @@ Acceleration time constant ``p9 / p2 = 5 s``. Full rudder at 3 m/s turns at abou
 Sensors: ``speed_ms`` is ``v``; ``heading_deg`` is the compass heading (a float).
 
 Options (``World(..., model="dynamic", **options)``): ``rudder_max_deg`` (0-90, default 45) and
-any of ``p1``..``p12`` to override a constant.
+any of ``p1``..``p12`` to override a constant. ``dt_s`` must be <= 0.25 s (explicit Euler).
+
+A boat head to wind with no way on stays "in irons": the rudder force needs speed, and a luffing
+sail gives neither drive nor yaw moment; only the leeway drift moves it. Left alone, the sail's
+lever arm (``p6 - p7 cos ds``) makes the boat round up into the wind (weather helm).
 """
 
 from __future__ import annotations
@@ -83,6 +87,9 @@ DEFAULT_PARAMS: dict[str, float] = {
 
 _POSITIVE = ("p9", "p10")
 
+#: Largest tick for the explicit Euler integration (the yaw time constant at 10 m/s is ~0.4 s).
+MAX_DT_S = 0.25
+
 
 @dataclass(frozen=True)
 class DynamicOptions:
@@ -114,6 +121,10 @@ def dynamic_options(dt_s: float, **options) -> DynamicOptions:
             rudder_max = v
         else:
             params[key] = v
+    if dt_s > MAX_DT_S:
+        raise FloatsError(
+            f"dt_s: the dynamic model's explicit Euler step needs dt_s <= {MAX_DT_S}, got {dt_s!r}"
+        )
     return DynamicOptions(rudder_max, tuple(params[k] for k in DEFAULT_PARAMS))
 
 

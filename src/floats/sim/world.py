@@ -85,6 +85,8 @@ class Sensors:
 def _per_boat(value, n: int, field: str, single_types: tuple) -> list:
     if isinstance(value, single_types):
         return [value] * n
+    if isinstance(value, np.ndarray):
+        value = value.tolist()
     if not isinstance(value, Sequence):
         raise FloatsError(f"{field}: expected one value or a sequence of {n}, got {value!r}")
     if len(value) != n:
