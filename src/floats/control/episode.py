@@ -203,7 +203,6 @@ def simulate(controller: ControllerSpec, runs: Sequence[RunSetup], *, model: str
     sum_xte = np.zeros(n)
     sum_effort = np.zeros(n)
     n_steps = np.zeros(n, dtype=np.int64)
-    finish_time = np.full(n, np.nan)
     rows: list[dict] = []
 
     s = world.sensors()
@@ -224,14 +223,11 @@ def simulate(controller: ControllerSpec, runs: Sequence[RunSetup], *, model: str
                 "rudder_deg": r, "sail_deg": sheet, "wind_dir_deg": s.wind_dir_deg,
                 "wind_speed_ms": s.wind_speed_ms, "waypoint_index": s.waypoint_index,
             })
-        for _ in range(k):
-            world.step(r, sheet)
-            if world.done:
-                break
-        s_next = world.sensors()
-        just = act & s_next.finished & ~s.finished
-        finish_time = np.where(just, s_next.finish_time_s, finish_time)
-        s = s_next
+        world.step(r, sheet, ticks=k)
+        s = world.sensors()
+
+    # a finished boat is frozen at its finish, so its clock reads the finish time
+    finish_time = np.where(s.finished, s.time_s, np.nan)
 
     stacked = {f: np.stack([row[f] for row in rows]) for f in TRACE_FIELDS} if rows else {}
     results = []

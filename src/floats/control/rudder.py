@@ -65,13 +65,13 @@ class FuzzyRudder:
 class PIDGains:
     """PID gains on the heading error (degrees of rudder per degree, per degree·s, per degree/s).
 
-    The defaults were chosen by sweeping kp and kd on the study's courses in wind A with the
-    Tracksail boat (see docs/controllers.md): a proportional rudder that reaches full lock at 60°
-    of error, light derivative damping against the ±36°/s turn of full rudder, and no integral
-    action (a waypoint course has no steady heading disturbance the boat model does not drift
-    off by itself)."""
+    The defaults come from a sweep of kp ∈ {0.5, 1, 1.5, 2, 3} × kd ∈ {0, 0.5, 1, 2} (ki = 0) on
+    the six courses with turns, winds A, E and I, seeds 0–4, Tracksail boat (docs/controllers.md):
+    kp = 2, kd = 0.5 gives a mean RMSE of 3.6° with moderate rudder work (2.3° per step); larger
+    gains track a little better but work the rudder much harder, and kd = 2 makes it chatter.
+    No integral action: a waypoint course has no steady heading disturbance to integrate out."""
 
-    kp: float = 1.5
+    kp: float = 2.0
     ki: float = 0.0
     kd: float = 0.5
     i_max: float = 200.0

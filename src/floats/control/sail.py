@@ -22,12 +22,12 @@ import numpy as np
 def angle_off_wind(wind_angle_deg):
     """Fold a wind angle to the bow (where the wind comes from, clockwise from the bow, degrees)
     into the angle off the wind in [0, 180]."""
-    a = np.asarray(wind_angle_deg, dtype=float) % 360.0
+    a = np.asarray(wind_angle_deg, dtype=float)
+    a = np.where(np.isfinite(a), a, 0.0) % 360.0  # a broken reading counts as head to wind
     return np.where(a > 180.0, 360.0 - a, a)
 
 
 def sail_trim(wind_angle_deg):
     """Sheet angle in degrees, [0, 90], for each boat's wind angle to the bow."""
     theta = angle_off_wind(wind_angle_deg)
-    sheet = np.clip(theta - 90.0, 0.0, 90.0)
-    return np.where(np.isfinite(sheet), sheet, 0.0)
+    return np.clip(theta - 90.0, 0.0, 90.0)
