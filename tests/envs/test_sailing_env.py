@@ -261,3 +261,36 @@ def test_the_core_does_not_import_gymnasium():
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                        env={**os.environ})
     assert r.returncode == 0, r.stderr
+
+
+def test_human_mode_draws_in_a_pyplot_figure_when_a_display_is_there(monkeypatch):
+    import matplotlib.pyplot as plt
+
+    import floats.envs.sailing as sailing
+
+    monkeypatch.setattr(sailing, "display_available", lambda: (True, ""))
+    env = SailingEnv(render_mode="human", course="single-25")
+    n_before = len(plt.get_fignums())
+    env.reset(seed=0)
+    env.step(np.array([10.0], np.float32))
+    assert len(plt.get_fignums()) == n_before + 1
+    assert env._renderer._title.get_text().startswith("t = 1 s")
+    env.close()
+    assert len(plt.get_fignums()) == n_before
+
+
+def test_display_detection(monkeypatch):
+    import matplotlib
+
+    from floats.envs.sailing import display_available
+
+    monkeypatch.setattr(matplotlib, "get_backend", lambda: "agg")
+    ok, why = display_available()
+    assert not ok and "not interactive" in why
+    monkeypatch.setattr(matplotlib, "get_backend", lambda: "TkAgg")
+    monkeypatch.setattr(sys, "platform", "linux")
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    assert display_available() == (False, "no display (neither DISPLAY nor WAYLAND_DISPLAY is set)")
+    monkeypatch.setenv("DISPLAY", ":0")
+    assert display_available() == (True, "")
