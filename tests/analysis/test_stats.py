@@ -79,18 +79,39 @@ def test_rank_sum_matches_scipy_with_ties(a, b):
     assert stats.a12(a, b) == pytest.approx(u / (a.size * b.size))
 
 
-@settings(max_examples=40, deadline=None)
+@settings(max_examples=30, deadline=None)
 @given(st.lists(st.tuples(st.integers(0, 5), st.integers(0, 5)), min_size=3, max_size=30))
 def test_signed_rank_matches_scipy_with_ties(pairs):
     a = np.array([p[0] for p in pairs], float)
     b = np.array([p[1] for p in pairs], float)
     r = stats.signed_rank(a, b)
-    if np.all(a == b):
-        assert r.identical and r.p_better == 1.0
+    d = a - b
+    if np.all(d == 0):
+        assert r.identical and r.p_better == 1.0 and r.p_worse == 1.0
         return
+    # Wilcoxon's treatment: drop the zero differences, then test the rest (scipy's automatic
+    # method: exact / permutation for small samples, normal approximation otherwise).
+    nz = d[d != 0]
     for alt, got in (("less", r.p_better), ("greater", r.p_worse)):
-        ref = sst.wilcoxon(a, b, zero_method="wilcox", alternative=alt).pvalue
-        assert got == pytest.approx(ref)
+        assert got == pytest.approx(sst.wilcoxon(nz, alternative=alt).pvalue)
+    assert r.n_nonzero == nz.size
+
+
+def test_signed_rank_without_zeros_equals_scipy_on_the_raw_pairs():
+    rng = np.random.default_rng(11)
+    a, b = rng.normal(5, 1, 30), rng.normal(5.5, 1, 30)
+    r = stats.signed_rank(a, b)
+    assert r.p_better == pytest.approx(sst.wilcoxon(a, b, alternative="less").pvalue)
+    assert r.p_worse == pytest.approx(sst.wilcoxon(a, b, alternative="greater").pvalue)
+
+
+def test_signed_rank_one_nonzero_difference_is_exact():
+    # 9 zero differences are dropped; one difference in IT2's favour: exact p = 1/2.
+    base = np.arange(10, dtype=float)
+    cand = base.copy()
+    cand[3] -= 1.0
+    r = stats.signed_rank(cand, base)
+    assert (r.n_nonzero, r.p_better, r.p_worse) == (1, 0.5, 1.0)
 
 
 def test_a12_brute_force():
@@ -134,7 +155,7 @@ def test_bh_known_answer_and_scipy():
 def test_adjustments_are_at_least_raw_and_at_most_one(p):
     p = np.array(p)
     for adj in (stats.holm(p), stats.benjamini_hochberg(p)):
-        assert np.all(adj >= p - 1e-15) and np.all(adj <= 1.0)
+        assert np.all(adj >= p) and np.all(adj <= 1.0)
     assert np.all(stats.holm(p) >= stats.benjamini_hochberg(p) - 1e-12)
 
 

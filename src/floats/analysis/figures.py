@@ -286,8 +286,7 @@ def membership_figure(system, out_dir, fous: Sequence[float] = (10.0, 20.0)) -> 
             ax.grid(alpha=0.3)
             if col == 0:
                 ax.set_ylabel("membership")
-            if row == len(inputs) - 1:
-                ax.set_xlabel("input value (deg or deg per step)")
+            ax.set_xlabel(_INPUT_LABELS.get(_var_name(var), _var_name(var)), fontsize=8)
             if col == len(systems) - 1:
                 ax.legend(fontsize=6, loc="upper right")
     return _save(fig, out_dir, "membership_functions", "Membership functions",
@@ -296,52 +295,30 @@ def membership_figure(system, out_dir, fous: Sequence[float] = (10.0, 20.0)) -> 
                  "solid = upper MF, dashed = lower MF, shaded = footprint of uncertainty.")
 
 
-# ---- duck-typed access to the fuzzy engine's variables (see floats.fuzzy) -------------------
+# ---- the fuzzy engine's variables (floats.fuzzy: Variable.universe / .terms, upper_lower) ----
+
+
+_INPUT_LABELS = {
+    "e": "heading error e (deg)",
+    "de": "change of heading error de (deg per control step)",
+}
 
 
 def _input_variables(system):
-    for name in ("inputs", "input_variables", "variables"):
-        v = getattr(system, name, None)
-        if v is not None:
-            return tuple(v.values()) if isinstance(v, Mapping) else tuple(v)
-    raise TypeError("fuzzy system: cannot find its input variables")
+    return tuple(system.inputs)
 
 
 def _var_name(var) -> str:
-    return str(getattr(var, "name", "input"))
+    return str(var.name)
 
 
 def _universe(var) -> tuple[float, float]:
-    for name in ("universe", "range", "bounds", "domain"):
-        v = getattr(var, name, None)
-        if v is not None:
-            return float(v[0]), float(v[1])
-    return float(var.lo), float(var.hi)
+    return float(var.universe[0]), float(var.universe[1])
 
 
 def _set_curves(var, x: np.ndarray):
-    sets = getattr(var, "sets", None) or getattr(var, "terms", None)
-    items = sets.items() if isinstance(sets, Mapping) else [(getattr(s, "name", str(i)), s)
-                                                           for i, s in enumerate(sets)]
-    for name, s in items:
-        lower, upper = _membership(s, x)
-        yield str(name), lower, upper
+    from floats.fuzzy import upper_lower
 
-
-def _membership(s, x):
-    for lo_name, up_name in (("lower", "upper"), ("lmf", "umf")):
-        lo, up = getattr(s, lo_name, None), getattr(s, up_name, None)
-        if lo is not None and up is not None:
-            return _eval_mf(lo, x), _eval_mf(up, x)
-    y = _eval_mf(getattr(s, "mf", s), x)
-    return y, y
-
-
-def _eval_mf(mf, x):
-    if mf is None:
-        return np.zeros_like(x)
-    for meth in ("__call__", "evaluate", "membership", "mu"):
-        f = getattr(mf, meth, None)
-        if callable(f):
-            return np.asarray(f(x), dtype=float)
-    raise TypeError("fuzzy set: cannot evaluate its membership function")
+    for term in var.terms:
+        upper, lower = upper_lower(term.mf, x)
+        yield str(term.label), np.asarray(lower, float), np.asarray(upper, float)

@@ -124,7 +124,7 @@ def write_report(
 
             system = default_rudder_system()
         figs.append(membership_figure(system, fig_dir))
-    except ImportError as exc:  # the fuzzy engine / controllers are not installed
+    except (ImportError, FloatsError) as exc:  # no fuzzy engine, or no readable system
         notes.append(f"Membership-function figure skipped: {exc}.")
     for course in analysis.courses:
         for make in (rmse_vs_fou_figure, rmse_diff_figure):

@@ -16,9 +16,11 @@ convention throughout: the *candidate* sample (IT2) is compared with the *baseli
   a baseline run, ties counting one half. 0.5 = no effect, above 0.5 = candidate better.
 - :func:`holm`, :func:`benjamini_hochberg` -- adjusted p-values (monotone, capped at 1).
 
-p-values come from scipy (``scipy.stats.mannwhitneyu`` / ``wilcoxon`` with ``method="auto"``:
-the exact null distribution for small samples without ties, otherwise the normal approximation
-with tie correction and continuity correction).
+p-values come from scipy with ``method="auto"``: ``mannwhitneyu`` uses the exact null
+distribution when either sample has <= 8 runs and there are no ties, else the normal
+approximation with tie and continuity correction; ``wilcoxon``, called on the nonzero
+differences, uses the exact distribution for n <= 50 without ties, an exact permutation test
+for small samples with ties, else the normal approximation.
 """
 
 from __future__ import annotations
@@ -182,7 +184,7 @@ def holm(p) -> np.ndarray:
         return arr.copy()
     order = np.argsort(arr, kind="stable")
     scaled = (m - np.arange(m)) * arr[order]
-    adjusted = np.minimum(np.maximum.accumulate(scaled), 1.0)
+    adjusted = np.maximum(np.minimum(np.maximum.accumulate(scaled), 1.0), arr[order])
     out = np.empty(m)
     out[order] = adjusted
     return out
@@ -197,6 +199,7 @@ def benjamini_hochberg(p) -> np.ndarray:
     order = np.argsort(arr, kind="stable")
     scaled = arr[order] * m / np.arange(1, m + 1)
     adjusted = np.minimum(np.minimum.accumulate(scaled[::-1])[::-1], 1.0)
+    adjusted = np.maximum(adjusted, arr[order])  # never below raw (p * m / m can round down)
     out = np.empty(m)
     out[order] = adjusted
     return out

@@ -337,9 +337,13 @@ def best_fou_tables(a: Analysis) -> list[Table]:
     return out
 
 
+def _fmt_test(v) -> str:
+    return {"ranksum": "rank-sum", "signedrank": "signed-rank"}.get(str(v), str(v))
+
+
 def counts_table(a: Analysis) -> Table:
     cols = (
-        Column("test", "Test"), Column("course", "Course"),
+        Column("test", "Test", _fmt_test), Column("course", "Course"),
         Column("n_comparisons", "Cells (wind × FOU)", fmt_int),
         Column("better", "IT2 better", fmt_int), Column("worse", "IT2 worse", fmt_int),
         Column("better_holm", "better (Holm)", fmt_int),
@@ -347,8 +351,6 @@ def counts_table(a: Analysis) -> Table:
         Column("better_bh", "better (BH)", fmt_int), Column("worse_bh", "worse (BH)", fmt_int),
     )
     data = dict(a.counts)
-    data["test"] = np.array([{"ranksum": "rank-sum", "signedrank": "signed-rank"}[t]
-                             for t in a.counts["test"]], dtype=str)
     note = (f"Cells = wind × FOU (> 0) per course with turns "
             f"({', '.join(a.turn_courses) or 'none'}); significant = one-sided p < "
             f"{a.config.alpha:g}, on raw p and on Holm / Benjamini-Hochberg adjusted p. Rank-sum "
