@@ -32,20 +32,26 @@ Differences from the textbook constants (p1 = 0.1, p2 = 1, p3 = 6000, p4 = 1000,
 p7 = 1, p8 = 2, p9 = 300, p10 = 10000, p11 = 1), which make the boat faster than the wind: hull
 friction is linear (``p2 v``, so every speed scales with the wind and the polar is one curve), the
 sail and rudder forces are smaller, the rudder brakes less (``p11``), and a small constant yaw
-damping ``p12`` keeps a stopped boat from spinning. Our constants (:data:`DEFAULT_PARAMS`)::
+damping ``p12`` keeps a stopped boat from spinning; the sail's lever arms and the yaw inertia
+are smaller (see below). Our constants (:data:`DEFAULT_PARAMS`)::
 
     p1 = 0.05  drift (as Tracksail)       p2 = 60    hull friction (N s/m)
     p3 = 1000  yaw damping with speed     p4 = 120   sail lift
-    p5 = 300   rudder lift                p6 = p7 = 1  sail lever arms (m)
+    p5 = 300   rudder lift                p6 = p7 = 0.2  sail lever arms (m)
     p8 = 2     rudder lever arm (m)       p9 = 300   mass (kg)
-    p10 = 4000 yaw inertia (kg m^2)       p11 = 0.2  rudder brake
+    p10 = 2000 yaw inertia (kg m^2)       p11 = 0.2  rudder brake
     p12 = 500  yaw damping at rest
 
 Polar (steady speed / wind speed at the best sheet, heading held, :func:`polar_speed_ms`):
 0 head to wind, about 0.06 at 20 deg off the wind, 0.12 at 30, 0.23 at 45, 0.36 at 60,
 0.58 abeam (90), 0.69 at 120, 0.70 at 150 and 0.67 dead downwind: never faster than the wind, so
 close-hauled work is slow and navigation should tack (no-go zone roughly inside 40 deg).
-Acceleration time constant ``p9 / p2 = 5 s``. Full rudder at 3 m/s turns at about 17 deg/s.
+Acceleration time constant ``p9 / p2 = 5 s``. Full rudder at 3 m/s turns at about 15 deg/s
+(yaw time constant ``p10 / (p3 v + p12)`` = 0.6 s). The sail's lever arms p6 = p7 = 0.2 give a
+mild weather helm; with Jaulin's p6 = p7 = 1 (and our first p10 = 4000) the sail's yaw moment when running
+is a fifth of full rudder and flips side at every gybe, and the study's 1 Hz fuzzy rudder
+oscillates by +-50 deg (heading-error RMSE ~40 deg); with ours it holds courses to RMSE ~4 deg
+and finishes every study run (T1 controller, 7 courses x 9 winds x 10 seeds).
 
 Sensors: ``speed_ms`` is ``v``; ``heading_deg`` is the compass heading (a float).
 
@@ -76,18 +82,19 @@ DEFAULT_PARAMS: dict[str, float] = {
     "p3": 1000.0,
     "p4": 120.0,
     "p5": 300.0,
-    "p6": 1.0,
-    "p7": 1.0,
+    "p6": 0.2,
+    "p7": 0.2,
     "p8": 2.0,
     "p9": 300.0,
-    "p10": 4000.0,
+    "p10": 2000.0,
     "p11": 0.2,
     "p12": 500.0,
 }
 
 _POSITIVE = ("p9", "p10")
 
-#: Largest tick for the explicit Euler integration (the yaw time constant at 10 m/s is ~0.4 s).
+#: Largest tick for the explicit Euler integration (yaw time constant 0.19 s at 10 m/s: Euler is
+#: stable below twice that).
 MAX_DT_S = 0.25
 
 
