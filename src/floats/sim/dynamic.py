@@ -48,10 +48,10 @@ Polar (steady speed / wind speed at the best sheet, heading held, :func:`polar_s
 close-hauled work is slow and navigation should tack (no-go zone roughly inside 40 deg).
 Acceleration time constant ``p9 / p2 = 5 s``. Full rudder at 3 m/s turns at about 15 deg/s
 (yaw time constant ``p10 / (p3 v + p12)`` = 0.6 s). The sail's lever arms p6 = p7 = 0.2 give a
-mild weather helm; with Jaulin's p6 = p7 = 1 (and our first p10 = 4000) the sail's yaw moment when running
-is a fifth of full rudder and flips side at every gybe, and the study's 1 Hz fuzzy rudder
-oscillates by +-50 deg (heading-error RMSE ~40 deg); with ours it holds courses to RMSE ~4 deg
-and finishes every study run (T1 controller, 7 courses x 9 winds x 10 seeds).
+mild weather helm; with Jaulin's p6 = p7 = 1 (and our first p10 = 4000) the sail's yaw moment
+when running is a fifth of full rudder and flips side at every gybe, and the study's 1 Hz fuzzy
+rudder oscillates by +-50 deg (heading-error RMSE ~40 deg); with ours it holds courses to RMSE
+~4 deg and finishes every study run (T1 controller, 7 courses x 9 winds x 10 seeds).
 
 Sensors: ``speed_ms`` is ``v``; ``heading_deg`` is the compass heading (a float).
 
