@@ -294,3 +294,28 @@ def test_display_detection(monkeypatch):
     assert display_available() == (False, "no display (neither DISPLAY nor WAYLAND_DISPLAY is set)")
     monkeypatch.setenv("DISPLAY", ":0")
     assert display_available() == (True, "")
+
+
+def test_importing_floats_envs_does_not_import_matplotlib():
+    code = ("import sys, floats.envs; "
+            "assert 'matplotlib' not in sys.modules, 'matplotlib imported at import time'")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+
+
+def test_seed_sequence_wind_seed_and_zero_time_limit():
+    env = SailingEnv(course="single-0", wind="I")
+    ss = np.random.SeedSequence(2024)
+    _, info = env.reset(seed=0, options={"wind_seed": ss})
+    assert info["wind_seed"] == repr(ss)
+    from floats.sim import World
+    assert np.array_equal(env.fleet.world._wdir[0], World("single-0", "I", [ss])._wdir[0])
+    env0 = SailingEnv(time_limit_s=0.0)
+    env0.reset(seed=0)
+    obs, r, te, tr, info = env0.step(np.zeros(1, np.float32))
+    assert tr and not te
+    from floats.control import ControllerSpec, RunSetup, simulate
+    (ref,) = simulate(ControllerSpec("t1"), [RunSetup("single-25", "A", info["wind_seed"])],
+                      time_limit_s=0.0)
+    assert info["metrics"]["n_steps"] == ref.n_steps == 0
+    assert info["metrics"]["rmse_deg"] == ref.rmse_deg

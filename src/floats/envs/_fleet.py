@@ -209,10 +209,13 @@ class Fleet:
             sh = np.where(np.isfinite(sh), np.clip(sh, 0.0, SHEET_MAX_DEG), 0.0)
         sh = np.where(live, sh, self.sheet)
         e = self.e
-        self.sum_e2 += np.where(live, e * e, 0.0)
-        self.sum_xte += np.where(live, np.abs(s.cross_track_m), 0.0)
-        self.sum_effort += np.where(live, np.abs(d), 0.0)
-        self.n_steps += live
+        # like simulate(), count only boats the World still sails (a zero time limit makes a
+        # boat DNF before its first step)
+        act = live & s.active
+        self.sum_e2 += np.where(act, e * e, 0.0)
+        self.sum_xte += np.where(act, np.abs(s.cross_track_m), 0.0)
+        self.sum_effort += np.where(act, np.abs(d), 0.0)
+        self.n_steps += act
         self.rudder = rudder
         self.sheet = sh
         world = self.world
