@@ -209,9 +209,12 @@ def _exp_cmd_status(args) -> int:
     for k in ("total", "done", "failed", "missing"):
         print(f"  {k:<8} {st[k]:>7}")
     print(f"  {'traces':<8} {st['traces']:>7}")
+    width = max([len(label) for label in st["by_controller"]] + [8])
     for label, c in st["by_controller"].items():
-        print(f"  {label:<20} {c['done']:>6} done {c['failed']:>5} failed "
+        print(f"  {label:<{width}} {c['done']:>6} done {c['failed']:>5} failed "
               f"{c['missing']:>6} missing")
+    if st["first_error"]:
+        print(f"  first error: {st['first_error']}")
     return 0
 
 

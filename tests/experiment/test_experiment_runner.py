@@ -75,6 +75,22 @@ def test_dask_local_cluster_gives_identical_results(smoke_reference, tmp_path):
     _same_runs(read_runs(tmp_path), read_runs(smoke_reference))
 
 
+def test_dask_scheduler_address_on_loopback(tmp_path):
+    distributed = pytest.importorskip("distributed")
+    spec = parse_spec(SMALL, check=False)
+    ref = tmp_path / "ref"
+    run_experiment(spec, ref, workers=1, simulate=fake_simulate)
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
+                                  protocol="tcp", host="127.0.0.1",
+                                  dashboard_address=None) as cluster:
+        assert cluster.scheduler_address.startswith("tcp://127.0.0.1:")
+        s = run_experiment(spec, tmp_path / "d", executor="dask",
+                           scheduler=cluster.scheduler_address, batch_size=5,
+                           simulate=fake_simulate)
+    assert s.written == spec.n_runs
+    _same_runs(read_runs(tmp_path / "d"), read_runs(ref))
+
+
 def test_resume_and_add_sail_only_what_is_missing(tmp_path):
     spec = parse_spec(SMALL, check=False)
     first = run_experiment(spec, tmp_path, workers=1, simulate=fake_simulate)
@@ -100,6 +116,7 @@ def test_a_failing_run_is_isolated_and_can_be_retried(tmp_path):
     assert s.failed == bad.sum() == 3 * 2  # one per controller per wind
     assert set(runs["course"][bad]) == {"double-50"} and set(runs["replicate"][bad]) == {2}
     assert all(e.startswith("RuntimeError: boom") for e in runs["error"][bad])
+    assert status(tmp_path)["first_error"] == "RuntimeError: boom: poisoned run"
     assert np.all(np.isnan(runs["rmse_deg"][bad]))
     # the others have exactly the results of a clean run
     ref_dir = tmp_path / "clean"

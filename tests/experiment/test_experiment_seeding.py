@@ -85,3 +85,11 @@ def test_key_depends_on_what_changes_results_only():
     for change in ({"root_seed": 12}, {"rate_hz": 2.0}, {"time_limit_s": 300.0},
                    {"dt_s": 0.05}, {"model": "dynamic"}):
         assert not set(keys(**change)) & set(base), change
+
+
+def test_plan_keys_are_the_hash_of_each_runs_identity():
+    from floats.experiment.spec import run_identity
+
+    spec = parse_spec(dict(GRID, replicates=12), check=False)
+    for p in plan_runs(spec):
+        assert p.key == run_key(run_identity(spec, p.controller, p.course, p.wind, p.replicate))

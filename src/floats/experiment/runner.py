@@ -170,6 +170,9 @@ def run_experiment(
         bs = batch_size or eff.batch_size or auto_batch_size(len(todo), n_workers)
         batches = make_batches(todo, bs) if todo else []
         tasks = [_task(i, eff, runs, simulate) for i, runs in enumerate(batches)]
+        # longest first (the small trace batches fill the gaps at the end); results do not
+        # depend on the order
+        tasks.sort(key=lambda t: -len(t))
         rate = eff.rate_hz
         store.begin_session(executor, n_workers, bs)
         written = failed = 0

@@ -42,7 +42,7 @@ from typing import Any
 
 from floats import __version__
 from floats.errors import FloatsError
-from floats.experiment.seeding import RESULTS_VERSION, run_key, wind_seed
+from floats.experiment.seeding import RESULTS_VERSION, canonical_json, wind_seed
 
 __all__ = [
     "ControllerEntry",
@@ -653,14 +653,24 @@ def run_identity(spec: ExperimentSpec, controller: ControllerEntry, course: Any,
     }
 
 
+_REPLICATE_MARK = -987654321  # placeholder in the pre-serialised identity of a cell
+
+
 def plan_runs(spec: ExperimentSpec) -> list[RunPlan]:
-    """Every run of the grid in study order (controller, course, wind, replicate)."""
+    """Every run of the grid in study order (controller, course, wind, replicate).
+
+    Keys are ``run_key(run_identity(...))``; for speed the canonical JSON of each cell is
+    serialised once with a placeholder replicate and only the replicate is substituted (the
+    same string, so the same key)."""
     plans: list[RunPlan] = []
+    mark = f'"replicate":{_REPLICATE_MARK}'
     for ctrl in spec.controllers:
         for course in spec.courses:
             for wind in spec.winds:
+                template = canonical_json(run_identity(spec, ctrl, course, wind, _REPLICATE_MARK))
                 for r in range(spec.replicates):
-                    key = run_key(run_identity(spec, ctrl, course, wind, r))
+                    text = template.replace(mark, f'"replicate":{r}')
+                    key = hashlib.sha256(text.encode("ascii")).hexdigest()[:32]
                     keep = spec.keep_trace == "all" or (spec.keep_trace == "first" and r == 0)
                     seed = wind_seed(spec.root_seed, course.name, wind.name, r)
                     plans.append(RunPlan(len(plans), key, ctrl, course, wind, r, seed, keep))

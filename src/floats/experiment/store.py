@@ -228,8 +228,9 @@ def read_trace(exp_dir: str | Path, key: str) -> dict[str, np.ndarray] | None:
 
 
 def status(exp_dir: str | Path) -> dict:
-    """Counts of the experiment's runs: ``total``, ``done``, ``failed``, ``missing``, and the
-    same per controller label under ``by_controller``."""
+    """Counts of the experiment's runs: ``total``, ``done``, ``failed``, ``missing``, ``traces``,
+    the same per controller label under ``by_controller``, and ``first_error`` (the first line
+    of the first failed run's error, or None)."""
     con = _connect_ro(exp_dir)
     try:
         name = con.execute("SELECT value FROM meta WHERE name = 'spec'").fetchone()
@@ -238,6 +239,8 @@ def status(exp_dir: str | Path) -> dict:
             "FROM plan p LEFT JOIN runs r ON r.key = p.key GROUP BY p.label "
             "ORDER BY MIN(p.idx)").fetchall()
         traces = con.execute("SELECT COUNT(*) FROM traces").fetchone()[0]
+        err = con.execute("SELECT r.error FROM runs r JOIN plan p ON p.key = r.key "
+                          "WHERE r.status = 'failed' ORDER BY p.idx LIMIT 1").fetchone()
     finally:
         con.close()
     by = {}
@@ -251,6 +254,7 @@ def status(exp_dir: str | Path) -> dict:
         "experiment": json.loads(name[0]).get("name") if name else None,
         "total": total, "done": done, "failed": failed, "missing": total - done - failed,
         "traces": int(traces), "by_controller": by,
+        "first_error": (err[0] or "").split("\n", 1)[0] if err else None,
     }
 
 
@@ -272,6 +276,14 @@ class Store:
         self.exp_dir = exp_dir
         self.spec = spec
         self.session_id: int | None = None
+        self._plans: list[RunPlan] | None = None
+
+    @property
+    def plans(self) -> list[RunPlan]:
+        """Every run of the grid (computed once)."""
+        if self._plans is None:
+            self._plans = plan_runs(self.spec)
+        return self._plans
 
     # -- opening ---------------------------------------------------------------------------
     @classmethod
@@ -321,7 +333,7 @@ class Store:
 
     def _write_spec(self, spec: ExperimentSpec, mode: str) -> None:
         canon = canonical_json(spec.canonical())
-        plans = plan_runs(spec)
+        plans = self.plans
         con = self.con
         con.execute("BEGIN IMMEDIATE")
         try:
@@ -362,7 +374,7 @@ class Store:
     def todo(self, *, retry_failed: bool = False) -> list[RunPlan]:
         """The runs still to sail, in study order (failed ones too with ``retry_failed``)."""
         have = self.stored_keys("done") if retry_failed else self.stored_keys()
-        return [p for p in plan_runs(self.spec) if p.key not in have]
+        return [p for p in self.plans if p.key not in have]
 
     # -- sessions --------------------------------------------------------------------------
     def begin_session(self, executor: str, workers: int, batch_size: int) -> int:
