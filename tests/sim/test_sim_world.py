@@ -206,3 +206,15 @@ def test_numpy_arrays_of_names_and_seeds():
 def test_dynamic_needs_small_dt():
     with pytest.raises(FloatsError, match="dt_s"):
         World("single-0", "A", [0], model="dynamic", dt_s=0.5)
+
+
+def test_world_wind_rows_match_wind_series():
+    from floats.sim import wind_series
+
+    winds = ["A", "I", "tracksail", "D", "I", constant_wind(90, 3)]
+    seeds = [5, 5, 5, np.random.SeedSequence(8), 9, 1]
+    w = World("single-0", winds, seeds, time_limit_s=300)
+    for i, (wind, seed) in enumerate(zip(winds, seeds)):
+        _, d, s = wind_series(wind, seed, 300)
+        _, wd, ws = w.wind_series(i)
+        assert np.array_equal(wd[: d.size], d) and np.array_equal(ws[: s.size], s), i

@@ -244,46 +244,80 @@ def n_periods(wind: WindConfig, duration_s: float) -> int:
 
 
 def _accepted(rng: np.random.Generator, n: int, z_max: float, uniform: bool) -> np.ndarray:
-    """The first ``n`` accepted rows per column of the stream, shape (n, 2)."""
-    cols: list[list[np.ndarray]] = [[], []]
-    counts = [0, 0]
-    while min(counts) < n:
-        if uniform:
-            block = rng.random((_ROUND, 2))
-        else:
-            block = rng.standard_normal((_ROUND, 2))
-        for c in range(2):
-            if counts[c] >= n:
+    """The first ``n`` accepted values of each column of the stream, shape (n, 2)."""
+    out = np.empty((n, 2))
+    filled = [0, 0]
+    while filled[0] < n or filled[1] < n:
+        block = rng.random((_ROUND, 2)) if uniform else rng.standard_normal((_ROUND, 2))
+        for c in (0, 1):
+            if filled[c] >= n:
                 continue
             col = block[:, c]
             if not uniform:
                 col = col[np.abs(col) <= z_max]
-            cols[c].append(col)
-            counts[c] += col.size
-    return np.stack([np.concatenate(cols[c])[:n] for c in range(2)], axis=1)
+            take = min(n - filled[c], col.size)
+            out[filled[c] : filled[c] + take, c] = col[:take]
+            filled[c] += take
+    return out
+
+
+def _stream_key(wind: WindConfig) -> tuple:
+    """What the unit stream depends on besides the seed."""
+    uniform = wind.kind == "uniform"
+    z_max = math.inf if uniform or wind.sd_fraction == 0 else 0.5 / wind.sd_fraction
+    if not uniform and z_max < 1e-3:
+        raise FloatsError("wind.sd_fraction: too large (almost every draw would be rejected)")
+    return (uniform, z_max)
 
 
 def _unit_stream(seed, n: int, wind: WindConfig) -> np.ndarray:
     """Standard draws (z for Gaussian, u in [0, 1) for uniform), shape (n, 2)."""
-    uniform = wind.kind == "uniform"
-    z_max = math.inf if wind.sd_fraction == 0 else 0.5 / wind.sd_fraction
-    if not uniform and z_max < 1e-3:
-        raise FloatsError("wind.sd_fraction: too large (almost every draw would be rejected)")
+    uniform, z_max = _stream_key(wind)
     return _accepted(np.random.default_rng(seed), n, z_max, uniform)
 
 
 def _scale(units: np.ndarray, wind: WindConfig) -> tuple[np.ndarray, np.ndarray]:
+    """Directions and speeds from unit draws ``units[..., 2]`` (elementwise, exact IEEE ops)."""
     out = []
     for c, (lo, hi) in enumerate((wind.dir_limits_deg, wind.speed_limits_ms)):
         if lo == hi:
-            out.append(np.full(units.shape[0], lo))
+            out.append(np.full(units.shape[:-1], lo))
         elif wind.kind == "uniform":
-            out.append(lo + (hi - lo) * units[:, c])
+            out.append(lo + (hi - lo) * units[..., c])
         else:
             mid, sd = 0.5 * (lo + hi), wind.sd_fraction * (hi - lo)
             # Guard against rounding at the very edge of the accepted band.
-            out.append(np.clip(mid + sd * units[:, c], lo, hi))
+            out.append(np.clip(mid + sd * units[..., c], lo, hi))
     return out[0] % 360.0, out[1]
+
+
+def wind_table(winds, seeds, n_values: int, keys=None) -> tuple[np.ndarray, np.ndarray]:
+    """Every boat's series at once: ``(dir_deg, speed_ms)`` of shape (n, n_values); row i is
+    ``wind_series(winds[i], seeds[i], ...)`` (its first ``n_values`` values). ``keys``: the
+    seeds' :func:`seed_key` values if already known."""
+    n = len(winds)
+    dirs = np.empty((n, n_values))
+    speeds = np.empty((n, n_values))
+    units: dict = {}
+    rows_by_wind: dict = {}
+    unit_rows = np.empty((n, n_values, 2))
+    if keys is None:
+        keys = [seed_key(s) for s in seeds]
+    for i, (w, seed, sk) in enumerate(zip(winds, seeds, keys)):
+        rows_by_wind.setdefault(w, []).append(i)
+        if w.is_random:
+            key = (sk, _stream_key(w))
+            if key not in units:
+                units[key] = _accepted(np.random.default_rng(seed), n_values, key[1][1], key[1][0])
+            unit_rows[i] = units[key]
+    for w, rows in rows_by_wind.items():
+        r = np.asarray(rows)
+        if w.is_random:
+            dirs[r], speeds[r] = _scale(unit_rows[r], w)
+        else:
+            dirs[r] = w.dir_limits_deg[0] % 360.0
+            speeds[r] = w.speed_limits_ms[0]
+    return dirs, speeds
 
 
 def wind_series(wind, seed, duration_s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -51,7 +51,7 @@ from floats.errors import FloatsError
 from floats.sim import dynamic, tracksail
 from floats.sim._common import sense
 from floats.sim.courses import Course, get_course
-from floats.sim.wind import WindConfig, get_wind, n_periods, seed_key, wind_series
+from floats.sim.wind import WindConfig, get_wind, n_periods, seed_key, wind_table
 
 __all__ = ["World", "Sensors", "MODELS"]
 
@@ -159,18 +159,22 @@ class World:
         )
         self.n_waypoints = np.array([len(c.waypoints) for c in self.courses], dtype=np.int64)
         m = int(self.n_waypoints.max())
-        self._wpx = np.zeros((n, m))
-        self._wpy = np.zeros((n, m))
-        self._legx = np.zeros((n, m))  # start of each leg
-        self._legy = np.zeros((n, m))
-        for i, c in enumerate(self.courses):
+        # pack each distinct course once, then gather rows: waypoints and leg starts, padded
+        # with the last value
+        uniq: dict = {}
+        idx = np.array([uniq.setdefault(c, len(uniq)) for c in self.courses], dtype=np.int64)
+        table = np.zeros((len(uniq), 4, m))  # wpx, wpy, legx, legy
+        for c, u in uniq.items():
             k = len(c.waypoints)
             pts = np.asarray(c.waypoints, dtype=float)
-            self._wpx[i, :k], self._wpy[i, :k] = pts[:, 0], pts[:, 1]
-            self._wpx[i, k:], self._wpy[i, k:] = pts[-1, 0], pts[-1, 1]
             starts = np.vstack([np.asarray(c.start_xy, float)[None, :], pts[:-1]])
-            self._legx[i, :k], self._legy[i, :k] = starts[:, 0], starts[:, 1]
-            self._legx[i, k:], self._legy[i, k:] = starts[-1, 0], starts[-1, 1]
+            for row, col in ((0, pts[:, 0]), (1, pts[:, 1]), (2, starts[:, 0]), (3, starts[:, 1])):
+                table[u, row, :k] = col
+                table[u, row, k:] = col[-1]
+        self._wpx = np.ascontiguousarray(table[idx, 0])
+        self._wpy = np.ascontiguousarray(table[idx, 1])
+        self._legx = np.ascontiguousarray(table[idx, 2])  # start of each leg
+        self._legy = np.ascontiguousarray(table[idx, 3])
         self._radius = np.array([c.radius_m for c in self.courses])
 
         # winds: each boat's series from its own Generator, cached per (seed, config)
@@ -184,17 +188,7 @@ class World:
         )
         duration = self.limit_ticks * self.dt_s
         p = max(n_periods(w, duration) for w in self.winds)
-        self._wdir = np.empty((n, p))
-        self._wspd = np.empty((n, p))
-        series_cache: dict = {}
-        for i, (w, key, seed) in enumerate(zip(self.winds, keys, seeds)):
-            ck = (w, key) if w.is_random else (w,)
-            if ck not in series_cache:
-                series_cache[ck] = wind_series(w, seed, duration)[1:]
-            d, s = series_cache[ck]
-            k = d.size
-            self._wdir[i, :k], self._wspd[i, :k] = d, s
-            self._wdir[i, k:], self._wspd[i, k:] = d[-1], s[-1]
+        self._wdir, self._wspd = wind_table(self.winds, seeds, p, keys)
         tpp = np.array([w.period_s / self.dt_s for w in self.winds])
         rounded = np.round(tpp)
         self._tpp = np.where(np.abs(tpp - rounded) < 1e-9, rounded, tpp)
