@@ -5,6 +5,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from sim_helpers import one_boat, wrap180
 
 from floats.errors import FloatsError
@@ -218,3 +220,20 @@ def test_world_wind_rows_match_wind_series():
         _, d, s = wind_series(wind, seed, 300)
         _, wd, ws = w.wind_series(i)
         assert np.array_equal(wd[: d.size], d) and np.array_equal(ws[: s.size], s), i
+
+
+_SINGLES: dict = {}
+
+
+@given(order=st.permutations(range(9)), size=st.integers(1, 9))
+@settings(max_examples=10, deadline=None)
+def test_any_subset_in_any_order_matches_singles(order, size):
+    courses, winds, seeds = batch_setup(9)
+    pick = list(order[:size])
+    batch = run_all(World([courses[i] for i in pick], [winds[i] for i in pick],
+                          [seeds[i] for i in pick], time_limit_s=200))
+    for row, i in enumerate(pick):
+        if i not in _SINGLES:
+            _SINGLES[i] = run_all(World(courses[i], winds[i], [seeds[i]], time_limit_s=200))
+        for f in dataclasses.fields(batch):
+            assert np.array_equal(getattr(batch, f.name)[row], getattr(_SINGLES[i], f.name)[0])
