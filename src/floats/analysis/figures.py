@@ -87,7 +87,7 @@ def rmse_vs_fou_figure(a: Analysis, course: str, out_dir) -> FigureFile | None:
     in_course = c["course"] == course
     if not in_course.any() or not a.fous:
         return None
-    fig = _new_figure(6.4, 4.2)
+    fig = _new_figure(7.0, 4.2)
     ax = fig.add_subplot()
     colours = _wind_colours(a.winds)
     trs = sorted(set(c["type_reduction"][in_course & (c["controller"] == "it2")].tolist()))
@@ -110,7 +110,7 @@ def rmse_vs_fou_figure(a: Analysis, course: str, out_dir) -> FigureFile | None:
     ax.set_xticks(list(a.fous))
     ax.set_title(f"{course}: RMSE against FOU size")
     ax.grid(alpha=0.3)
-    ax.legend(title="wind", ncols=3, fontsize=8, title_fontsize=8)
+    fig.legend(title="wind", loc="outside right upper", fontsize=8, title_fontsize=8)
     caption = ("Median RMSE over runs for IT2 at each FOU size, one line per wind config; the "
                "open squares at FOU 0 are T1 (which FOU 0 reproduces).")
     if len(trs) > 1:
@@ -167,7 +167,7 @@ def rmse_diff_figure(a: Analysis, course: str, out_dir) -> FigureFile | None:
 def rmse_by_wind_figure(a: Analysis, fou: float, out_dir) -> FigureFile | None:
     """Median RMSE per wind config for every course: T1 (left) and IT2 at ``fou`` (right)."""
     c = a.cells
-    fig = _new_figure(10.0, 4.2)
+    fig = _new_figure(11.0, 4.2)
     axes = fig.subplots(1, 2, sharey=True)
     from matplotlib import colormaps
 
@@ -193,7 +193,9 @@ def rmse_by_wind_figure(a: Analysis, fou: float, out_dir) -> FigureFile | None:
     if not drawn:
         return None
     axes[0].set_ylabel("median RMSE of heading error (deg)")
-    axes[1].legend(title="course", fontsize=8, title_fontsize=8)
+    fig.legend(*axes[0].get_legend_handles_labels() if axes[0].lines else
+               axes[1].get_legend_handles_labels(), title="course", loc="outside right upper",
+               fontsize=8, title_fontsize=8)
     return _save(fig, out_dir, f"rmse_by_wind_fou{fmt_fou(fou)}",
                  f"RMSE per wind config at FOU {fmt_fou(fou)}",
                  f"Median RMSE per wind config for every course: T1 (left) and IT2 at FOU "

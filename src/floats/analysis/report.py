@@ -258,35 +258,56 @@ def summary_text(a: Analysis, runs: Mapping[str, np.ndarray]) -> str:
         vals, cnt = np.unique(b["best_fou"][sel], return_counts=True)
         order = np.argsort(-cnt, kind="stable")
         ranking = ", ".join(f"FOU {fmt_fou(vals[i])} in {cnt[i]}" for i in order)
+        if len(vals) == 1:
+            ranking = f"FOU {fmt_fou(vals[0])} in all {cnt[0]}"
         parts.append(f"The best FOU (lowest median RMSE among FOU > 0) of the "
                      f"{int(sel.sum())} (course, wind) cells{' with turns' if turn.any() else ''}"
                      f" was {ranking}.")
+        n_sel = int(sel.sum())
+        nb = int((b["verdict"][sel] == "better").sum())
+        nw = int((b["verdict"][sel] == "worse").sum())
+        parts.append(f"With its best FOU, IT2 was significantly better than T1 in {nb} and "
+                     f"significantly worse in {nw} of these {n_sel} cells.")
         by_wind = []
         for wind in a.winds:
             m = sel & (b["wind"] == wind)
             if not m.any():
                 continue
-            nb = int((b["verdict"][m] == "better").sum())
-            nw = int((b["verdict"][m] == "worse").sum())
-            fs = b["best_fou"][m]
-            common = fmt_fou(np.unique(fs)[np.argmax(np.unique(fs, return_counts=True)[1])])
-            by_wind.append(f"{wind}: best FOU mostly {common}, {nb} better / {nw} worse")
+            wb = int((b["verdict"][m] == "better").sum())
+            ww = int((b["verdict"][m] == "worse").sum())
+            fs, fc = np.unique(b["best_fou"][m], return_counts=True)
+            common = "" if len(vals) == 1 else f", best FOU mostly {fmt_fou(fs[np.argmax(fc)])}"
+            by_wind.append(f"{wind} {wb}/{ww}{common}")
         if by_wind:
-            parts.append("Best IT2 against T1 by wind config (courses): "
-                         + "; ".join(by_wind) + ".")
+            parts.append(f"Per wind config (better/worse of {len(set(b['course'][sel]))} "
+                         "courses): " + "; ".join(by_wind) + ".")
+        straight = [c for c in a.courses if c not in a.turn_courses]
+        for course in straight if turn.any() else []:
+            m = b["course"] == course
+            if m.any():
+                sb = [str(w) for w in b["wind"][m & (b["verdict"] == "better")]]
+                sw = [str(w) for w in b["wind"][m & (b["verdict"] == "worse")]]
+                parts.append(
+                    f"On {course} (no turns, not counted) the best IT2 was significantly better "
+                    f"in {len(sb)}{' (' + ', '.join(sb) + ')' if sb else ''} and worse in "
+                    f"{len(sw)}{' (' + ', '.join(sw) + ')' if sw else ''} of "
+                    f"{int(m.sum())} wind configs.")
         d = b["diff_median_rmse_deg"]
         if np.isfinite(d[sel]).any():
             i = int(np.flatnonzero(sel)[np.nanargmin(d[sel])])
             if d[i] < 0:
+                sig = "" if b["verdict"][i] == "better" else ", not significant"
                 parts.append(
-                    f"Largest improvement: {b['course'][i]}, wind {b['wind'][i]}, FOU "
+                    f"Largest improvement of the median (courses with turns{sig}): "
+                    f"{b['course'][i]}, wind {b['wind'][i]}, FOU "
                     f"{fmt_fou(b['best_fou'][i])}: median RMSE {b['median_rmse_t1_deg'][i]:.2f}° "
                     f"(T1) → {b['median_rmse_best_deg'][i]:.2f}° (IT2), p = "
                     f"{_p(b[f'p_{cfg.test}_better'][i])}.")
             j = int(np.flatnonzero(sel)[np.nanargmax(d[sel])])
             if d[j] > 0:
                 parts.append(
-                    f"Even its best FOU left IT2 behind T1 most in {b['course'][j]}, wind "
+                    "Largest loss even at the best FOU: "
+                    f"{b['course'][j]}, wind "
                     f"{b['wind'][j]}: {b['median_rmse_t1_deg'][j]:.2f}° (T1) vs "
                     f"{b['median_rmse_best_deg'][j]:.2f}° (IT2 FOU {fmt_fou(b['best_fou'][j])}).")
     return " ".join(parts)
