@@ -4,7 +4,8 @@ Drives ``World`` with a scripted rudder and sail (a slow sinusoidal rudder sweep
 sheet, recomputed once per simulated second as a 1 Hz controller would), on one core
 (``os.sched_setaffinity(0, {0})``), and prints a table of boat-ticks per second for each batch
 size. Kernels are compiled (and cached) before timing; each measurement is the best of
-``--repeats`` runs.
+``--repeats`` runs, as wall time (the floor's measure) and as this process's CPU time (steadier
+when other work shares the machine). Sensors are read at every ``step`` call.
 
     .venv/bin/python benchmarks/bench_sim.py [--sizes 1 100 10000] [--seconds 60] [--repeats 3]
         [--model tracksail|dynamic] [--ticks-per-call 10]
@@ -27,12 +28,13 @@ def make_world(n: int, model: str, seconds: float) -> World:
     return World(courses, winds, list(range(n)), model=model, time_limit_s=seconds)
 
 
-def run(n: int, model: str, seconds: float, ticks_per_call: int) -> tuple[float, int]:
+def run(n: int, model: str, seconds: float, ticks_per_call: int) -> tuple[float, float, int]:
     world = make_world(n, model, seconds)
     phase = np.linspace(0.0, 2 * np.pi, n, endpoint=False)
     steps = int(round(seconds / (world.dt_s * ticks_per_call)))
     boat_ticks = 0
     t0 = time.perf_counter()
+    c0 = time.process_time()
     for k in range(steps):
         s = world.sensors()
         rudder = 60.0 * np.sin(0.05 * k + phase)
@@ -41,7 +43,8 @@ def run(n: int, model: str, seconds: float, ticks_per_call: int) -> tuple[float,
         boat_ticks += int(s.active.sum()) * ticks_per_call
         world.step(rudder, sheet, ticks=ticks_per_call)
     elapsed = time.perf_counter() - t0
-    return elapsed, boat_ticks
+    cpu = time.process_time() - c0
+    return elapsed, cpu, boat_ticks
 
 
 def main() -> None:
@@ -59,13 +62,16 @@ def main() -> None:
 
     print(f"model={args.model}  simulated {args.seconds:g} s per run  "
           f"ticks per step() call={args.ticks_per_call}  best of {args.repeats}  one core")
-    print(f"{'boats':>8} {'boat-ticks':>12} {'best s':>9} {'boat-ticks/s':>14}")
+    print(f"{'boats':>8} {'boat-ticks':>12} {'wall s':>9} {'boat-ticks/s':>14} "
+          f"{'cpu s':>9} {'per cpu s':>14}")
     for n in args.sizes:
-        best = None
+        best = best_cpu = None
         for _ in range(args.repeats):
-            elapsed, bt = run(n, args.model, args.seconds, args.ticks_per_call)
+            elapsed, cpu, bt = run(n, args.model, args.seconds, args.ticks_per_call)
             best = elapsed if best is None else min(best, elapsed)
-        print(f"{n:>8} {bt:>12,} {best:>9.4f} {bt / best:>14,.0f}")
+            best_cpu = cpu if best_cpu is None else min(best_cpu, cpu)
+        print(f"{n:>8} {bt:>12,} {best:>9.4f} {bt / best:>14,.0f} {best_cpu:>9.4f} "
+              f"{bt / max(best_cpu, 1e-9):>14,.0f}")
 
 
 if __name__ == "__main__":

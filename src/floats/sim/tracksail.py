@@ -129,13 +129,15 @@ def drift_velocity(wdir, wspd, drift):
 def advance(
     n_ticks, x, y, heading, speed, dist, ticks, wp, active, finished, dnf,
     wpx, wpy, n_wp, radius, wdir, wspd, dvx, dvy, tpp, rudder, sail,
-    dt, limit_ticks, threads, smooth, ticks_per_turn,
+    dt, limit_ticks, threads, smooth, ticks_per_turn, vcache, vkey,
 ):  # fmt: skip
     """Advance every active boat by up to ``n_ticks`` ticks (in place).
 
     Per boat the state lives in locals for the call; the velocity only changes when the wind value
     or the heading does, so it is recomputed only then (the same arithmetic either way, so the
-    results do not depend on how the ticks are grouped into calls)."""
+    results do not depend on how the ticks are grouped into calls). ``vcache[i]`` keeps
+    ``(vx, vy, speed over ground, u)`` between calls, valid for the inputs ``vkey[i]`` =
+    ``(wind index, heading, sheet)``."""
     n = x.shape[0]
     n_val = wdir.shape[1]
     deg = math.pi / 180.0
@@ -162,11 +164,18 @@ def advance(
         j = wind_index(ti, tpp[i], n_val)
         next_change = next_change_tick(j, tpp[i], n_val)
         to_turn = ticks_per_turn - ti % ticks_per_turn
-        vx = 0.0
-        vy = 0.0
-        sp = 0.0
-        u = speed[i]
-        dirty = True
+        if vkey[i, 0] == j and vkey[i, 1] == h and vkey[i, 2] == s:
+            vx = vcache[i, 0]
+            vy = vcache[i, 1]
+            sp = vcache[i, 2]
+            u = vcache[i, 3]
+            dirty = False
+        else:
+            vx = 0.0
+            vy = 0.0
+            sp = 0.0
+            u = speed[i]
+            dirty = True
         for _ in range(n_ticks):
             if ti >= next_change:
                 j = wind_index(ti, tpp[i], n_val)
@@ -210,6 +219,16 @@ def advance(
                 dnf[i] = True
                 active[i] = False
                 break
+        if not dirty:
+            vcache[i, 0] = vx
+            vcache[i, 1] = vy
+            vcache[i, 2] = sp
+            vcache[i, 3] = u
+            vkey[i, 0] = j
+            vkey[i, 1] = h
+            vkey[i, 2] = s
+        else:
+            vkey[i, 0] = -1.0
         x[i] = xi
         y[i] = yi
         dist[i] = di

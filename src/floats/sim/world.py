@@ -193,6 +193,8 @@ class World:
         rounded = np.round(tpp)
         self._tpp = np.where(np.abs(tpp - rounded) < 1e-9, rounded, tpp)
         if model == "tracksail":
+            self._vcache = np.zeros((n, 4))  # velocity cache of the Tracksail kernel
+            self._vkey = np.full((n, 3), -1.0)
             self._dvx, self._dvy = tracksail.drift_velocity(
                 self._wdir, self._wspd, self.options.drift
             )
@@ -263,6 +265,7 @@ class World:
                 self._wdir, self._wspd, self._dvx, self._dvy, self._tpp, self._rudder,
                 self._sail, self.dt_s, self.limit_ticks, float(o.rudder_threads), o.smooth,
                 int(round(tracksail.TURN_PERIOD_S / self.dt_s)) if not o.smooth else 1,
+                self._vcache, self._vkey,
             )  # fmt: skip
         else:
             o = self.options
