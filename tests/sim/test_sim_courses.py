@@ -66,3 +66,8 @@ def test_bad_toml(tmp_path):
     p.write_text("waypoints = [[1, 2]\n")
     with pytest.raises(FloatsError, match="TOML"):
         get_course(str(p))
+
+
+def test_start_heading_wraps_into_0_360():
+    assert Course("c", [(0, 1)], start_heading_deg=-1e-17).start_heading_deg < 360.0
+    assert Course("c", [(0, 1)], start_heading_deg=-90).start_heading_deg == 270.0

@@ -167,3 +167,12 @@ def test_direction_limits_across_north():
 def test_bad_wind_input(make, field):
     with pytest.raises(FloatsError, match=field):
         make()
+
+
+def test_directions_wrap_into_0_360():
+    w = WindConfig("n", (-1e-17, -1e-17), (5, 5))
+    _, d, _ = wind_series(w, 0, 10)
+    assert np.all((d >= 0) & (d < 360))
+    w = WindConfig("n2", (-30, 30), (5, 5))
+    _, d, _ = wind_series(w, 0, 4000)
+    assert np.all((d >= 0) & (d < 360)) and np.any(d > 300) and np.any(d < 30)

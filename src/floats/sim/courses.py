@@ -63,7 +63,8 @@ class Course:
         start = _points([self.start_xy], field="course.start_xy")
         object.__setattr__(self, "start_xy", start[0])
         h = _finite(self.start_heading_deg, "course.start_heading_deg")
-        object.__setattr__(self, "start_heading_deg", h % 360.0)
+        h = h % 360.0
+        object.__setattr__(self, "start_heading_deg", h - 360.0 if h >= 360.0 else h)
         r = _finite(self.radius_m, "course.radius_m")
         if r <= 0:
             raise FloatsError(f"course.radius_m: must be > 0, got {r!r}")

@@ -288,7 +288,13 @@ def _scale(units: np.ndarray, wind: WindConfig) -> tuple[np.ndarray, np.ndarray]
             mid, sd = 0.5 * (lo + hi), wind.sd_fraction * (hi - lo)
             # Guard against rounding at the very edge of the accepted band.
             out.append(np.clip(mid + sd * units[..., c], lo, hi))
-    return out[0] % 360.0, out[1]
+    return _wrap360(out[0]), out[1]
+
+
+def _wrap360(a):
+    """Degrees to [0, 360) (``%`` alone gives 360.0 for tiny negative inputs)."""
+    r = np.mod(a, 360.0)
+    return np.where(r >= 360.0, r - 360.0, r)
 
 
 def wind_table(winds, seeds, n_values: int, keys=None) -> tuple[np.ndarray, np.ndarray]:
@@ -315,7 +321,7 @@ def wind_table(winds, seeds, n_values: int, keys=None) -> tuple[np.ndarray, np.n
         if w.is_random:
             dirs[r], speeds[r] = _scale(unit_rows[r], w)
         else:
-            dirs[r] = w.dir_limits_deg[0] % 360.0
+            dirs[r] = _wrap360(w.dir_limits_deg[0])
             speeds[r] = w.speed_limits_ms[0]
     return dirs, speeds
 
@@ -333,6 +339,6 @@ def wind_series(wind, seed, duration_s: float) -> tuple[np.ndarray, np.ndarray, 
     if wind.is_random:
         dirs, speeds = _scale(_unit_stream(seed, n, wind), wind)
     else:
-        dirs = np.full(n, wind.dir_limits_deg[0] % 360.0)
+        dirs = np.full(n, _wrap360(wind.dir_limits_deg[0]))
         speeds = np.full(n, wind.speed_limits_ms[0])
     return np.arange(n) * wind.period_s, dirs, speeds
