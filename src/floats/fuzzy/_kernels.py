@@ -33,13 +33,13 @@ FORM_CENTROID, FORM_COS = 0, 1
 # ---------------------------------------------------------------------------------------------
 # membership functions
 @njit(cache=True)
-def _plain(code, par, plx, ply, x):
-    h = par[4]
+def _plain(code, par, m, plx, ply, x):
+    h = par[m, 4]
     if code == 0:
-        a = par[0]
-        b = par[1]
-        c = par[2]
-        d = par[3]
+        a = par[m, 0]
+        b = par[m, 1]
+        c = par[m, 2]
+        d = par[m, 3]
         if x < a or x > d:
             return 0.0
         if x < b:
@@ -48,10 +48,10 @@ def _plain(code, par, plx, ply, x):
             return h
         return h * (d - x) / (d - c)
     if code == 1:
-        z = (x - par[0]) / par[1]
+        z = (x - par[m, 0]) / par[m, 1]
         return h * np.exp(-0.5 * z * z)
-    off = int(par[0])
-    cnt = int(par[1])
+    off = int(par[m, 0])
+    cnt = int(par[m, 1])
     if x <= plx[off]:
         return ply[off]
     last = off + cnt - 1
@@ -64,57 +64,57 @@ def _plain(code, par, plx, ply, x):
 
 
 @njit(cache=True)
-def _sweep(code, par, plx, ply, x, s, union):
+def _sweep(code, par, m, plx, ply, x, s, union):
     """max (union) or min (intersection) of the plain MF over centres moved by t in [-s, s]."""
-    v1 = _plain(code, par, plx, ply, x - s)
-    v2 = _plain(code, par, plx, ply, x + s)
+    v1 = _plain(code, par, m, plx, ply, x - s)
+    v2 = _plain(code, par, m, plx, ply, x + s)
     lo = x - s
     hi = x + s
     if union:
         v = max(v1, v2)
         if code == 0:
-            if lo <= par[2] and hi >= par[1]:
-                v = par[4]
+            if lo <= par[m, 2] and hi >= par[m, 1]:
+                v = par[m, 4]
         elif code == 1:
-            if lo <= par[0] <= hi:
-                v = par[4]
+            if lo <= par[m, 0] <= hi:
+                v = par[m, 4]
         else:
-            off = int(par[0])
-            for i in range(off, off + int(par[1])):
+            off = int(par[m, 0])
+            for i in range(off, off + int(par[m, 1])):
                 if lo <= plx[i] <= hi and ply[i] > v:
                     v = ply[i]
         return v
     v = min(v1, v2)
     if code == 2:
-        off = int(par[0])
-        for i in range(off, off + int(par[1])):
+        off = int(par[m, 0])
+        for i in range(off, off + int(par[m, 1])):
             if lo <= plx[i] <= hi and ply[i] < v:
                 v = ply[i]
     return v
 
 
 @njit(cache=True)
-def mf_value(code, mod, par, plx, ply, x):
+def mf_value(code, mod, par, m, plx, ply, x):
     """Membership of one (already clipped) input value ``x``."""
     if mod == 0:
-        return _plain(code, par, plx, ply, x)
+        return _plain(code, par, m, plx, ply, x)
     if mod == 1 or mod == 2:
-        s = par[5]
+        s = par[m, 5]
         if s == 0.0:
-            return _plain(code, par, plx, ply, x)
-        return _sweep(code, par, plx, ply, x, s, mod == 1)
+            return _plain(code, par, m, plx, ply, x)
+        return _sweep(code, par, m, plx, ply, x, s, mod == 1)
     # mod 3: lower MF from scale and lag of the plain (upper) MF
-    u = _plain(code, par, plx, ply, x)
-    scale = par[5]
-    if x < par[8]:
-        lag = par[6]
-    elif x > par[9]:
-        lag = par[7]
+    u = _plain(code, par, m, plx, ply, x)
+    scale = par[m, 5]
+    if x < par[m, 8]:
+        lag = par[m, 6]
+    elif x > par[m, 9]:
+        lag = par[m, 7]
     else:
         lag = 0.0
     if scale == 1.0 and lag == 0.0:
         return u
-    h = par[4]
+    h = par[m, 4]
     if h <= 0.0:
         return 0.0
     v = (u / h - lag) / (1.0 - lag)
@@ -127,10 +127,12 @@ def mf_value(code, mod, par, plx, ply, x):
 
 @njit(cache=True)
 def mf_values(code, mod, par, plx, ply, xs):
-    """Membership of every value of ``xs`` (no clipping): for plots, tests and output grids."""
+    """Membership of every value of ``xs`` (no clipping): for plots, tests and output grids.
+    ``par`` is one MF's parameter vector."""
     out = np.empty(xs.shape[0])
+    p2 = par.reshape(1, par.shape[0])
     for i in range(xs.shape[0]):
-        out[i] = mf_value(code, mod, par, plx, ply, xs[i])
+        out[i] = mf_value(code, mod, p2, 0, plx, ply, xs[i])
     return out
 
 
@@ -141,7 +143,7 @@ def centroid(x, w, lo, hi):
     """sum(x w) / sum(w): the one T1 centroid every path uses."""
     num = 0.0
     den = 0.0
-    for i in range(lo, hi):
+    for i in range(np.uint64(lo), np.uint64(hi)):  # unsigned: no wraparound, vectorisable
         num += x[i] * w[i]
         den += w[i]
     return num / den
@@ -177,32 +179,36 @@ def _find_switch(x, lo, hi, y):
 
 @njit(cache=True)
 def _exact(x, l, u, lo, hi, cu, sxl, sl):
+    """Min (yl) and max (yr) over every switch point, by running sums: yl's candidates start
+    from all-lower weights and switch points to upper from the left, yr's from the right. The
+    two chains run interleaved in one loop."""
     yl = cu
     yr = cu
     if sl > 0.0:
         c0 = sxl / sl
         yl = min(yl, c0)
         yr = max(yr, c0)
-    num = sxl
-    den = sl
-    for i in range(lo, hi):
+    nf = sxl
+    df = sl
+    nb = sxl
+    db = sl
+    ulo = np.uint64(lo)
+    utop = np.uint64(hi - 1)
+    for j in range(np.uint64(hi - lo)):  # unsigned indices: no wraparound checks
+        i = ulo + j
         dlt = u[i] - l[i]
-        num += x[i] * dlt
-        den += dlt
-        if den > 0.0:
-            r = num / den
-            if r < yl:
-                yl = r
-    num = sxl
-    den = sl
-    for i in range(hi - 1, lo - 1, -1):
-        dlt = u[i] - l[i]
-        num += x[i] * dlt
-        den += dlt
-        if den > 0.0:
-            r = num / den
-            if r > yr:
-                yr = r
+        nf += x[i] * dlt
+        df += dlt
+        if df > 0.0:
+            r = nf / df
+            yl = r if r < yl else yl
+        k = utop - j
+        dlt = u[k] - l[k]
+        nb += x[k] * dlt
+        db += dlt
+        if db > 0.0:
+            r = nb / db
+            yr = r if r > yr else yr
     return yl, yr
 
 
@@ -338,12 +344,12 @@ def reduce_interval(x, l, u, lo, hi, alg, out):
     ``u`` must be > 0 somewhere in the range. If l == u over the whole range the answer is the
     T1 centroid of u, for every algorithm (same arithmetic as the T1 path)."""
     same = True
-    for i in range(lo, hi):
+    for i in range(np.uint64(lo), np.uint64(hi)):
         if l[i] != u[i]:
             same = False
             break
-    cu = centroid(x, u, lo, hi)
     if same:
+        cu = centroid(x, u, lo, hi)
         out[0] = cu
         if alg == ALG_NT or alg == ALG_BMM:
             out[1] = np.nan
@@ -360,15 +366,20 @@ def reduce_interval(x, l, u, lo, hi, alg, out):
             out[1] = np.nan
             out[2] = np.nan
         return
+    sxu = 0.0
+    su = 0.0
     sxl = 0.0
     sl = 0.0
-    for i in range(lo, hi):
+    for i in range(np.uint64(lo), np.uint64(hi)):
+        sxu += x[i] * u[i]
+        su += u[i]
         sxl += x[i] * l[i]
         sl += l[i]
+    cu = sxu / su
     if alg == ALG_NT:
         num = 0.0
         den = 0.0
-        for i in range(lo, hi):
+        for i in range(np.uint64(lo), np.uint64(hi)):
             num += x[i] * (l[i] + u[i])
             den += l[i] + u[i]
         out[0] = num / den
@@ -462,9 +473,9 @@ def infer(
             continue
         for m in range(m_sets):
             v = xr[set_var[m]]
-            mu_u[m] = mf_value(code_u[m], mod_u[m], par_u[m], plx, ply, v)
+            mu_u[m] = mf_value(code_u[m], mod_u[m], par_u, m, plx, ply, v)
             if not is_t1:
-                mu_l[m] = mf_value(code_l[m], mod_l[m], par_l[m], plx, ply, v)
+                mu_l[m] = mf_value(code_l[m], mod_l[m], par_l, m, plx, ply, v)
         for k in range(k_cons):
             fu[k] = 0.0
             fl[k] = 0.0
@@ -536,29 +547,43 @@ def infer(
             out_yl[row] = no_fire
             out_yr[row] = no_fire
             continue
-        for i in range(lo, hi):
+        for i in range(np.uint64(lo), np.uint64(hi)):
             agg_u[i] = 0.0
             agg_l[i] = 0.0
         for k in range(k_cons):
             f_u = fu[k]
             if f_u <= 0.0:
                 continue
+            a = np.uint64(slo[k])  # unsigned indices: no wraparound, so loops vectorise
+            b = np.uint64(shi[k])
+            ck = cgrid[k]
+            if imp_prod:
+                for i in range(a, b):
+                    v = f_u * ck[i]
+                    g = agg_u[i]
+                    agg_u[i] = v if v > g else g
+            else:
+                for i in range(a, b):
+                    c = ck[i]
+                    g = agg_u[i]
+                    v = c if c < f_u else f_u
+                    agg_u[i] = v if v > g else g
+            if is_t1:
+                continue
             f_l = fl[k]
-            for i in range(slo[k], shi[k]):
-                c = cgrid[k, i]
-                if imp_prod:
-                    vu = f_u * c
-                else:
-                    vu = min(f_u, c)
-                if vu > agg_u[i]:
-                    agg_u[i] = vu
-                if not is_t1:
-                    if imp_prod:
-                        vl = f_l * c
-                    else:
-                        vl = min(f_l, c)
-                    if vl > agg_l[i]:
-                        agg_l[i] = vl
+            if f_l <= 0.0:
+                continue
+            if imp_prod:
+                for i in range(a, b):
+                    v = f_l * ck[i]
+                    g = agg_l[i]
+                    agg_l[i] = v if v > g else g
+            else:
+                for i in range(a, b):
+                    c = ck[i]
+                    g = agg_l[i]
+                    v = c if c < f_l else f_l
+                    agg_l[i] = v if v > g else g
         # trim zero ends (products can underflow)
         while lo < hi and agg_u[lo] <= 0.0:
             lo += 1

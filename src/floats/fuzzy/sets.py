@@ -319,6 +319,34 @@ def _pad(vals: list[float]) -> list[float]:
     return vals + [0.0] * (N_PAR - len(vals))
 
 
+def _shifted_trapezoid(par: list[float], s: float) -> tuple[list[float], list[float]]:
+    """Closed forms of the union and the intersection of a trapezoid (a, b, c, d, h) moved by
+    every t in [-s, s] (s > 0): the union is (a-s, b-s, c+s, d+s); the intersection is
+    (a+s, b+s, c-s, d-s) while the core is wider than 2s, else the triangle between the feet
+    a+s, d-s whose apex is where the left side moved right meets the right side moved left."""
+    a, b, c, d, h = par
+    upper = [a - s, b - s, c + s, d + s, h]
+    if c - b >= 2.0 * s:
+        return upper, [a + s, b + s, c - s, d - s, h]
+    lo, hi = a + s, d - s
+    wl, wr = b - a, d - c
+    if not lo < hi:
+        return upper, [lo, lo, lo, lo, 0.0]
+    if wl > 0.0 and wr > 0.0:
+        xs = (hi * wl + lo * wr) / (wl + wr)
+        hs = h * (xs - lo) / wl
+    elif wl > 0.0:  # vertical right side: the apex sits on it
+        xs = hi
+        hs = h * (hi - lo) / wl
+    elif wr > 0.0:  # vertical left side
+        xs = lo
+        hs = h * (hi - lo) / wr
+    else:  # a rectangle narrower than 2s: nothing is certain
+        return upper, [lo, lo, lo, lo, 0.0]
+    hs = min(max(hs, 0.0), h)
+    return upper, [lo, xs, xs, hi, hs]
+
+
 def encode_term(mf, points: list) -> tuple[tuple[int, int, list[float]], tuple[int, int, list]]:
     """((code, mod, par) of the upper MF, (code, mod, par) of the lower MF); piecewise points
     are appended to ``points``."""
@@ -332,6 +360,9 @@ def encode_term(mf, points: list) -> tuple[tuple[int, int, list[float]], tuple[i
         return (cu, 0, _pad(pu)), (cl, 0, _pad(pl))
     if isinstance(mf, ShiftedSet):
         code, par = mf.base._encode(points)
+        if code == 0 and mf.fou > 0.0:
+            up, low = _shifted_trapezoid(par, mf.fou)
+            return (0, 0, _pad(up)), (0, 0, _pad(low))
         return (code, 1, _pad(par + [mf.fou])), (code, 2, _pad(par + [mf.fou]))
     if isinstance(mf, LagSet):
         code, par = mf.upper._encode(points)
