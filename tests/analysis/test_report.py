@@ -152,3 +152,15 @@ def test_browser_check_can_fail(report, tmp_path):
                    '<img src="missing.png"></body></html>')
     console, _ = render_in_chromium(bad)
     assert any("image failed missing.png" in ln for ln in console)
+
+
+def test_same_input_gives_byte_identical_report(tmp_path):
+    runs = make_runs(courses=("double-50",), winds=("A", "I"), fous=(0.0, 10.0), n_rep=6)
+    reps = [write_report(runs, SPEC, tmp_path / f"r{i}", trace_reader=_reader(runs))
+            for i in range(2)]
+    files = sorted(p.relative_to(tmp_path / "r0") for p in (tmp_path / "r0").rglob("*")
+                   if p.is_file())
+    assert len(files) > 20
+    for f in files:
+        assert (tmp_path / "r0" / f).read_bytes() == (tmp_path / "r1" / f).read_bytes(), f
+    assert reps[0].summary == reps[1].summary

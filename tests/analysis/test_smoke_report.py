@@ -2,9 +2,6 @@
 CLI (`floats reproduce --preset smoke`, then `floats report`): every figure and table, only
 existing files referenced, and a clean render in headless chromium."""
 
-import json
-
-import numpy as np
 import pytest
 
 from floats.cli import main
@@ -85,8 +82,7 @@ def test_report_options_through_the_cli(smoke, capsys):
     assert capsys.readouterr().out.strip() == f"report: {smoke / 'report' / 'index.html'}"
     html = (smoke / "report" / "index.html").read_text()
     assert "signed-rank, paired by replicate; significant at p &lt; 0.3" in html
-    data = json.loads(json.dumps(read_runs(smoke)["rmse_deg"].tolist()))
-    assert np.isfinite(data).all()
+    assert "DNF in tests</dt><dd>RMSE of the sailed part" in html
 
 
 @pytest.mark.parametrize(

@@ -198,7 +198,8 @@ def _plural(n: int, word: str, plural: str | None = None) -> str:
 
 
 def summary_text(a: Analysis, runs: Mapping[str, np.ndarray]) -> str:
-    """A short plain-language summary of what the numbers say."""
+    """A short plain-language summary of what the numbers say: paragraphs (runs and the sanity
+    check; the counts; the best FOU) separated by blank lines."""
     cfg = a.config
     c, s, b, k = a.cells, a.sanity, a.best, a.counts
     parts: list[str] = []
@@ -231,6 +232,7 @@ def summary_text(a: Analysis, runs: Mapping[str, np.ndarray]) -> str:
                          f"{', …' if len(bad) > 6 else ''}); the comparisons below are suspect.")
     else:
         parts.append("No IT2 FOU 0 runs, so the sanity check could not be made.")
+    parts.append("\n\n")
     # counts
     tot = (k["test"] == cfg.test) & (k["course"] == "all courses with turns")
     if tot.any() and int(k["n_comparisons"][tot][0]):
@@ -251,6 +253,7 @@ def summary_text(a: Analysis, runs: Mapping[str, np.ndarray]) -> str:
                          f"test gives {int(k['better'][j])} better / {int(k['worse'][j])} worse.")
     elif a.fous:
         parts.append("No course with turns has T1-vs-IT2 comparisons, so nothing is counted.")
+    parts.append("\n\n")
     # best FOU
     if b["course"].size:
         turn = np.isin(b["course"], list(a.turn_courses))
@@ -310,7 +313,8 @@ def summary_text(a: Analysis, runs: Mapping[str, np.ndarray]) -> str:
                     f"{b['course'][j]}, wind "
                     f"{b['wind'][j]}: {b['median_rmse_t1_deg'][j]:.2f}° (T1) vs "
                     f"{b['median_rmse_best_deg'][j]:.2f}° (IT2 FOU {fmt_fou(b['best_fou'][j])}).")
-    return " ".join(parts)
+    text = " ".join(parts)
+    return "\n\n".join(p.strip() for p in text.split("\n\n") if p.strip())
 
 
 def _p(v) -> str:
@@ -328,7 +332,7 @@ main{max-width:1150px;margin:0 auto;padding:1.2em 2em 4em;background:#fff}
 h1{font-size:1.7em;margin-bottom:.2em}h2{border-bottom:2px solid #ddd;padding-bottom:.2em;
 margin-top:2em}h3{margin-top:1.5em}
 nav ul{columns:2;font-size:.95em}
-.summary{background:#eef5ee;border-left:4px solid #4a8a4a;padding:.8em 1.1em}
+.summary{background:#eef5ee;border-left:4px solid #4a8a4a;padding:.1em 1.1em}
 .note{font-size:.85em;color:#555;margin:.2em 0 .5em}
 figure{margin:1.2em 0}figcaption{font-weight:600}
 figure.plot img{max-width:100%;height:auto;border:1px solid #e4e4e4}
@@ -414,7 +418,8 @@ def render_html(a: Analysis, spec: Mapping, summary: str, tables, figures, notes
     fig_by = {f.name: f for f in figures}
     sec: list[tuple[str, str, str]] = []  # (id, title, body)
 
-    body = f'<p class="summary">{html.escape(summary)}</p>'
+    body = '<div class="summary">' + "".join(
+        f"<p>{html.escape(p)}</p>" for p in summary.split("\n\n")) + "</div>"
     if notes:
         body += "<ul>" + "".join(f'<li class="note">{html.escape(n)}</li>' for n in notes) + "</ul>"
     sec.append(("summary", "Summary", body))
@@ -453,7 +458,9 @@ def render_html(a: Analysis, spec: Mapping, summary: str, tables, figures, notes
 
     for name, title in (("cells", "All cells"), ("comparisons", "All comparisons")):
         if name in by_name:
-            sec.append((name, title, _table_block(by_name[name], root)))
+            t = by_name[name]
+            sec.append((name, title, f"<details><summary>{t.n_rows} rows (show)</summary>"
+                                     f"{_table_block(t, root)}</details>"))
     sec.append(("method", "Method", _method_html(a)))
 
     nav = "".join(f'<li><a href="#{i}">{html.escape(t)}</a></li>' for i, t, _ in sec)
