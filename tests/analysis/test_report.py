@@ -164,3 +164,48 @@ def test_same_input_gives_byte_identical_report(tmp_path):
     for f in files:
         assert (tmp_path / "r0" / f).read_bytes() == (tmp_path / "r1" / f).read_bytes(), f
     assert reps[0].summary == reps[1].summary
+
+
+def _two_type_reductions():
+    runs = make_runs(courses=("double-50",), winds=("A", "I"), fous=(0.0, 10.0), n_rep=6)
+    it2 = runs["controller"] == "it2"
+    other = {k: v[it2].copy() for k, v in runs.items()}
+    other["type_reduction"][:] = "km"
+    other["key"] = np.char.add(other["key"], "/km")
+    return {k: np.concatenate([runs[k], other[k]]) for k in runs}
+
+
+def test_two_type_reductions_are_separate_arms(tmp_path):
+    rep = write_report(_two_type_reductions(), SPEC, tmp_path / "r")
+    a = rep.analysis
+    assert sorted(set(a.sanity["type_reduction"])) == ["exact", "km"]
+    assert set(a.sanity["verdict"]) == {"identical"}
+    assert a.comparisons["course"].size == 4  # 2 winds x FOU 10 x 2 type reductions
+    assert any("IT2 FOU 10 (km)" in x for x in a.cells["arm"])
+    check_page_refs(rep.index)
+
+
+def test_pid_arm_appears_in_cells_only(tmp_path):
+    runs = make_runs(courses=("double-50",), winds=("I",), fous=(0.0, 10.0), n_rep=5)
+    t1 = runs["controller"] == "t1"
+    pid = {k: v[t1].copy() for k, v in runs.items()}
+    pid["controller"][:] = "pid"
+    pid["key"] = np.char.add(pid["key"], "/pid")
+    both = {k: np.concatenate([runs[k], pid[k]]) for k in runs}
+    rep = write_report(both, SPEC, tmp_path / "r")
+    assert "PID" in set(rep.analysis.cells["arm"])
+    assert rep.analysis.comparisons["course"].size == 1
+    assert any("pid" in n for n in rep.notes)
+
+
+def test_t1_only_and_it2_only_experiments_still_report(tmp_path):
+    runs = make_runs(courses=("double-50",), winds=("A",), fous=(0.0, 10.0), n_rep=4)
+    t1_only = {k: v[runs["controller"] == "t1"] for k, v in runs.items()}
+    rep = write_report(t1_only, SPEC, tmp_path / "t1")
+    assert rep.analysis.comparisons["course"].size == 0
+    assert "could not be made" in rep.summary
+    check_page_refs(rep.index)
+    it2_only = {k: v[runs["controller"] == "it2"] for k, v in runs.items()}
+    rep = write_report(it2_only, SPEC, tmp_path / "it2")
+    assert any("No T1 runs" in n for n in rep.notes)
+    check_page_refs(rep.index)

@@ -113,3 +113,15 @@ def test_cli_bad_test_name_is_argparse_exit_2(capsys):
         main(["report", "x", "--test", "ttest"])
     assert exc.value.code == 2
     assert "invalid choice" in capsys.readouterr().err
+
+
+def test_unfinished_experiment_is_said_so(smoke, monkeypatch):
+    from floats.analysis.report import build_report
+    from floats.experiment import store
+
+    real = store.status(smoke)
+    monkeypatch.setattr(store, "status",
+                        lambda d: {**real, "total": real["total"] + 5, "missing": 5})
+    rep = build_report(smoke)
+    assert any("5 of 41 planned runs are not in the store" in n for n in rep.notes)
+    assert "5 of 41 planned runs" in rep.index.read_text()

@@ -67,8 +67,18 @@ def build_report(exp_dir, *, fou: float | None = None, alpha: float = 0.0005,
     runs = store.read_runs(exp_dir)
     if runs["key"].size == 0:
         raise FloatsError(f"experiment: {str(exp_dir)!r} has no finished runs yet")
+    extra = []
+    try:
+        st = store.status(exp_dir)
+        if st.get("missing"):
+            extra.append(f"{st['missing']} of {st['total']} planned runs are not in the store "
+                         "yet (the experiment is unfinished); the report covers the "
+                         f"{st['done'] + st['failed']} stored runs.")
+    except Exception:  # status is informative only
+        pass
     return write_report(runs, spec, exp_dir / "report", config=config,
-                        trace_reader=lambda key: store.read_trace(exp_dir, key))
+                        trace_reader=lambda key: store.read_trace(exp_dir, key),
+                        extra_notes=tuple(extra))
 
 
 def reproduce(out_dir="floats-paper", *, preset: str = "paper", executor: str = "local",
@@ -100,6 +110,7 @@ def write_report(
     config: AnalysisConfig | None = None,
     trace_reader: TraceReader | None = None,
     rudder_system=None,
+    extra_notes: tuple[str, ...] = (),
 ) -> Report:
     """Analyse ``runs`` and write the report into ``out_dir`` (``index.html``, ``tables/``,
     ``figures/``). ``trace_reader(key)`` returns a run's kept trace or None;
@@ -110,7 +121,7 @@ def write_report(
     (out / "figures").mkdir(parents=True, exist_ok=True)
     course_defs = dict(spec.get("course_defs") or {})
     analysis = analyse(dict(runs), config, course_defs=course_defs)
-    notes = list(analysis.notes)
+    notes = list(extra_notes) + list(analysis.notes)
 
     tables = tuple(study_tables(analysis))
     table_files = tuple(write_tables(tables, out / "tables"))
