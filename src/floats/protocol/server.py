@@ -55,8 +55,10 @@ class TracksailServer:
         self.on_disconnect = on_disconnect
         self.requests_served = 0
         self.connections_closed = 0
+        if isinstance(port, bool) or not isinstance(port, int) or not 0 <= port <= 65535:
+            raise FloatsError(f"--port: must be an integer in 0..65535, got {port!r}")
         try:
-            self._listener = socket.create_server((host, int(port)), backlog=128)
+            self._listener = socket.create_server((host, port), backlog=128)
         except OSError as exc:
             raise FloatsError(f"--host/--port: cannot listen on {host}:{port}: "
                               f"{exc.strerror or exc}") from None
@@ -240,3 +242,42 @@ class TracksailServer:
             self._sel.close()
         except (OSError, RuntimeError):
             pass
+
+
+def serve(config, host: str = "127.0.0.1", port: int = 5555, *, linger_s: float = 5.0,
+          announce=None, report=None) -> list[dict]:
+    """``floats serve``: simulate one boat (a :class:`~floats.protocol.simboat.ServeConfig`) and
+    serve it until its run ends (``on_end="exit"``; the final state stays readable until every
+    client has left or ``linger_s`` wall seconds have passed) or until KeyboardInterrupt
+    (``on_end="wait"`` serves run after run). ``announce(host, port)`` is called once listening;
+    ``report(summary)`` after every run. Returns the runs' summaries."""
+    from .simboat import SimBoat
+
+    boat = SimBoat(config)
+    reported = 0
+
+    def _report_new():
+        nonlocal reported
+        while reported < len(boat.summaries):
+            if report is not None:
+                report(boat.summaries[reported])
+            reported += 1
+
+    server = TracksailServer(boat, host, port, on_connect=boat.clients_changed,
+                             on_disconnect=boat.clients_changed)
+    try:
+        server.start()
+        boat.start()
+        if announce is not None:
+            announce(*server.address)
+        while not boat.ended.wait(0.2):
+            _report_new()
+        _report_new()
+        t_end = time.monotonic() + linger_s
+        while boat.n_clients > 0 and time.monotonic() < t_end:
+            time.sleep(0.05)
+    finally:
+        server.stop()
+        boat.stop()
+        _report_new()
+    return boat.summaries

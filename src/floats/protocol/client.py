@@ -1,0 +1,464 @@
+"""A Tracksail client: floats' controllers steering a boat served over TCP (``floats control``).
+
+:class:`TracksailClient` speaks the protocol lock-step (one request, one NUL-terminated reply)
+and survives a bad connection within limits: a reply that does not parse is asked for again, a
+timeout or a lost connection is answered by reconnecting and repeating the request, each at most
+``retries`` times in a row; then :class:`ProtocolError` says what went wrong.
+
+:func:`run_control` sails one run with only the commands real Tracksail has (it must work
+against it): per control step
+
+    waypointnum (finished when it reaches numofwaypoints), compass, waypointdir, wind_dir
+    e      = wrap(desired − compass), desired = Navigator(waypointdir, compass + wind_dir)
+    rudder = controller.step(e)   → set rudder (robot convention, truncated to whole degrees)
+    sheet  = sail_trim(wind_dir)  → set sail  (robot convention, on the leeward side)
+    northing, easting             → the client's own track (distance, cross-track)
+
+(``bearing="position"`` replaces ``waypointdir`` by the bearing from the GPS fix to the
+waypoint, at full precision: Tracksail's integer ``waypointdir`` alone changes the RMSE of a
+well-steered run by several percent, see docs/protocol.md.)
+
+It paces itself by ``get time`` when the server offers it (floats' extension; a Tracksail server
+answers ERROR-4 and the wall clock is used instead), and uses ``get status`` for DNF when offered.
+The log (``trace_path``, CSV, one row per control step) is written as it goes, so it survives a
+run that ends badly.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import socket
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from floats.errors import FloatsError
+
+from .commands import (
+    OK,
+    STATUS_DNF,
+    STATUS_FINISHED,
+    rudder_deg_to_robot,
+    sheet_deg_to_robot,
+)
+
+CLIENT_TRACE_COLUMNS = ("time_s", "x_m", "y_m", "heading_deg", "desired_heading_deg", "e_deg",
+                        "de_deg", "rudder_deg", "sail_deg", "wind_dir_deg", "waypoint_index",
+                        "rudder_cmd", "sail_cmd", "wind_angle_deg", "waypoint_bearing_deg",
+                        "cross_track_m")
+
+
+# Where the desired heading's bearing comes from: Tracksail's integer ``get waypointdir`` (the
+# default, what the study's controllers saw), or computed by the client from its GPS fix
+# (``northing``/``easting``, full precision) and the waypoint's ``waypointnorthing/easting``.
+BEARINGS = ("waypointdir", "position")
+
+
+class ProtocolError(Exception):
+    """The server could not be reached, went away, or kept answering nonsense."""
+
+
+class TracksailClient:
+    """Lock-step connection to a Tracksail(-compatible) server."""
+
+    def __init__(self, host: str = "127.0.0.1", port: int = 5555, *, timeout_s: float = 5.0,
+                 retries: int = 3, connect_wait_s: float = 10.0):
+        self.host = host
+        self.port = int(port)
+        self.timeout_s = float(timeout_s)
+        self.retries = int(retries)
+        self.connect_wait_s = float(connect_wait_s)
+        self.requests = 0
+        self.reconnects = 0
+        self._sock: socket.socket | None = None
+        self._buf = bytearray()
+
+    # --- connection -------------------------------------------------------------------------
+    def connect(self) -> TracksailClient:
+        """Connect, retrying for up to ``connect_wait_s`` (the server may still be starting)."""
+        deadline = time.monotonic() + self.connect_wait_s
+        delay = 0.05
+        while True:
+            try:
+                sock = socket.create_connection((self.host, self.port), timeout=self.timeout_s)
+                break
+            except OSError as exc:
+                if time.monotonic() + delay > deadline:
+                    raise ProtocolError(f"cannot connect to {self.host}:{self.port}: "
+                                        f"{exc.strerror or exc}") from None
+                time.sleep(delay)
+                delay = min(delay * 2, 0.5)
+        sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+        self._sock = sock
+        self._buf.clear()
+        return self
+
+    def close(self) -> None:
+        if self._sock is not None:
+            try:
+                self._sock.close()
+            except OSError:
+                pass
+            self._sock = None
+
+    def __enter__(self) -> TracksailClient:
+        return self.connect() if self._sock is None else self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    # --- requests ---------------------------------------------------------------------------
+    def _exchange(self, request: str) -> str:
+        if self._sock is None:
+            raise ConnectionError("not connected")
+        self._sock.sendall(request.encode("ascii"))  # no terminator: as Tracksail's clients
+        while True:
+            i = self._buf.find(b"\0")
+            if i >= 0:
+                reply = bytes(self._buf[:i])
+                del self._buf[:i + 1]
+                self.requests += 1
+                return reply.decode("ascii", errors="replace")
+            chunk = self._sock.recv(4096)
+            if not chunk:
+                raise ConnectionError("the server closed the connection")
+            self._buf += chunk
+            if len(self._buf) > 65536:
+                raise ConnectionError("reply too long (no NUL terminator)")
+
+    def request(self, request: str) -> str:
+        """Send one request and return its reply (without the NUL). A timeout or a lost
+        connection is retried (reconnect, resend) up to ``retries`` times."""
+        last = None
+        for attempt in range(self.retries + 1):
+            try:
+                if self._sock is None:
+                    self.connect()
+                    self.reconnects += 1
+                return self._exchange(request)
+            except ProtocolError as exc:
+                last = exc
+            except (OSError, ConnectionError) as exc:  # includes socket timeouts
+                last = exc
+                self.close()  # never reuse a stream that may still carry a late reply
+            if attempt < self.retries:
+                time.sleep(min(0.1 * 2 ** attempt, 1.0))
+        raise ProtocolError(f"{request!r} to {self.host}:{self.port} failed "
+                            f"{self.retries + 1} times: {last}")
+
+    def _parsed(self, request: str, parse: Callable[[str], object]):
+        reply = ""
+        for _ in range(self.retries + 1):
+            reply = self.request(request)
+            try:
+                return parse(reply)
+            except ValueError:
+                continue
+        raise ProtocolError(f"{request!r}: reply {reply[:60]!r} is not what Tracksail sends "
+                            f"(asked {self.retries + 1} times)")
+
+    def get_int(self, name: str) -> int:
+        return self._parsed(f"get {name}", _parse_int)
+
+    def get_float(self, name: str) -> float:
+        return self._parsed(f"get {name}", _parse_float)
+
+    def set(self, name: str, value: int) -> None:
+        def ok(reply: str) -> str:
+            if reply.strip() != OK:
+                raise ValueError(reply)
+            return reply
+        self._parsed(f"set {name} {int(value)}", ok)
+
+    def probe(self, name: str) -> str | None:
+        """The reply to ``get NAME``, or None if the server does not know the command."""
+        reply = self.request(f"get {name}").strip()
+        if reply.startswith("ERROR"):
+            return None
+        return reply
+
+
+def _parse_int(text: str) -> int:
+    t = text.strip()
+    if t.startswith("ERROR"):
+        raise ValueError(t)
+    return int(float(t)) if "." in t else int(t)
+
+
+def _parse_float(text: str) -> float:
+    v = float(text.strip())
+    if not math.isfinite(v):
+        raise ValueError(text)
+    return v
+
+
+# --- the control loop -----------------------------------------------------------------------
+@dataclass(frozen=True)
+class ControlConfig:
+    """What ``floats control`` steers with, against which server, and how it stops."""
+
+    host: str = "127.0.0.1"
+    port: int = 5555
+    controller: object = None  # a floats.control.ControllerSpec (None = T1)
+    rate_hz: float = 1.0
+    trace_path: str | None = None
+    time_limit_s: float = 900.0
+    no_go_deg: float = 0.0
+    bearing: str = "waypointdir"
+    timeout_s: float = 5.0
+    retries: int = 3
+    connect_wait_s: float = 10.0
+
+    def __post_init__(self):
+        for name in ("rate_hz", "time_limit_s", "timeout_s", "connect_wait_s"):
+            v = getattr(self, name)
+            if not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
+                raise FloatsError(f"--{name.replace('_s', '').replace('_', '-')}: "
+                                  f"must be a finite number > 0, got {v!r}")
+        if not 0 <= self.no_go_deg < 90:
+            raise FloatsError(f"--no-go: must be in [0, 90), got {self.no_go_deg!r}")
+        if not 0 <= self.port <= 65535:
+            raise FloatsError(f"--port: must be in 0..65535, got {self.port!r}")
+        if self.bearing not in BEARINGS:
+            raise FloatsError(f"--bearing: must be one of {', '.join(BEARINGS)}, "
+                              f"got {self.bearing!r}")
+        if self.retries < 0:
+            raise FloatsError(f"--retries: must be >= 0, got {self.retries!r}")
+
+
+@dataclass(frozen=True)
+class ControlResult:
+    """What the client saw. ``metrics()`` gives the keys of ``floats sail --json``."""
+
+    rmse_deg: float
+    finished: bool
+    dnf: bool
+    finish_time_s: float | None
+    distance_m: float
+    mean_cross_track_m: float
+    rudder_effort_deg: float
+    n_steps: int
+    clock: str  # "server" (get time) or "wall"
+    requests: int
+    reconnects: int
+    error: str | None = None
+    params: dict = field(default_factory=dict)
+
+    def metrics(self) -> dict:
+        out = {
+            "rmse_deg": self.rmse_deg, "finished": self.finished,
+            "finish_time_s": self.finish_time_s, "distance_m": self.distance_m,
+            "mean_cross_track_m": self.mean_cross_track_m,
+            "rudder_effort_deg": self.rudder_effort_deg, "n_steps": self.n_steps,
+        }
+        out.update(self.params)
+        out.update({"dnf": self.dnf, "clock": self.clock, "requests": self.requests,
+                    "reconnects": self.reconnects, "error": self.error})
+        return out
+
+
+class _Clock:
+    """Simulated seconds from ``get time`` (with an estimate of the server's speed-up to sleep
+    between polls), or wall seconds when the server has no clock."""
+
+    def __init__(self, client: TracksailClient):
+        self.client = client
+        first = client.probe("time")
+        self.server = first is not None
+        try:
+            t = float(first) if first is not None else 0.0
+        except ValueError:
+            t = 0.0
+            self.server = False
+        self._wall0 = time.monotonic()
+        self._sim0 = t
+        self._speed = None
+
+    @property
+    def kind(self) -> str:
+        return "server" if self.server else "wall"
+
+    def now(self) -> float:
+        if not self.server:
+            return time.monotonic() - self._wall0
+        t = self.client.get_float("time")
+        dw = time.monotonic() - self._wall0
+        if dw > 0.05 and t > self._sim0:
+            self._speed = (t - self._sim0) / dw
+        return t
+
+    def wait_until(self, target: float, ended: Callable[[], bool] | None = None) -> float:
+        """Wait until the clock reaches ``target``; with the server's clock, also return as soon
+        as ``ended()`` says the run is over (a finished boat's clock stops)."""
+        while True:
+            t = self.now()
+            remaining = target - t
+            if remaining <= 0 or (self.server and ended is not None and ended()):
+                return t
+            if not self.server:
+                time.sleep(remaining)
+                continue
+            speed = self._speed
+            # with no estimate yet, poll every few ms; with one, sleep most of the way there
+            # (waking ~1 ms early: a fast server ticks every few ms) and poll the rest
+            pause = 0.002 if speed is None else 0.9 * remaining / speed - 0.001
+            if pause > 0.0002:
+                time.sleep(min(pause, 0.25))
+
+
+def run_control(config: ControlConfig, *, on_step: Callable[[dict], None] | None = None
+                ) -> ControlResult:
+    """Steer one run on the server of ``config``; see the module docstring. Raises FloatsError
+    for a bad config; connection trouble ends the run with ``error`` set (the log is kept)."""
+    from floats.control import ControllerSpec, Navigator, make_rudder, sail_trim, wrap_180
+    from floats.sim import geo
+
+    spec = config.controller if config.controller is not None else ControllerSpec()
+    rudder = make_rudder(spec, config.rate_hz)
+    rudder.reset(1)
+    rudder.step(np.zeros(1))  # compile and warm up before the clock matters
+    rudder.reset(1)
+    nav = Navigator(no_go_deg=config.no_go_deg)
+    nav.reset(1)
+    params = {"controller": spec.kind, "fou": spec.fou, "type_reduction": spec.type_reduction,
+              "rate_hz": config.rate_hz, "bearing": config.bearing, "host": config.host,
+              "port": config.port, "transport": "tcp"}
+
+    log_file = None
+    writer = None
+    if config.trace_path:
+        try:
+            log_file = open(config.trace_path, "w", newline="")  # noqa: SIM115
+        except OSError as exc:
+            raise FloatsError(f"--trace: cannot write {config.trace_path}: "
+                              f"{exc.strerror or exc}") from None
+        writer = csv.writer(log_file)
+        writer.writerow(CLIENT_TRACE_COLUMNS)
+
+    client = TracksailClient(config.host, config.port, timeout_s=config.timeout_s,
+                             retries=config.retries, connect_wait_s=config.connect_wait_s)
+    sum_e2 = sum_xte = sum_effort = distance = 0.0
+    n_steps = 0
+    finished = dnf = False
+    finish_time = None
+    error = None
+    clock_kind = "wall"
+    try:
+        client.connect()
+        clock = _Clock(client)
+        clock_kind = clock.kind
+        has_status = client.probe("status") is not None
+        n_wp = client.get_int("numofwaypoints")
+        waypoints = [(float(client.get_int(f"waypointeasting {i}")),
+                      float(client.get_int(f"waypointnorthing {i}"))) for i in range(n_wp)]
+        client.connect_wait_s = min(config.connect_wait_s, 2.0)  # for reconnects mid-run
+
+        def ended() -> bool:
+            if has_status:
+                return client.probe("status") in (STATUS_FINISHED, STATUS_DNF)
+            return client.get_int("waypointnum") >= n_wp
+
+        start_xy = None
+        last_xy = None
+        # Control steps fall on the multiples of the period: of the server's run time (which
+        # starts at 0, as in floats sail), or of the wall time since the client started. A late
+        # step is taken late and the next one is the next multiple: missed steps are skipped,
+        # never bunched together.
+        t = clock.now()
+        t0 = 0.0 if clock.server else t
+        period = 1.0 / config.rate_hz
+        while True:
+            wp = client.get_int("waypointnum")
+            status = client.probe("status") if has_status else None
+            if wp >= n_wp or status == STATUS_FINISHED:
+                finished = True
+                finish_time = clock.now() if clock.server else t - t0
+                break
+            if status == STATUS_DNF or t - t0 >= config.time_limit_s:
+                dnf = True
+                break
+            compass = client.get_int("compass")
+            wind_angle = client.get_int("wind_dir")
+            x, y = geo.from_latlon(client.get_float("northing"), client.get_float("easting"))
+            if config.bearing == "position":  # from the GPS fix, at full precision
+                bearing = _bearing_deg((x, y), waypoints[min(wp, n_wp - 1)])
+            else:
+                bearing = client.get_int("waypointdir")
+            desired = float(nav.desired_heading(np.array([float(bearing)]),
+                                                np.array([float((compass + wind_angle) % 360)]))[0])
+            e = float(wrap_180(desired - compass))
+            r = float(rudder.step(np.array([e]))[0])
+            sheet = float(sail_trim(np.array([float(wind_angle)]))[0])
+            rudder_cmd = rudder_deg_to_robot(r)
+            sail_cmd = sheet_deg_to_robot(sheet, float(wind_angle))
+            client.set("rudder", rudder_cmd)
+            client.set("sail", sail_cmd)
+            if start_xy is None:
+                start_xy = (x, y)
+            if last_xy is not None:
+                distance += math.hypot(x - last_xy[0], y - last_xy[1])
+            last_xy = (x, y)
+            xte = _cross_track(start_xy, waypoints, min(wp, n_wp - 1), (x, y))
+            sum_e2 += e * e
+            sum_xte += abs(xte)
+            sum_effort += abs(float(rudder.last_delta_deg[0]))
+            n_steps += 1
+            row = {"time_s": t, "x_m": x, "y_m": y, "heading_deg": compass,
+                   "desired_heading_deg": desired, "e_deg": e,
+                   "de_deg": float(rudder.last_de_deg[0]) if hasattr(rudder, "last_de_deg")
+                   else math.nan, "rudder_deg": r, "sail_deg": sheet,
+                   "wind_dir_deg": (compass + wind_angle) % 360, "waypoint_index": wp,
+                   "rudder_cmd": rudder_cmd, "sail_cmd": sail_cmd, "wind_angle_deg": wind_angle,
+                   "waypoint_bearing_deg": bearing, "cross_track_m": xte}
+            if writer is not None:
+                writer.writerow([row[c] for c in CLIENT_TRACE_COLUMNS])
+                log_file.flush()
+            if on_step is not None:
+                on_step(row)
+            k = math.floor((t - t0) / period + 1e-9) + 1
+            t = clock.wait_until(t0 + k * period, ended)
+        if finished and last_xy is not None:
+            try:
+                x, y = geo.from_latlon(client.get_float("northing"),
+                                       client.get_float("easting"))
+                distance += math.hypot(x - last_xy[0], y - last_xy[1])
+            except ProtocolError:
+                pass
+    except ProtocolError as exc:
+        error = str(exc)
+    finally:
+        client.close()
+        if log_file is not None:
+            log_file.close()
+    cnt = max(n_steps, 1)
+    return ControlResult(
+        rmse_deg=math.sqrt(sum_e2 / cnt), finished=finished, dnf=dnf,
+        finish_time_s=finish_time, distance_m=distance, mean_cross_track_m=sum_xte / cnt,
+        rudder_effort_deg=sum_effort / cnt, n_steps=n_steps, clock=clock_kind,
+        requests=client.requests, reconnects=client.reconnects, error=error, params=params,
+    )
+
+
+def _bearing_deg(from_xy, to_xy) -> float:
+    return math.degrees(math.atan2(to_xy[0] - from_xy[0], to_xy[1] - from_xy[1])) % 360.0
+
+
+def _cross_track(start_xy, waypoints, k: int, xy) -> float:
+    """Signed distance (m, + right of the leg's direction) from the leg into waypoint k."""
+    if not waypoints:
+        return 0.0
+    ax, ay = start_xy if k == 0 else waypoints[k - 1]
+    wx, wy = waypoints[k]
+    ux, uy = wx - ax, wy - ay
+    leg = math.hypot(ux, uy)
+    if leg == 0:
+        return 0.0
+    px, py = xy[0] - ax, xy[1] - ay
+    return (uy * px - ux * py) / leg
+
+
+__all__ = ["TracksailClient", "ProtocolError", "ControlConfig", "ControlResult", "run_control",
+           "CLIENT_TRACE_COLUMNS"]
