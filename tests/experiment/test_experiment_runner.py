@@ -153,7 +153,18 @@ def test_batches_group_one_controller_and_trace_policy():
     assert sorted(p.index for b in batches for p in b) == list(range(len(plans)))
     for b in batches:
         assert len({(p.controller, p.keep_trace) for p in b}) == 1 and len(b) <= 7
-    assert auto_batch_size(13230, 2) == 512 and auto_batch_size(24, 2) == 16
+    assert auto_batch_size(13230, 2) == 256 and auto_batch_size(24, 2) == 16
+    # whole (course, wind) cells while they fit: 4 runs per cell (replicates 1..4), so
+    # batches of 10 hold 2 whole cells
+    by_cell = make_batches([p for p in plans if not p.keep_trace], 10)
+    assert {len(b) for b in by_cell} == {8}
+    cells_seen = [(b[0].controller, p.course_name, p.wind_name) for b in by_cell for p in b]
+    for b in by_cell:
+        for p in b:
+            assert cells_seen.count((b[0].controller, p.course_name, p.wind_name)) == 4
+    # a cell bigger than the batch is cut into near-equal pieces
+    no_trace = [p for p in plans if not p.keep_trace]
+    assert {len(b) for b in make_batches(no_trace, 3)} == {2}  # each 4-run cell -> 2 + 2
 
 
 def test_bad_options(tmp_path):
