@@ -213,3 +213,15 @@ def test_course_has_turns():
     assert course_has_turns("x", {"waypoints": [[0, 250], [25, 500]]})
     assert course_has_turns("double-25")
     assert not course_has_turns("single-0")
+
+
+def test_constant_samples_are_flagged():
+    runs = make_runs(courses=("double-50",), winds=("A", "I"), fous=(0.0, 10.0), n_rep=8)
+    calm = runs["wind"] == "A"
+    for ctl, fou, value in (("t1", 0.0, 4.0), ("it2", 0.0, 4.0), ("it2", 10.0, 6.0)):
+        runs["rmse_deg"][calm & (runs["controller"] == ctl) & (runs["fou"] == fou)] = value
+    a = analyse(runs)
+    c = a.comparisons
+    np.testing.assert_array_equal(c["samples_constant"], c["wind"] == "A")
+    assert any("every T1 run and every IT2 run had the same RMSE" in n for n in a.notes)
+    assert set(a.sanity["verdict"]) == {"identical"}

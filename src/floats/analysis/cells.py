@@ -283,6 +283,17 @@ def analyse(runs, config: AnalysisConfig | None = None, *, course_defs=None) -> 
             f"(run: {', '.join(_fmt_fou(f) for f in fous) or 'none'})"
         )
     counts = _counts(comparisons, turn_courses, config.alpha)
+    const = comparisons["samples_constant"]
+    if const.any():
+        cw = sorted({(str(c), str(w)) for c, w in zip(comparisons["course"][const],
+                                                      comparisons["wind"][const])})
+        winds_c = sorted({w for _, w in cw}, key=winds.index)
+        notes.append(
+            f"In {len(cw)} (course, wind) cells (wind {', '.join(winds_c)}) every T1 run and "
+            "every IT2 run had the same RMSE: a wind without noise makes each replicate the same "
+            "run. Their p-values treat one outcome as many independent ones, so read them as "
+            "'IT2 differs from T1 here', not as evidence from a sample (column samples_constant "
+            "in the comparisons table).")
     if not (r["controller"] == "t1").any():
         notes.append("No T1 runs: there is nothing to compare the IT2 runs with.")
     other = sorted(set(r["controller"]) - {"t1", "it2"})
@@ -383,7 +394,7 @@ COMPARISON_COLUMNS = (
     "median_rmse_t1_deg", "median_rmse_it2_deg", "diff_median_rmse_deg", "a12", "a12_magnitude",
     *P_COLUMNS,
     *(f"{p}_{adj}" for p in P_COLUMNS for adj in ("holm", "bh")),
-    "significant_better", "significant_worse", "verdict",
+    "significant_better", "significant_worse", "verdict", "samples_constant",
 )
 
 
@@ -444,7 +455,7 @@ def _comparisons(r, groups, usable, score, courses, winds, fous, trs, config):
         out = {c: np.array([], dtype=np.float64) for c in COMPARISON_COLUMNS}
         for c in ("course", "wind", "type_reduction", "a12_magnitude", "verdict"):
             out[c] = np.array([], dtype=str)
-        for c in ("significant_better", "significant_worse"):
+        for c in ("significant_better", "significant_worse", "samples_constant"):
             out[c] = np.array([], dtype=bool)
         return out
     # Adjust within each (test, direction) family: every T1-vs-IT2 comparison of the experiment.
@@ -478,6 +489,9 @@ def _compare_one(r, score, course, wind, fou, tr, t1, it2) -> dict:
         row["a12"] = nan
         row["p_ranksum_better"] = row["p_ranksum_worse"] = 1.0
     row["a12_magnitude"] = stats.a12_magnitude(row["a12"])
+    # Both samples constant (e.g. wind A has no noise: every replicate is the same run).
+    row["samples_constant"] = bool(
+        t1.size > 1 and it2.size > 1 and np.ptp(score[t1]) == 0 and np.ptp(score[it2]) == 0)
     pt, pi = _paired(r, t1, it2)
     row["n_pairs"] = int(pt.size)
     if pt.size:

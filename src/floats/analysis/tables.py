@@ -67,6 +67,10 @@ def fmt_fou(v) -> str:
     return str(int(f)) if f == int(f) else f"{f:g}"
 
 
+def _fmt_bool(v) -> str:
+    return "yes" if bool(v) else ""
+
+
 def fmt_time(v) -> str:
     return "–" if _nan(v) else f"{float(v):.1f}"
 
@@ -401,6 +405,7 @@ def comparisons_table(a: Analysis) -> Table:
                      Column(f"{k}_holm", f"Holm {label} {direction}", fmt_p),
                      Column(f"{k}_bh", f"BH {label} {direction}", fmt_p)]
     cols.append(Column("verdict", f"Verdict ({a.config.test})"))
+    cols.append(Column("samples_constant", "constant samples", _fmt_bool))
     return Table("comparisons", "Every T1-vs-IT2 comparison", tuple(cols), a.comparisons,
                  _test_note(a) + " Both tests and all adjustments are listed; 'better' = IT2 "
                  "lower RMSE. A12 = P(IT2 RMSE < T1 RMSE).")
