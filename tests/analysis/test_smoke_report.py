@@ -125,3 +125,12 @@ def test_unfinished_experiment_is_said_so(smoke, monkeypatch):
     rep = build_report(smoke)
     assert any("5 of 41 planned runs are not in the store" in n for n in rep.notes)
     assert "5 of 41 planned runs" in rep.index.read_text()
+
+
+def test_report_of_an_experiment_with_no_runs_yet(tmp_path, capsys):
+    from floats.experiment.spec import load_preset
+    from floats.experiment.store import Store
+
+    Store.open(tmp_path / "exp", load_preset("smoke")).close()
+    assert main(["report", str(tmp_path / "exp")]) == 2
+    assert "has no finished runs yet" in capsys.readouterr().err

@@ -128,7 +128,9 @@ def rmse_diff_figure(a: Analysis, course: str, out_dir) -> FigureFile | None:
     fig = _new_figure(6.4, 4.0)
     ax = fig.add_subplot()
     pos = {w: i for i, w in enumerate(a.winds)}
-    x = np.array([pos[w] for w in b["wind"][m]], dtype=float)
+    trs = sorted(set(b["type_reduction"][m].tolist()))
+    shift = {tr: 0.18 * (j - (len(trs) - 1) / 2) for j, tr in enumerate(trs)}
+    x = np.array([pos[w] + shift[tr] for w, tr in zip(b["wind"][m], b["type_reduction"][m])])
     y = b["diff_median_rmse_deg"][m]
     verdict = b["verdict"][m]
     ax.axhline(0.0, color="0.5", lw=0.8)
@@ -145,9 +147,10 @@ def rmse_diff_figure(a: Analysis, course: str, out_dir) -> FigureFile | None:
         ax.plot(x[sel], y[sel], **style) if sel.any() else ax.plot([], [], **style)
     span = float(np.nanmax(np.abs(y))) if np.isfinite(y).any() else 1.0
     span = span or 1.0
-    for xi, yi, f in zip(x, y, b["best_fou"][m]):
+    for xi, yi, f, tr in zip(x, y, b["best_fou"][m], b["type_reduction"][m]):
         if np.isfinite(yi):
-            ax.annotate(f"FOU {fmt_fou(f)}", (xi, yi), textcoords="offset points",
+            label = f"FOU {fmt_fou(f)}" + (f"\n{tr}" if len(trs) > 1 else "")
+            ax.annotate(label, (xi, yi), textcoords="offset points",
                         xytext=(0, 9), ha="center", fontsize=7, color="0.3")
     ax.set_ylim(-1.35 * span, 1.35 * span)
     ax.set_xticks(range(len(a.winds)), a.winds)
