@@ -108,3 +108,28 @@ def test_sigkill_at_random_moments_then_resume(tmp_path):
     assert list(got["key"]) == list(ref["key"])
     for m in METRICS:
         assert np.array_equal(got[m], ref[m], equal_nan=got[m].dtype.kind == "f"), m
+
+
+def test_ctrl_c_in_a_real_process_keeps_finished_runs(tmp_path):
+    """SIGINT to the whole process group (what a terminal's Ctrl-C does): the workers ignore
+    it, the run stores its running batches and exits 130 without a traceback."""
+    cfg = tmp_path / "grid.toml"
+    cfg.write_text(GRID)
+    out = tmp_path / "exp"
+    p = _start(cfg, out)
+    deadline = time.monotonic() + 60
+    while _done(out) < 2 and p.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.01)
+    os.killpg(p.pid, signal.SIGINT)
+    _, err = p.communicate(timeout=60)
+    err = err.decode()
+    done = _done(out)
+    if p.returncode == 0:  # it finished before the signal landed: nothing to check
+        assert done == load_spec(cfg).n_runs
+        return
+    assert p.returncode == 130, err
+    assert "Traceback" not in err and "interrupted" in err
+    assert 0 < done < load_spec(cfg).n_runs
+    p = _start(cfg, out)
+    assert p.wait(timeout=120) == 0
+    assert status(out)["missing"] == 0

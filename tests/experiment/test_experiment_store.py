@@ -154,3 +154,12 @@ def test_versions_recorded(tmp_path):
         v = json.loads(con.execute("SELECT value FROM meta WHERE name='versions'").fetchone()[0])
         mode = con.execute("PRAGMA journal_mode").fetchone()[0]
     assert {"floats", "numpy", "python"} <= set(v) and mode == "wal"
+
+
+def test_one_writer_at_a_time(tmp_path):
+    spec = _spec()
+    with Store.open(tmp_path, spec):
+        with pytest.raises(FloatsError, match=r"^--out: .* is being written by another floats run"):
+            Store.open(tmp_path, spec)
+        assert status(tmp_path)["total"] == 16  # readers are not blocked
+    Store.open(tmp_path, spec).close()  # released on close

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import os
 import signal
+import threading
 import time
 import traceback
 from collections.abc import Callable, Iterable, Iterator, Sequence
@@ -216,10 +217,12 @@ def dask_executor(tasks: Iterable[BatchTask], *, workers: int | None = None,
                   ) -> Iterator[BatchOutcome]:
     """Sail ``tasks`` on a Dask cluster (``scheduler`` address, or a LocalCluster on
     127.0.0.1); yield outcomes as batches finish. The workers need floats installed (and any
-    course or system file at the same path). Once ``should_stop()`` is true the batches not
-    finished yet are cancelled."""
+    course or system file at the same path). Once ``should_stop()`` is true no new batch is
+    submitted and the ones in flight are still yielded. A LocalCluster's processes are started
+    with SIGINT ignored, so Ctrl-C reaches only this process."""
     try:
-        from distributed import Client, LocalCluster, as_completed
+        from distributed import Client, LocalCluster
+        from distributed import wait as dask_wait
     except ImportError:
         raise FloatsError("--executor: dask needs the optional extra: "
                           "pip install 'floats[dask]'") from None
@@ -236,36 +239,44 @@ def dask_executor(tasks: Iterable[BatchTask], *, workers: int | None = None,
         n = default_workers() if workers is None else int(workers)
         if n < 1:
             raise FloatsError("--workers: must be >= 1")
-        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                               host="127.0.0.1", dashboard_address=None,
-                               silence_logs=logging.ERROR)
-        client = Client(cluster)
-    futures: list = []
+        in_main = threading.current_thread() is threading.main_thread()
+        old = signal.signal(signal.SIGINT, signal.SIG_IGN) if in_main else None
+        try:  # child processes inherit the ignored SIGINT
+            cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                                   host="127.0.0.1", dashboard_address=None,
+                                   silence_logs=logging.ERROR)
+            client = Client(cluster)
+        finally:
+            if in_main:
+                signal.signal(signal.SIGINT, old)
+    inflight: set = set()
     try:
         n_workers = max(1, len(client.scheduler_info().get("workers", {})) or (workers or 1))
         pending = iter(tasks)
-        ac = as_completed()
         for t in pending:
-            f = client.submit(sail_batch, t, pure=False)
-            futures.append(f)
-            ac.add(f)
-            if len(futures) >= 2 * n_workers:
+            inflight.add(client.submit(sail_batch, t, pure=False))
+            if len(inflight) >= 2 * n_workers:
                 break
-        for fut in ac:
+        while inflight:
+            try:
+                done, inflight = dask_wait(inflight, timeout=0.5, return_when="FIRST_COMPLETED")
+            except TimeoutError:
+                done = set()
+            inflight = set(inflight)
             if should_stop():
-                break
-            for t in pending:
-                f = client.submit(sail_batch, t, pure=False)
-                futures.append(f)
-                ac.add(f)
-                break
-            yield fut.result()
-            fut.release()
+                pending = iter(())
+            for _ in done:
+                for t in pending:
+                    inflight.add(client.submit(sail_batch, t, pure=False))
+                    break
+            for fut in done:
+                outcome = fut.result()
+                fut.release()
+                yield outcome
     finally:
         try:
-            unfinished = [f for f in futures if not f.done()]
-            if unfinished:
-                client.cancel(unfinished)
+            if inflight:
+                client.cancel(list(inflight))
         except Exception:  # noqa: BLE001 - best effort while shutting down
             pass
         client.close()

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import io
 import json
+import os
 import platform
 import sqlite3
 import time
@@ -261,6 +262,32 @@ def status(exp_dir: str | Path) -> dict:
 # ------------------------------------------------------------------------------------------
 # Write side (the single writer)
 # ------------------------------------------------------------------------------------------
+LOCK_NAME = "floats.lock"
+
+
+def _acquire_writer_lock(exp_dir: Path):
+    """Hold an exclusive ``flock`` on ``DIR/floats.lock`` while writing (one writer per
+    experiment). The OS releases it when the process ends, even by SIGKILL."""
+    try:
+        import fcntl
+    except ImportError:  # pragma: no cover - not POSIX: no lock
+        return None
+    fh = open(exp_dir / LOCK_NAME, "a+")  # kept open while the store is open
+    try:
+        fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        fh.seek(0)
+        who = fh.read().strip() or "?"
+        fh.close()
+        raise FloatsError(f"--out: {str(exp_dir)!r} is being written by another floats run "
+                          f"(pid {who}); wait for it or stop it first") from None
+    fh.seek(0)
+    fh.truncate()
+    fh.write(str(os.getpid()))
+    fh.flush()
+    return fh
+
+
 def _first_difference(a: dict, b: dict) -> str:
     for k in sorted(set(a) | set(b)):
         if a.get(k) != b.get(k):
@@ -322,13 +349,19 @@ class Store:
                 raise FloatsError(f"--out: {str(exp_dir)!r} exists and is not a directory")
             effective, mode = spec, "create"
         exp_dir.mkdir(parents=True, exist_ok=True)
+        lock = _acquire_writer_lock(exp_dir)
         con = sqlite3.connect(str(path), timeout=30.0, isolation_level=None)
         con.execute("PRAGMA journal_mode=WAL")
         con.execute("PRAGMA synchronous=FULL")
         con.execute("PRAGMA foreign_keys=ON")
         store = cls(con, exp_dir, effective)
-        if mode is not None:
-            store._write_spec(effective, mode)
+        store._lock = lock
+        try:
+            if mode is not None:
+                store._write_spec(effective, mode)
+        except BaseException:
+            store.close()
+            raise
         return store
 
     def _write_spec(self, spec: ExperimentSpec, mode: str) -> None:
@@ -435,6 +468,9 @@ class Store:
         except sqlite3.DatabaseError:  # pragma: no cover - best effort
             pass
         self.con.close()
+        lock, self._lock = getattr(self, "_lock", None), None
+        if lock is not None:
+            lock.close()  # releases the flock
 
     def __enter__(self) -> Store:
         return self
