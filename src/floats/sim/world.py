@@ -36,6 +36,22 @@ Sensors (``sensors()``, a frozen :class:`Sensors` of ``(n,)`` arrays)
 
 ``skip_waypoint(mask)`` moves the masked active boats on to their next waypoint (Tracksail's
 ``set waypoint``); skipping the last one finishes the run at the boat's current time.
+
+Restarting: ``reset_boats(index, courses=None, winds=None, seeds=None)`` puts the boats at
+``index`` (int indices or a boolean mask of shape (n,)) back at their course's start, with a new
+course / wind config / seed each (None keeps the boat's current one; one value for all, or one per
+restarted boat in ``index`` order). Each restarted boat is then, bit for bit, the boat of a fresh
+World made with these arguments and the World's settings: its wind series drawn anew from its
+seed, at rest, its own clock at 0, active (DNF at once if the time limit is 0). The other boats
+are not touched. Time is kept per boat (an integer tick count each, ``time_s = ticks · dt_s``),
+so a restarted boat's ``time_s`` restarts at 0 while the others' run on; ``world.tick`` is the
+World's shared count of ticks stepped since it was made and is not reset. Bad arguments raise
+FloatsError naming ``index``, ``courses`` / ``course``, ``winds`` / ``wind`` or ``seeds``, and
+leave the World unchanged.
+
+``wind_series(i)`` returns boat i's own periods covering the time limit (the same as
+``floats.sim.wind_series(winds[i], seeds[i], limit_ticks · dt_s)``, whatever the batch or restart
+history).
 """
 
 from __future__ import annotations
@@ -82,7 +98,7 @@ class Sensors:
     active: np.ndarray
 
 
-def _per_boat(value, n: int, field: str, single_types: tuple) -> list:
+def _per_boat(value, n: int, field: str, single_types: tuple, what: str = "boats (seeds)") -> list:
     if isinstance(value, single_types):
         return [value] * n
     if isinstance(value, np.ndarray):
@@ -90,7 +106,7 @@ def _per_boat(value, n: int, field: str, single_types: tuple) -> list:
     if not isinstance(value, Sequence):
         raise FloatsError(f"{field}: expected one value or a sequence of {n}, got {value!r}")
     if len(value) != n:
-        raise FloatsError(f"{field}: got {len(value)} values for {n} boats (seeds)")
+        raise FloatsError(f"{field}: got {len(value)} values for {n} {what}")
     return list(value)
 
 
@@ -102,6 +118,63 @@ def _finite_number(value, field: str) -> float:
     if not math.isfinite(v):
         raise FloatsError(f"{field}: must be finite, got {value!r}")
     return v
+
+
+def _resolve_courses(course_list: list) -> tuple:
+    """Course objects for a per-boat list, each distinct value resolved once."""
+    cache: dict = {}
+    for c in course_list:
+        if isinstance(c, (str, Course, Path)) and c not in cache:
+            cache[c] = get_course(c)
+    return tuple(
+        cache[c] if isinstance(c, (str, Course, Path)) else get_course(c) for c in course_list
+    )
+
+
+def _resolve_winds(wind_list: list) -> tuple:
+    """WindConfig objects for a per-boat list, each distinct value resolved once."""
+    cache: dict = {}
+    for w in wind_list:
+        if isinstance(w, (str, WindConfig)) and w not in cache:
+            cache[w] = get_wind(w)
+    return tuple(cache[w] if isinstance(w, (str, WindConfig)) else get_wind(w) for w in wind_list)
+
+
+def _pack_courses(courses: Sequence[Course], min_width: int = 1) -> tuple:
+    """Per-boat waypoint tables ``(wpx, wpy, legx, legy)``, each (n, m) with m the larger of
+    ``min_width`` and the most waypoints, padded with each row's last value, plus ``radius``
+    and ``n_waypoints`` (n,). Each distinct course is packed once, then rows are gathered."""
+    n_waypoints = np.array([len(c.waypoints) for c in courses], dtype=np.int64)
+    m = max(int(n_waypoints.max()), int(min_width))
+    uniq: dict = {}
+    idx = np.array([uniq.setdefault(c, len(uniq)) for c in courses], dtype=np.int64)
+    table = np.zeros((len(uniq), 4, m))  # wpx, wpy, legx (start of each leg), legy
+    for c, u in uniq.items():
+        k = len(c.waypoints)
+        pts = np.asarray(c.waypoints, dtype=float)
+        starts = np.vstack([np.asarray(c.start_xy, float)[None, :], pts[:-1]])
+        for row, col in ((0, pts[:, 0]), (1, pts[:, 1]), (2, starts[:, 0]), (3, starts[:, 1])):
+            table[u, row, :k] = col
+            table[u, row, k:] = col[-1]
+    tables = tuple(np.ascontiguousarray(table[idx, r]) for r in range(4))
+    radius = np.array([c.radius_m for c in courses])
+    return (*tables, radius, n_waypoints)
+
+
+def _ticks_per_period(winds: Sequence[WindConfig], dt_s: float) -> np.ndarray:
+    """Ticks per wind period per boat (snapped to an integer when within rounding of one)."""
+    tpp = np.array([w.period_s / dt_s for w in winds])
+    rounded = np.round(tpp)
+    return np.where(np.abs(tpp - rounded) < 1e-9, rounded, tpp)
+
+
+def _widen(a: np.ndarray, width: int) -> np.ndarray:
+    """A (n, m) table widened to (n, width) by repeating each row's last value (``a`` itself if
+    it is wide enough)."""
+    if a.shape[1] >= width:
+        return a
+    return np.ascontiguousarray(np.concatenate(
+        [a, np.repeat(a[:, -1:], width - a.shape[1], axis=1)], axis=1))
 
 
 class World:
@@ -149,49 +222,15 @@ class World:
             self.options = dynamic.dynamic_options(self.dt_s, **model_options)
 
         # courses
-        course_list = _per_boat(courses, n, "courses", (str, Course, Path))
-        cache: dict = {}
-        for c in course_list:
-            if isinstance(c, (str, Course, Path)) and c not in cache:
-                cache[c] = get_course(c)
-        self.courses = tuple(
-            cache[c] if isinstance(c, (str, Course, Path)) else get_course(c) for c in course_list
-        )
-        self.n_waypoints = np.array([len(c.waypoints) for c in self.courses], dtype=np.int64)
-        m = int(self.n_waypoints.max())
-        # pack each distinct course once, then gather rows: waypoints and leg starts, padded
-        # with the last value
-        uniq: dict = {}
-        idx = np.array([uniq.setdefault(c, len(uniq)) for c in self.courses], dtype=np.int64)
-        table = np.zeros((len(uniq), 4, m))  # wpx, wpy, legx, legy
-        for c, u in uniq.items():
-            k = len(c.waypoints)
-            pts = np.asarray(c.waypoints, dtype=float)
-            starts = np.vstack([np.asarray(c.start_xy, float)[None, :], pts[:-1]])
-            for row, col in ((0, pts[:, 0]), (1, pts[:, 1]), (2, starts[:, 0]), (3, starts[:, 1])):
-                table[u, row, :k] = col
-                table[u, row, k:] = col[-1]
-        self._wpx = np.ascontiguousarray(table[idx, 0])
-        self._wpy = np.ascontiguousarray(table[idx, 1])
-        self._legx = np.ascontiguousarray(table[idx, 2])  # start of each leg
-        self._legy = np.ascontiguousarray(table[idx, 3])
-        self._radius = np.array([c.radius_m for c in self.courses])
+        self.courses = _resolve_courses(_per_boat(courses, n, "courses", (str, Course, Path)))
+        (self._wpx, self._wpy, self._legx, self._legy, self._radius,
+         self.n_waypoints) = _pack_courses(self.courses)
 
         # winds: each boat's series from its own Generator, cached per (seed, config)
-        wind_list = _per_boat(winds, n, "winds", (str, WindConfig))
-        wcache: dict = {}
-        for w in wind_list:
-            if isinstance(w, (str, WindConfig)) and w not in wcache:
-                wcache[w] = get_wind(w)
-        self.winds = tuple(
-            wcache[w] if isinstance(w, (str, WindConfig)) else get_wind(w) for w in wind_list
-        )
-        duration = self.limit_ticks * self.dt_s
-        p = max(n_periods(w, duration) for w in self.winds)
+        self.winds = _resolve_winds(_per_boat(winds, n, "winds", (str, WindConfig)))
+        p = max(n_periods(w, self._duration_s) for w in self.winds)
         self._wdir, self._wspd = wind_table(self.winds, seeds, p, keys)
-        tpp = np.array([w.period_s / self.dt_s for w in self.winds])
-        rounded = np.round(tpp)
-        self._tpp = np.where(np.abs(tpp - rounded) < 1e-9, rounded, tpp)
+        self._tpp = _ticks_per_period(self.winds, self.dt_s)
         if model == "tracksail":
             self._vcache = np.zeros((n, 4))  # velocity cache of the Tracksail kernel
             self._vkey = np.full((n, 3), -1.0)
@@ -201,22 +240,138 @@ class World:
 
         # state
         self.tick = 0
-        self._x = np.array([c.start_xy[0] for c in self.courses], dtype=float)
-        self._y = np.array([c.start_xy[1] for c in self.courses], dtype=float)
-        self._heading = np.array([c.start_heading_deg for c in self.courses], dtype=float)
-        self._speed = np.zeros(n)
-        self._omega = np.zeros(n)
-        self._dist = np.zeros(n)
-        self._ticks = np.zeros(n, dtype=np.int64)
-        self._wp = np.zeros(n, dtype=np.int64)
-        self._rudder = np.zeros(n)
-        self._sail = np.zeros(n)
-        self._finished = np.zeros(n, dtype=bool)
-        self._dnf = np.zeros(n, dtype=bool)
-        self._active = np.ones(n, dtype=bool)
-        if self.limit_ticks == 0:
-            self._dnf[:] = True
-            self._active[:] = False
+        self._x = np.empty(n)
+        self._y = np.empty(n)
+        self._heading = np.empty(n)
+        self._speed = np.empty(n)
+        self._omega = np.empty(n)
+        self._dist = np.empty(n)
+        self._ticks = np.empty(n, dtype=np.int64)
+        self._wp = np.empty(n, dtype=np.int64)
+        self._rudder = np.empty(n)
+        self._sail = np.empty(n)
+        self._finished = np.empty(n, dtype=bool)
+        self._dnf = np.empty(n, dtype=bool)
+        self._active = np.empty(n, dtype=bool)
+        self._start(np.arange(n))
+
+    @property
+    def _duration_s(self) -> float:
+        """Simulated time the wind series must cover (the time limit in whole ticks)."""
+        return self.limit_ticks * self.dt_s
+
+    def _start(self, idx: np.ndarray) -> None:
+        """Put boats ``idx`` at their course's start, at rest, at time 0 (the per-boat state of a
+        new World; tables, courses and winds must already be in place)."""
+        self._x[idx] = [self.courses[i].start_xy[0] for i in idx]
+        self._y[idx] = [self.courses[i].start_xy[1] for i in idx]
+        self._heading[idx] = [self.courses[i].start_heading_deg for i in idx]
+        for a in (self._speed, self._omega, self._dist, self._ticks, self._wp, self._rudder,
+                  self._sail):
+            a[idx] = 0
+        self._finished[idx] = False
+        self._dnf[idx] = self.limit_ticks == 0
+        self._active[idx] = self.limit_ticks != 0
+
+    # ------------------------------------------------------------------ restarting
+    def reset_boats(self, index, courses=None, winds=None, seeds=None) -> None:
+        """Restart boats ``index`` at their start, each with a new (or its current) course,
+        wind config and seed; the other boats are untouched.
+
+        ``index``: an int (one boat), a sequence / array of distinct boat indices in [0, n), or a
+        boolean mask of shape (n,) (boats in ascending order). ``courses``, ``winds``: None (keep
+        each boat's), one value for every restarted boat, or a sequence with one value per
+        restarted boat (in ``index`` order). ``seeds``: None (keep each boat's, so it sails the
+        same wind again) or a sequence of one seed per restarted boat.
+
+        Afterwards each restarted boat is, bit for bit, boat i of a fresh World made with the
+        World's settings (model, options, dt, time limit) and these arguments: its wind series is
+        drawn anew from its seed, its own clock (``sensors().time_s``) is back at 0, it is active
+        (DNF at once if the time limit is 0). ``world.tick`` is the World's shared count of
+        stepped ticks and is not reset. Nothing changes if an argument is bad (FloatsError naming
+        it)."""
+        idx = self._boat_index(index)
+        k = idx.size
+        what = "restarted boats"
+        new_courses = (tuple(self.courses[i] for i in idx) if courses is None else
+                       _resolve_courses(_per_boat(courses, k, "courses", (str, Course, Path),
+                                                  what)))
+        new_winds = (tuple(self.winds[i] for i in idx) if winds is None else
+                     _resolve_winds(_per_boat(winds, k, "winds", (str, WindConfig), what)))
+        if seeds is None:
+            new_seeds = [self.seeds[i] for i in idx]
+        else:
+            if isinstance(seeds, (int, np.integer, np.random.SeedSequence, str)):
+                raise FloatsError("seeds: expected a sequence of seeds (one per restarted boat)")
+            try:
+                new_seeds = list(seeds)
+            except TypeError:
+                raise FloatsError(f"seeds: expected a sequence of seeds, got {seeds!r}") from None
+            if len(new_seeds) != k:
+                raise FloatsError(f"seeds: got {len(new_seeds)} seeds for {k} {what}")
+        keys = [seed_key(s) for s in new_seeds]
+        if k == 0:
+            return
+
+        # everything that can fail first, then the writes
+        wpx, wpy, legx, legy, radius, n_wp = _pack_courses(new_courses, self._wpx.shape[1])
+        # wind: the new boats' series over the table's width (the first values of each boat's
+        # own stream); a table too short for a new config is widened by repeating each row's
+        # last value (values a boat never reaches, see wind_series)
+        p = max(self._wdir.shape[1], *(n_periods(w, self._duration_s) for w in new_winds))
+        wdir, wspd = wind_table(new_winds, new_seeds, p, keys)
+        tpp = _ticks_per_period(new_winds, self.dt_s)
+
+        # waypoint tables: widened (each row padded with its last value, as __init__ pads) if a
+        # new course has more waypoints than the table holds
+        width = wpx.shape[1]
+        for name in ("_wpx", "_wpy", "_legx", "_legy"):
+            setattr(self, name, _widen(getattr(self, name), width))
+        self._wpx[idx], self._wpy[idx], self._legx[idx], self._legy[idx] = wpx, wpy, legx, legy
+        self._radius[idx] = radius
+        self.n_waypoints[idx] = n_wp
+        self._wdir, self._wspd = _widen(self._wdir, p), _widen(self._wspd, p)
+        self._wdir[idx], self._wspd[idx] = wdir, wspd
+        self._tpp[idx] = tpp
+        if self.model == "tracksail":
+            dvx, dvy = tracksail.drift_velocity(wdir, wspd, self.options.drift)
+            self._dvx, self._dvy = _widen(self._dvx, p), _widen(self._dvy, p)
+            self._dvx[idx], self._dvy[idx] = dvx, dvy
+            self._vcache[idx] = 0.0
+            self._vkey[idx] = -1.0
+
+        for name, new in (("courses", new_courses), ("winds", new_winds), ("seeds", new_seeds)):
+            items = list(getattr(self, name))
+            for j, i in enumerate(idx.tolist()):
+                items[i] = new[j]
+            setattr(self, name, tuple(items))
+        self._start(idx)
+
+    def _boat_index(self, index) -> np.ndarray:
+        """Distinct boat indices (int64, 1-D) from an int, an index sequence or a bool mask."""
+        if isinstance(index, (bool, np.bool_)):
+            raise FloatsError("index: expected boat indices or a boolean mask of shape "
+                              f"({self.n},), got {index!r}")
+        try:
+            a = np.asarray(index)
+        except (TypeError, ValueError):
+            raise FloatsError(f"index: expected boat indices or a mask, got {index!r}") from None
+        if a.dtype == np.bool_:
+            if a.shape != (self.n,):
+                raise FloatsError(f"index: a boolean mask must have shape ({self.n},), "
+                                  f"got {a.shape}")
+            return np.flatnonzero(a).astype(np.int64)
+        if a.size == 0 and a.ndim == 1:
+            return np.zeros(0, dtype=np.int64)
+        if not np.issubdtype(a.dtype, np.integer) or a.ndim > 1:
+            raise FloatsError(f"index: expected integer boat indices (a scalar or 1-D) or a "
+                              f"boolean mask, got {index!r}")
+        a = a.reshape(-1).astype(np.int64)
+        if a.min() < 0 or a.max() >= self.n:
+            raise FloatsError(f"index: boat indices must be in [0, {self.n}), got {index!r}")
+        if np.unique(a).size != a.size:
+            raise FloatsError(f"index: boat indices must be distinct, got {index!r}")
+        return a
 
     # ------------------------------------------------------------------ stepping
     @property
@@ -323,7 +478,9 @@ class World:
         return np.stack([self._wpx[i, :k], self._wpy[i, :k]], axis=1)
 
     def wind_series(self, i: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Boat ``i``'s precomputed wind: ``(start_s, dir_deg, speed_ms)`` per period."""
+        """Boat ``i``'s precomputed wind: ``(start_s, dir_deg, speed_ms)`` per period, the
+        periods covering its time limit (``floats.sim.wind_series(winds[i], seeds[i],
+        limit_ticks * dt_s)``, whatever the batch)."""
         p = self.winds[i].period_s
-        m = self._wdir.shape[1]
-        return np.arange(m) * p, self._wdir[i].copy(), self._wspd[i].copy()
+        m = n_periods(self.winds[i], self._duration_s)
+        return np.arange(m) * p, self._wdir[i, :m].copy(), self._wspd[i, :m].copy()
