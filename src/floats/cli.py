@@ -181,6 +181,8 @@ def _exp_cmd_run(args) -> int:
                            retry_failed=args.retry_failed, progress=reporter)
     finally:
         reporter.close()
+    for w in s.warnings:
+        print(f"floats run: warning: {w}", file=sys.stderr)
     speed = s.simulated_s / s.wall_time_s if s.wall_time_s > 0 else float("nan")
     print(f"{s.name}: sailed {s.written} runs ({s.failed} failed) in {s.wall_time_s:.1f} s, "
           f"{s.runs_per_s:.1f} runs/s, {speed:.0f} simulated s per wall s; "
@@ -349,7 +351,8 @@ def _cmd_serve(args) -> int:
     def report(summary):
         print(json.dumps(summary), flush=True)
 
-    serve(config, args.host, args.port, linger_s=args.linger, announce=announce, report=report)
+    serve(config, args.host, args.port, linger_s=args.linger, extensions=not args.tracksail_only,
+          announce=announce, report=report)
     return 0
 
 
@@ -415,6 +418,9 @@ def _register_protocol(sub) -> None:
     p.add_argument("--linger", type=float, default=5.0,
                    help="with --on-end exit: wall seconds the final state stays served to "
                         "connected clients (default 5)")
+    p.add_argument("--tracksail-only", action="store_true",
+                   help="answer floats' extension commands (time, status, speed, wind_speed, "
+                        "rudder) with ERROR-4, as real Tracksail does")
     p.set_defaults(func=_cmd_serve)
 
     p = sub.add_parser("control", help="steer a boat on a Tracksail(-compatible) server",

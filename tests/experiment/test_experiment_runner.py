@@ -176,3 +176,19 @@ def test_bad_options(tmp_path):
     with pytest.raises(FloatsError, match=r"^--scheduler: "):
         run_experiment(spec, tmp_path, scheduler="tcp://127.0.0.1:1")
     assert not (tmp_path / "floats.sqlite").exists()
+
+
+def test_resume_on_changed_core_code_warns(tmp_path, monkeypatch):
+    import floats.experiment.store as store_mod
+
+    spec = parse_spec(SMALL, check=False)
+    monkeypatch.setattr(store_mod, "core_fingerprint", lambda: "old-code")
+    run_experiment(spec, tmp_path, workers=1, simulate=fake_simulate)
+    same = run_experiment(parse_spec(dict(SMALL, replicates=3), check=False), tmp_path,
+                          workers=1, add=True, simulate=fake_simulate)
+    assert same.warnings == ()
+    monkeypatch.setattr(store_mod, "core_fingerprint", lambda: "new-code")
+    more = run_experiment(parse_spec(dict(SMALL, replicates=4), check=False), tmp_path,
+                          workers=1, add=True, simulate=fake_simulate)
+    assert more.written > 0 and len(more.warnings) == 1
+    assert "code changed" in more.warnings[0]

@@ -65,6 +65,7 @@ class RunSummary:
     wall_time_s: float
     simulated_s: float      # simulated seconds sailed by this session (control steps / rate)
     interrupted: bool
+    warnings: tuple[str, ...] = ()  # e.g. the core code changed since earlier runs
 
     @property
     def runs_per_s(self) -> float:
@@ -187,6 +188,7 @@ def run_experiment(
     store = Store.open(exp_dir, spec, add=add)
     try:
         eff = store.spec
+        warnings = tuple(store.warnings)
         total = eff.n_runs
         todo = store.todo(retry_failed=retry_failed)
         already = total - len(todo)
@@ -237,5 +239,5 @@ def run_experiment(
         exp_dir=str(exp_dir), name=eff.name, total=total, already=already, todo=len(todo),
         written=written, failed=failed, batches=len(tasks), batch_size=bs, workers=n_workers,
         executor=executor, wall_time_s=time.perf_counter() - t0, simulated_s=simulated,
-        interrupted=interrupted,
+        interrupted=interrupted, warnings=warnings if written else (),
     )

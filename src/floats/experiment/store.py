@@ -118,6 +118,27 @@ def _utc() -> str:
     return time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
 
 
+_CORE_PACKAGES = ("fuzzy", "sim", "control")
+
+
+def core_fingerprint() -> str:
+    """SHA-256 of the source and data files of floats.fuzzy, floats.sim and floats.control
+    (what a run's result depends on): recorded with each session, so a resume on changed code
+    can be flagged even when the version number did not change."""
+    import hashlib
+
+    root = Path(__file__).resolve().parent.parent
+    h = hashlib.sha256()
+    for pkg in _CORE_PACKAGES:
+        for f in sorted((root / pkg).rglob("*")):
+            if f.suffix in (".py", ".toml") and f.is_file():
+                h.update(str(f.relative_to(root)).encode())
+                h.update(b"\0")
+                h.update(f.read_bytes())
+                h.update(b"\0")
+    return h.hexdigest()
+
+
 def versions() -> dict:
     """Versions of what the results depend on (recorded with the experiment)."""
     import numba
@@ -125,6 +146,7 @@ def versions() -> dict:
 
     return {
         "floats": __version__,
+        "core_sha256": core_fingerprint(),
         "numpy": np.__version__,
         "scipy": scipy.__version__,
         "numba": numba.__version__,
@@ -304,6 +326,7 @@ class Store:
         self.spec = spec
         self.session_id: int | None = None
         self._plans: list[RunPlan] | None = None
+        self.warnings: list[str] = []
 
     @property
     def plans(self) -> list[RunPlan]:
@@ -356,6 +379,8 @@ class Store:
         con.execute("PRAGMA foreign_keys=ON")
         store = cls(con, exp_dir, effective)
         store._lock = lock
+        if exists:
+            store.warnings = store._code_warnings()
         try:
             if mode is not None:
                 store._write_spec(effective, mode)
@@ -396,6 +421,23 @@ class Store:
         except BaseException:
             con.execute("ROLLBACK")
             raise
+
+    def _code_warnings(self) -> list[str]:
+        """A warning when the stored runs were sailed by other code or library versions."""
+        rows = self.con.execute("SELECT versions FROM sessions WHERE runs_written > 0 "
+                                "OR ended_utc IS NULL").fetchall()
+        if not rows:
+            return []
+        now = versions()
+        seen = [json.loads(v) for (v,) in rows if v]
+        out = []
+        for field in ("core_sha256", "floats", "numpy", "numba"):
+            old = {v.get(field) for v in seen}
+            if old and old != {now[field]}:
+                what = "the simulator/controller/engine code" if field == "core_sha256" else field
+                out.append(f"{what} changed since runs in this store were sailed; the new runs may "
+                           "not be comparable (use a new --out to keep one code version)")
+        return out
 
     # -- state -----------------------------------------------------------------------------
     def stored_keys(self, status: str | None = None) -> set[str]:
