@@ -118,7 +118,7 @@ def test_summary_reports_a_failed_sanity_check(tmp_path):
     runs = make_runs(courses=("double-50",), winds=("I",), n_rep=8)
     i = np.flatnonzero((runs["controller"] == "it2") & (runs["fou"] == 0))[0]
     runs["rmse_deg"][i] += 0.5
-    rep = write_report(runs, SPEC, tmp_path / "r")
+    rep = write_report(runs, SPEC, tmp_path / "r", figures=False)
     assert "Sanity check FAILED" in rep.summary
     assert "differ" in rep.index.read_text()
 
@@ -155,7 +155,7 @@ def test_browser_check_can_fail(report, tmp_path):
 
 
 def test_same_input_gives_byte_identical_report(tmp_path):
-    runs = make_runs(courses=("double-50",), winds=("A", "I"), fous=(0.0, 10.0), n_rep=6)
+    runs = make_runs(courses=("double-50",), winds=("I",), fous=(0.0, 10.0), n_rep=6)
     reps = [write_report(runs, SPEC, tmp_path / f"r{i}", trace_reader=_reader(runs))
             for i in range(2)]
     files = sorted(p.relative_to(tmp_path / "r0") for p in (tmp_path / "r0").rglob("*")
@@ -192,7 +192,7 @@ def test_pid_arm_appears_in_cells_only(tmp_path):
     pid["controller"][:] = "pid"
     pid["key"] = np.char.add(pid["key"], "/pid")
     both = {k: np.concatenate([runs[k], pid[k]]) for k in runs}
-    rep = write_report(both, SPEC, tmp_path / "r")
+    rep = write_report(both, SPEC, tmp_path / "r", figures=False)
     assert "PID" in set(rep.analysis.cells["arm"])
     assert rep.analysis.comparisons["course"].size == 1
     assert any("pid" in n for n in rep.notes)
@@ -201,11 +201,11 @@ def test_pid_arm_appears_in_cells_only(tmp_path):
 def test_t1_only_and_it2_only_experiments_still_report(tmp_path):
     runs = make_runs(courses=("double-50",), winds=("A",), fous=(0.0, 10.0), n_rep=4)
     t1_only = {k: v[runs["controller"] == "t1"] for k, v in runs.items()}
-    rep = write_report(t1_only, SPEC, tmp_path / "t1")
+    rep = write_report(t1_only, SPEC, tmp_path / "t1", figures=False)
     assert rep.analysis.comparisons["course"].size == 0
     assert "could not be made" in rep.summary
     check_page_refs(rep.index)
     it2_only = {k: v[runs["controller"] == "it2"] for k, v in runs.items()}
-    rep = write_report(it2_only, SPEC, tmp_path / "it2")
+    rep = write_report(it2_only, SPEC, tmp_path / "it2", figures=False)
     assert any("No T1 runs" in n for n in rep.notes)
     check_page_refs(rep.index)

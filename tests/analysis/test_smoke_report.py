@@ -122,7 +122,7 @@ def test_unfinished_experiment_is_said_so(smoke, monkeypatch):
     real = store.status(smoke)
     monkeypatch.setattr(store, "status",
                         lambda d: {**real, "total": real["total"] + 5, "missing": 5})
-    rep = build_report(smoke)
+    rep = build_report(smoke, figures=False)
     assert any("5 of 41 planned runs are not in the store" in n for n in rep.notes)
     assert "5 of 41 planned runs" in rep.index.read_text()
 

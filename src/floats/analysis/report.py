@@ -55,7 +55,7 @@ class Report:
 
 
 def build_report(exp_dir, *, fou: float | None = None, alpha: float = 0.0005,
-                 test: str = "ranksum", dnf: str = "worst") -> Report:
+                 test: str = "ranksum", dnf: str = "worst", figures: bool = True) -> Report:
     """Analyse the experiment in ``exp_dir`` and write ``exp_dir/report/index.html``."""
     from floats.experiment import store
 
@@ -78,7 +78,7 @@ def build_report(exp_dir, *, fou: float | None = None, alpha: float = 0.0005,
         pass
     return write_report(runs, spec, exp_dir / "report", config=config,
                         trace_reader=lambda key: store.read_trace(exp_dir, key),
-                        extra_notes=tuple(extra))
+                        extra_notes=tuple(extra), figures=figures)
 
 
 def reproduce(out_dir="floats-paper", *, preset: str = "paper", executor: str = "local",
@@ -111,6 +111,7 @@ def write_report(
     trace_reader: TraceReader | None = None,
     rudder_system=None,
     extra_notes: tuple[str, ...] = (),
+    figures: bool = True,
 ) -> Report:
     """Analyse ``runs`` and write the report into ``out_dir`` (``index.html``, ``tables/``,
     ``figures/``). ``trace_reader(key)`` returns a run's kept trace or None;
@@ -128,6 +129,25 @@ def write_report(
 
     figs: list[FigureFile] = []
     fig_dir = out / "figures"
+    if figures:
+        figs, fig_notes = _write_figures(analysis, runs, course_defs, fig_dir, trace_reader,
+                                         rudder_system)
+        notes += fig_notes
+    else:
+        notes.append("Figures not drawn (figures=False).")
+
+    summary = summary_text(analysis, runs)
+    index = out / "index.html"
+    index.write_text(
+        render_html(analysis, spec, summary, tables, figs, tuple(notes), out),
+        encoding="utf-8",
+    )
+    return Report(index, analysis, tables, table_files, tuple(figs), summary, tuple(notes))
+
+
+def _write_figures(analysis, runs, course_defs, fig_dir, trace_reader, rudder_system):
+    figs: list[FigureFile] = []
+    notes: list[str] = []
     try:
         system = rudder_system
         if system is None:
@@ -158,14 +178,7 @@ def write_report(
         notes.append(f"Course plots drawn for {n_course_figs} of {len(analysis.courses)} "
                      "courses: the others have no kept traces (keep_trace = \"first\" keeps "
                      "replicate 0 of every cell).")
-
-    summary = summary_text(analysis, runs)
-    index = out / "index.html"
-    index.write_text(
-        render_html(analysis, spec, summary, tables, figs, tuple(notes), out),
-        encoding="utf-8",
-    )
-    return Report(index, analysis, tables, table_files, tuple(figs), summary, tuple(notes))
+    return figs, notes
 
 
 def _course_traces(runs, a: Analysis, course: str, reader: TraceReader) -> dict:
