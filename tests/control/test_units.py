@@ -114,3 +114,113 @@ def test_nan_holds_the_rudder():
     ctl.reset(1)
     r1 = ctl.step(np.array([20.0]))[0]
     assert ctl.step(np.array([np.nan]))[0] == r1
+
+
+# -- masked resets: restart some boats of a batch, keep the others' state -----------------------
+
+def _controllers():
+    return [("navigator", None), ("t1", ControllerSpec("t1")),
+            ("it2", ControllerSpec("it2", fou=15)), ("pid", ControllerSpec("pid"))]
+
+
+def _make(spec):
+    return Navigator(no_go_deg=45, hysteresis_deg=10) if spec is None else make_rudder(spec)
+
+
+def _drive(ctl, n, k, rng):
+    """k steps of random headings / errors; returns the last outputs."""
+    out = None
+    for _ in range(k):
+        x = rng.uniform(-180, 180, n)
+        if isinstance(ctl, Navigator):
+            out = ctl.desired_heading(x % 360.0, np.zeros(n))
+        else:
+            out = ctl.step(x)
+    return out
+
+
+@pytest.mark.parametrize(("name", "spec"), _controllers())
+def test_masked_reset_restarts_only_the_masked_boats(name, spec):
+    """After reset(n, mask), a masked boat behaves bit for bit like a controller freshly reset
+    for it alone, and an unmasked one like a controller that was never reset."""
+    n = 4
+    mask = np.array([True, False, True, False])
+    batch, never = _make(spec), _make(spec)
+    batch.reset(n)
+    never.reset(n)
+    rng_a, rng_b = np.random.default_rng(1), np.random.default_rng(1)
+    _drive(batch, n, 7, rng_a)
+    _drive(never, n, 7, rng_b)
+    batch.reset(n, mask)
+    fresh = [_make(spec) for _ in range(n)]
+    for f in fresh:
+        f.reset(1)
+    rng = np.random.default_rng(2)
+    for _ in range(6):
+        bearing = rng.uniform(0, 360, n)
+        if isinstance(batch, Navigator):
+            got = batch.desired_heading(bearing, np.zeros(n))
+            ref_never = never.desired_heading(bearing, np.zeros(n))
+            ref_fresh = [f.desired_heading(bearing[i:i + 1], np.zeros(1))[0]
+                         for i, f in enumerate(fresh)]
+        else:
+            e = bearing - 180.0
+            got = batch.step(e)
+            ref_never = never.step(e)
+            ref_fresh = [f.step(e[i:i + 1])[0] for i, f in enumerate(fresh)]
+        for i in range(n):
+            want = ref_fresh[i] if mask[i] else ref_never[i]
+            assert got[i] == want, (name, i)
+
+
+def test_masked_reset_clears_each_state_array():
+    ctl = PIDRudder()
+    ctl.reset(3)
+    for e in (30.0, -10.0, 50.0):
+        ctl.step(np.full(3, e))
+    ctl.reset(3, np.array([False, True, False]))
+    assert ctl.rudder_deg[1] == 0 and np.isnan(ctl.prev_e_deg[1]) and ctl.integral[1] == 0
+    assert ctl.last_de_deg[1] == 0 and ctl.last_delta_deg[1] == 0
+    assert ctl.integral[0] != 0 and np.isfinite(ctl.prev_e_deg[2]) and ctl.rudder_deg[0] != 0
+    fz = FuzzyRudder(default_rudder_system())
+    fz.reset(2)
+    fz.step(np.array([40.0, 40.0]))
+    fz.step(np.array([20.0, 20.0]))
+    fz.reset(2, [True, False])
+    assert fz.rudder_deg[0] == 0 and np.isnan(fz.prev_e_deg[0]) and fz.last_delta_deg[0] == 0
+    assert fz.rudder_deg[1] != 0 and fz.prev_e_deg[1] == 20.0
+    nav = Navigator(no_go_deg=45)
+    nav.reset(2)
+    nav.desired_heading(np.array([2.0, 358.0]), np.zeros(2))  # both enter the zone and tack
+    nav.reset(2, np.array([False, True]))
+    # boat 0 keeps its tack (hysteresis), boat 1 takes the nearer one afresh
+    np.testing.assert_array_equal(nav.desired_heading(np.array([355.0, 2.0]), np.zeros(2)),
+                                  [45.0, 45.0])
+
+
+@pytest.mark.parametrize(("name", "spec"), _controllers())
+@pytest.mark.parametrize(
+    ("args", "field"),
+    [((3, np.array([True, False, True])), "n"),     # batch of 2: a masked reset keeps n
+     ((2, np.array([1, 0])), "mask"),               # not boolean
+     ((2, np.array([True])), "mask"),               # wrong shape
+     ((2, True), "mask"),
+     ((-1,), "n"), ((2.5,), "n"), ((True,), "n")],
+)
+def test_bad_reset_arguments(name, spec, args, field):
+    ctl = _make(spec)
+    ctl.reset(2)
+    with pytest.raises(FloatsError, match=rf"^{field}:"):
+        ctl.reset(*args)
+
+
+def test_full_reset_may_change_the_batch_size():
+    for _, spec in _controllers():
+        ctl = _make(spec)
+        ctl.reset(2)
+        ctl.reset(5)
+        ctl.reset(5, np.zeros(5, dtype=bool))  # a no-op mask
+        if isinstance(ctl, Navigator):
+            assert ctl.desired_heading(np.zeros(5), np.full(5, 90.0)).shape == (5,)
+        else:
+            assert ctl.step(np.zeros(5)).shape == (5,)

@@ -12,6 +12,11 @@ clearly better (hysteresis), so it does not chatter between tacks:
                  tack nearer the bearing
 
 All angles are compass degrees; arrays have shape (n,).
+
+``reset(n)`` starts a batch of n boats afresh; ``reset(n, mask)`` restarts only the boats in
+``mask`` (a boolean array of shape (n,), n the current batch size) and keeps the others' state,
+for batches whose boats start new episodes at different times (the Gymnasium vector env). The
+rudder controllers (``floats.control.rudder``) follow the same rule.
 """
 
 from __future__ import annotations
@@ -19,6 +24,24 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+
+from floats.errors import FloatsError
+
+
+def reset_mask(n, mask, current_n: int):
+    """Check a ``reset(n, mask)`` call of a batch controller holding ``current_n`` boats: the
+    boolean mask of shape (n,), or None for a full reset (then only ``n`` is checked)."""
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 0:
+        raise FloatsError(f"n: expected an integer >= 0 (number of boats), got {n!r}")
+    if mask is None:
+        return None
+    if n != current_n:
+        raise FloatsError(f"n: a masked reset keeps the batch size ({current_n} boats), got {n}")
+    m = np.asarray(mask)
+    if m.dtype != np.bool_ or m.shape != (n,):
+        raise FloatsError(f"mask: expected a boolean array of shape ({n},), got "
+                          f"{m.dtype} {m.shape}")
+    return m
 
 
 def wrap_180(angle_deg):
@@ -46,8 +69,14 @@ class Navigator:
     def __post_init__(self):
         self._tack = np.zeros(0)
 
-    def reset(self, n: int) -> None:
-        self._tack = np.zeros(n)  # 0 = not tacking, +1 / −1 = tack side
+    def reset(self, n: int, mask=None) -> None:
+        """Forget the tack state of n boats; with ``mask`` (bool, shape (n,), n the current
+        batch size) only of the masked boats."""
+        m = reset_mask(n, mask, self._tack.shape[0])
+        if m is None:
+            self._tack = np.zeros(n)  # 0 = not tacking, +1 / −1 = tack side
+        else:
+            self._tack = np.where(m, 0.0, self._tack)
 
     def desired_heading(self, bearing_deg, wind_dir_deg):
         """Desired compass heading (n,) from the waypoint bearing and the true wind direction

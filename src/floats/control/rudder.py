@@ -17,6 +17,11 @@ PID rudder (non-fuzzy baseline), on the same e and control period T:
 
 Non-finite input (NaN or ±inf heading error, e.g. from a broken sensor): that boat's rudder is
 held where it is and its memory of e is left unchanged; the output is always finite.
+
+State: ``reset(n)`` starts n boats afresh (rudder centred, no previous e; PID integral 0);
+``reset(n, mask)`` does so only for the boats in ``mask`` (bool, shape (n,), n the current batch
+size) and keeps the others' state, so a boat restarted in the middle of a batch steers exactly as
+a controller reset for it alone would.
 """
 
 from __future__ import annotations
@@ -24,6 +29,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+
+from .navigation import reset_mask
 
 RUDDER_LIMIT_DEG = 90.0
 
@@ -36,13 +43,23 @@ class FuzzyRudder:
         self.system = system
         self.type_reduction = type_reduction
         self.rudder_limit_deg = float(rudder_limit_deg)
+        self.rudder_deg = np.zeros(0)
         self.reset(0)
 
-    def reset(self, n: int) -> None:
-        self.rudder_deg = np.zeros(n)
-        self.prev_e_deg = np.full(n, np.nan)
-        self.last_de_deg = np.zeros(n)
-        self.last_delta_deg = np.zeros(n)
+    def reset(self, n: int, mask=None) -> None:
+        """Start n boats afresh; with ``mask`` (bool (n,), n the current batch size) only the
+        masked boats."""
+        m = reset_mask(n, mask, self.rudder_deg.shape[0])
+        if m is None:
+            self.rudder_deg = np.zeros(n)
+            self.prev_e_deg = np.full(n, np.nan)
+            self.last_de_deg = np.zeros(n)
+            self.last_delta_deg = np.zeros(n)
+            return
+        self.rudder_deg = np.where(m, 0.0, self.rudder_deg)
+        self.prev_e_deg = np.where(m, np.nan, self.prev_e_deg)
+        self.last_de_deg = np.where(m, 0.0, self.last_de_deg)
+        self.last_delta_deg = np.where(m, 0.0, self.last_delta_deg)
 
     def step(self, e_deg) -> np.ndarray:
         e = np.asarray(e_deg, dtype=float)
@@ -85,14 +102,25 @@ class PIDRudder:
         self.gains = gains
         self.period_s = float(period_s)
         self.rudder_limit_deg = float(rudder_limit_deg)
+        self.rudder_deg = np.zeros(0)
         self.reset(0)
 
-    def reset(self, n: int) -> None:
-        self.rudder_deg = np.zeros(n)
-        self.prev_e_deg = np.full(n, np.nan)
-        self.integral = np.zeros(n)
-        self.last_de_deg = np.zeros(n)
-        self.last_delta_deg = np.zeros(n)
+    def reset(self, n: int, mask=None) -> None:
+        """Start n boats afresh; with ``mask`` (bool (n,), n the current batch size) only the
+        masked boats."""
+        m = reset_mask(n, mask, self.rudder_deg.shape[0])
+        if m is None:
+            self.rudder_deg = np.zeros(n)
+            self.prev_e_deg = np.full(n, np.nan)
+            self.integral = np.zeros(n)
+            self.last_de_deg = np.zeros(n)
+            self.last_delta_deg = np.zeros(n)
+            return
+        self.rudder_deg = np.where(m, 0.0, self.rudder_deg)
+        self.prev_e_deg = np.where(m, np.nan, self.prev_e_deg)
+        self.integral = np.where(m, 0.0, self.integral)
+        self.last_de_deg = np.where(m, 0.0, self.last_de_deg)
+        self.last_delta_deg = np.where(m, 0.0, self.last_delta_deg)
 
     def step(self, e_deg) -> np.ndarray:
         g = self.gains
