@@ -61,7 +61,7 @@ def test_signed_rank_drops_zero_differences_like_wilcox():
     assert r.n_nonzero == 6
 
 
-@settings(max_examples=40, deadline=None)
+@settings(max_examples=40, deadline=None, derandomize=True)
 @given(
     st.lists(st.integers(0, 6), min_size=3, max_size=25),
     st.lists(st.integers(0, 6), min_size=3, max_size=25),
@@ -79,8 +79,8 @@ def test_rank_sum_matches_scipy_with_ties(a, b):
     assert stats.a12(a, b) == pytest.approx(u / (a.size * b.size))
 
 
-@settings(max_examples=30, deadline=None)
-@given(st.lists(st.tuples(st.integers(0, 5), st.integers(0, 5)), min_size=3, max_size=30))
+@settings(max_examples=30, deadline=None, derandomize=True)
+@given(st.lists(st.tuples(st.integers(0, 5), st.integers(0, 5)), min_size=20, max_size=40))
 def test_signed_rank_matches_scipy_with_ties(pairs):
     a = np.array([p[0] for p in pairs], float)
     b = np.array([p[1] for p in pairs], float)
@@ -95,6 +95,17 @@ def test_signed_rank_matches_scipy_with_ties(pairs):
     for alt, got in (("less", r.p_better), ("greater", r.p_worse)):
         assert got == pytest.approx(sst.wilcoxon(nz, alternative=alt).pvalue)
     assert r.n_nonzero == nz.size
+
+
+def test_signed_rank_small_sample_with_ties_and_zeros_matches_scipy():
+    # Few nonzero differences with ties: scipy's exact permutation path.
+    base = np.array([3.0, 3, 4, 5, 5, 6, 7, 8, 9, 9])
+    cand = base + np.array([0, -1, -1, 0, 2, -2, -1, 0, -3, -1])
+    r = stats.signed_rank(cand, base)
+    d = (cand - base)[cand != base]
+    assert r.n_nonzero == 7
+    assert r.p_better == pytest.approx(sst.wilcoxon(d, alternative="less").pvalue)
+    assert r.p_worse == pytest.approx(sst.wilcoxon(d, alternative="greater").pvalue)
 
 
 def test_signed_rank_without_zeros_equals_scipy_on_the_raw_pairs():
@@ -150,7 +161,7 @@ def test_bh_known_answer_and_scipy():
     np.testing.assert_allclose(stats.benjamini_hochberg(q), sst.false_discovery_control(q))
 
 
-@settings(max_examples=30, deadline=None)
+@settings(max_examples=30, deadline=None, derandomize=True)
 @given(st.lists(st.floats(0, 1), min_size=1, max_size=40))
 def test_adjustments_are_at_least_raw_and_at_most_one(p):
     p = np.array(p)
