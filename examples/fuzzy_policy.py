@@ -40,12 +40,7 @@ class FuzzyPolicy:
 
     def reset(self, mask=None) -> None:
         """Forget the past (all boats, or the boats in ``mask``) at the start of an episode."""
-        if mask is None:
-            self.rudder.reset(self.n)
-            return
-        m = np.asarray(mask, dtype=bool)
-        self.rudder.rudder_deg[m] = 0.0
-        self.rudder.prev_e_deg[m] = np.nan
+        self.rudder.reset(self.n, None if mask is None else np.asarray(mask, dtype=bool))
 
     def __call__(self, obs, info) -> np.ndarray:
         e = np.asarray(info["e_deg"], dtype=np.float64).reshape(self.n)

@@ -144,16 +144,17 @@ class Fleet:
         self._observe(everyone, everyone)
 
     def restart(self, idx, courses, winds, seeds) -> None:
-        """Start boats ``idx`` (int array) on new episodes; the others carry on untouched."""
-        from ._splice import replace_boats
+        """Start boats ``idx`` (int array) on new episodes; the others carry on untouched.
 
+        The World restarts them in place (``World.reset_boats``: each is then bit for bit the
+        boat of a fresh World, its own clock at 0) and the navigator forgets their tack."""
         idx = np.asarray(idx, dtype=np.int64)
-        fresh = self.new_world(courses, winds, seeds, self.episode_model)
-        replace_boats(self.world, idx, fresh)
+        self.world.reset_boats(idx, courses=list(courses), winds=list(winds), seeds=list(seeds))
         for j, i in enumerate(idx):
             self.courses[i], self.winds[i], self.seeds[i] = courses[j], winds[j], seeds[j]
-        if self.nav.no_go_deg > 0.0:
-            self.nav._tack[idx] = 0.0  # Navigator.reset(n) for these boats only
+        mask = np.zeros(self.n, dtype=bool)
+        mask[idx] = True
+        self.nav.reset(self.n, mask)
         self.rudder[idx] = 0.0
         self.prev_e[idx] = np.nan
         for a in (self.sum_e2, self.sum_xte, self.sum_effort):
@@ -163,8 +164,6 @@ class Fleet:
         self.sheet[idx] = 0.0
         self.over[idx] = False
         self.s = self.world.sensors()
-        mask = np.zeros(self.n, dtype=bool)
-        mask[idx] = True
         self._observe(mask, mask)
 
     def _observe(self, update, fresh) -> None:

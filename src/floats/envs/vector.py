@@ -15,8 +15,8 @@ Autoreset (Gymnasium 1.x, ``metadata["autoreset_mode"]``; choose with ``autorese
                          hold the ended episode's last observation and info.
     DISABLED             ended sub-envs stay ended; reset them with
                          ``reset(options={"reset_mask": mask})`` before stepping on.
-A restarted boat gets a fresh boat in the same World (``_splice.replace_boats``) with its own
-clock from 0, so the other boats are not disturbed.
+A restarted boat is restarted inside the same World (:meth:`floats.sim.World.reset_boats`: bit
+for bit a fresh World's boat, its own clock from 0), so the other boats are not disturbed.
 
 Seeding as in SyncVectorEnv: ``reset(seed=s)`` seeds sub-env i with ``s + i`` (or a list of n
 seeds), and each sub-env draws its World wind seeds from its own ``np_random``; ``reset()`` with no
