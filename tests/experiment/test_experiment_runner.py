@@ -8,6 +8,8 @@ import signal
 import numpy as np
 import pytest
 from _expfake import fake_simulate, poisoned_simulate
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from floats.errors import FloatsError
 from floats.experiment.runner import auto_batch_size, make_batches, run_experiment
@@ -192,3 +194,17 @@ def test_resume_on_changed_core_code_warns(tmp_path, monkeypatch):
                           workers=1, add=True, simulate=fake_simulate)
     assert more.written > 0 and len(more.warnings) == 1
     assert "code changed" in more.warnings[0]
+
+
+@settings(max_examples=30, deadline=None)
+@given(replicates=st.integers(1, 7), batch_size=st.integers(1, 40),
+       keep=st.sampled_from(["none", "first", "all"]))
+def test_batches_partition_the_runs(replicates, batch_size, keep):
+    plans = plan_runs(parse_spec(dict(SMALL, replicates=replicates, keep_trace=keep),
+                                 check=False))
+    batches = make_batches(plans, batch_size)
+    flat = [p.index for b in batches for p in b]
+    assert sorted(flat) == list(range(len(plans)))  # every run exactly once
+    for b in batches:
+        assert 0 < len(b) <= batch_size
+        assert len({(p.controller, p.keep_trace) for p in b}) == 1
