@@ -63,7 +63,7 @@ def main() -> None:
     print("fuzzy rudder, output spacing out_w:   T1   |  IT2 FOU 10  |  IT2 FOU 20  |  IT2 FOU 25")
     for out_w in (5, 10, 15, 20, 25):
         t1 = rudder_system(out_w)
-        cells = [sail_with(lambda: FuzzyRudder(t1))]
+        cells = [sail_with(lambda t1=t1: FuzzyRudder(t1))]
         for fou in (10, 20, 25):
             it2 = fou_shift(t1, fou)
             cells.append(sail_with(lambda it2=it2: FuzzyRudder(it2, "exact")))
