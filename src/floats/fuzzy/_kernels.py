@@ -28,11 +28,12 @@ from numba import njit
 
 ALG_EXACT, ALG_KM, ALG_EKM, ALG_EIASC, ALG_NT, ALG_WM, ALG_BMM = range(7)
 FORM_CENTROID, FORM_COS = 0, 1
+TINY = 2.2250738585072014e-308  # smallest normal float64
 
 
 # ---------------------------------------------------------------------------------------------
 # membership functions
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _plain(code, par, m, plx, ply, x):
     h = par[m, 4]
     if code == 0:
@@ -63,7 +64,7 @@ def _plain(code, par, m, plx, ply, x):
     return ply[last]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _sweep(code, par, m, plx, ply, x, s, union):
     """max (union) or min (intersection) of the plain MF over centres moved by t in [-s, s]."""
     v1 = _plain(code, par, m, plx, ply, x - s)
@@ -93,9 +94,16 @@ def _sweep(code, par, m, plx, ply, x, s, union):
     return v
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def mf_value(code, mod, par, m, plx, ply, x):
-    """Membership of one (already clipped) input value ``x``."""
+    """Membership of one (already clipped) input value ``x``; values below the smallest
+    normal double are flushed to 0 (subnormal memberships would only add rounding noise)."""
+    v = _mf_value(code, mod, par, m, plx, ply, x)
+    return v if v >= TINY else 0.0
+
+
+@njit(cache=True, error_model="numpy")
+def _mf_value(code, mod, par, m, plx, ply, x):
     if mod == 0:
         return _plain(code, par, m, plx, ply, x)
     if mod == 1 or mod == 2:
@@ -125,7 +133,7 @@ def mf_value(code, mod, par, m, plx, ply, x):
     return scale * h * v
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def mf_values(code, mod, par, plx, ply, xs):
     """Membership of every value of ``xs`` (no clipping): for plots, tests and output grids.
     ``par`` is one MF's parameter vector."""
@@ -138,7 +146,7 @@ def mf_values(code, mod, par, plx, ply, xs):
 
 # ---------------------------------------------------------------------------------------------
 # type-reduction over sorted points x[lo:hi] with lower weights l and upper weights u
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def centroid(x, w, lo, hi):
     """sum(x w) / sum(w): the one T1 centroid every path uses."""
     num = 0.0
@@ -149,7 +157,7 @@ def centroid(x, w, lo, hi):
     return num / den
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _switch_sums(x, l, u, lo, hi, k, left_upper):
     """Numerator and denominator with weights u at i <= k and l above (left_upper), or the
     reverse."""
@@ -165,7 +173,7 @@ def _switch_sums(x, l, u, lo, hi, k, left_upper):
     return num, den
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _find_switch(x, lo, hi, y):
     """Largest k in [lo, hi - 2] with x[k] <= y (lo if none)."""
     k = lo
@@ -177,7 +185,7 @@ def _find_switch(x, lo, hi, y):
     return k
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _exact(x, l, u, lo, hi, cu, sxl, sl):
     """Min (yl) and max (yr) over every switch point, by running sums: yl's candidates start
     from all-lower weights and switch points to upper from the left, yr's from the right. The
@@ -212,7 +220,7 @@ def _exact(x, l, u, lo, hi, cu, sxl, sl):
     return yl, yr
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _km_side(x, l, u, lo, hi, cu, right):
     # start from the midpoint weights
     num = 0.0
@@ -221,22 +229,33 @@ def _km_side(x, l, u, lo, hi, cu, right):
         th = 0.5 * (l[i] + u[i])
         num += x[i] * th
         den += th
+    if den <= 0.0:
+        return cu
     y = num / den
     k = -1
+    k_prev = -1
+    best = np.nan
     for _ in range(hi - lo + 2):
         kn = _find_switch(x, lo, hi, y)
         if kn == k:
             break
+        if kn == k_prev:  # a 2-cycle between tied switch points: keep the better
+            best = y
+        k_prev = k
         k = kn
         num, den = _switch_sums(x, l, u, lo, hi, k, not right)
         if den <= 0.0:
             y = cu
             break
         y = num / den
+        if best == best:  # not NaN: the cycle is closed
+            if (right and best > y) or (not right and best < y):
+                y = best
+            break
     return y
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _ekm_side(x, l, u, lo, hi, cu, right):
     n = hi - lo
     if right:
@@ -248,9 +267,10 @@ def _ekm_side(x, l, u, lo, hi, cu, right):
     if den <= 0.0:
         return cu
     y = num / den
-    for _ in range(n + 2):
+    k_prev = -1
+    for _ in range(2 * n + 4):
         kn = _find_switch(x, lo, hi, y)  # 0-based, like k
-        if kn == k:
+        if kn == k or kn == k_prev:  # converged, or a 2-cycle between tied switch points
             break
         if kn > k:
             a = 0.0
@@ -270,14 +290,25 @@ def _ekm_side(x, l, u, lo, hi, cu, right):
         else:
             num += a
             den += b
+        k_prev = k
         k = kn
         if den <= 0.0:
-            return cu
+            break
         y = num / den
+    # the running updates can cancel badly when den shrinks: the answer is recomputed afresh
+    # at the final switch point (and at its 2-cycle partner, keeping the better)
+    num, den = _switch_sums(x, l, u, lo, hi, k, not right)
+    y = num / den if den > 0.0 else cu
+    if k_prev >= lo:
+        num, den = _switch_sums(x, l, u, lo, hi, k_prev, not right)
+        if den > 0.0:
+            y2 = num / den
+            if (right and y2 > y) or (not right and y2 < y):
+                y = y2
     return y
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _eiasc(x, l, u, lo, hi, sxl, sl):
     num = sxl
     den = sl
@@ -302,7 +333,7 @@ def _eiasc(x, l, u, lo, hi, sxl, sl):
     return yl, yr
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _wu_mendel(x, l, u, lo, hi, cu, sxl, sl):
     x1 = x[lo]
     xm = x[hi - 1]
@@ -332,12 +363,13 @@ def _wu_mendel(x, l, u, lo, hi, cu, sxl, sl):
     tr = 0.0
     if ua + lb > 0.0:
         tr = ua * lb / (ua + lb)
-    yl_in = yl_out - factor * tl
-    yr_out = yr_in + factor * tr
+    # the true yl, yr lie in [x1, xm]: clipping the outer bounds there keeps them bounds
+    yl_in = max(yl_out - factor * tl, x1)
+    yr_out = min(yr_in + factor * tr, xm)
     return 0.5 * (yl_out + yl_in), 0.5 * (yr_in + yr_out)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def reduce_interval(x, l, u, lo, hi, alg, out):
     """Type-reduce the IT2 set (l, u) over sorted points x[lo:hi]; write y, yl, yr to out.
 
@@ -418,7 +450,7 @@ def reduce_interval(x, l, u, lo, hi, alg, out):
 
 # ---------------------------------------------------------------------------------------------
 # the whole inference
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def infer(
     xin,  # (n, n_inputs) float64
     ulo,  # (n_inputs,) universe lower ends
@@ -496,6 +528,10 @@ def infer(
                         f_l = min(f_l, mu_l[m])
             f_u = f_u * weight[r]
             f_l = f_l * weight[r]
+            if f_u < TINY:
+                f_u = 0.0
+            if f_l < TINY:
+                f_l = 0.0
             k = cons[r]
             if form == FORM_COS:  # per-rule centre of sets: firing adds up per consequent
                 fu[k] += f_u

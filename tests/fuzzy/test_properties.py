@@ -1,0 +1,134 @@
+"""Property tests on random systems and inputs (hypothesis)."""
+
+import numpy as np
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from floats.fuzzy import centroid_interval, fou_shift, type1_of, upper_lower
+
+from .strategies import it2_set, rows, system
+
+SETTINGS = settings(max_examples=60, deadline=None,
+                    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+INTERVAL = ["exact", "km", "ekm", "eiasc", "wu_mendel"]
+ALL = INTERVAL + ["nie_tan", "bmm"]
+FORMS = ["centroid", "centre_of_sets"]
+# membership values: 0, or normal floats not so small that x * u underflows
+unit = st.one_of(st.just(0.0), st.floats(1e-12, 1))
+
+
+@SETTINGS
+@given(it2_set(), st.lists(st.floats(-300, 300), min_size=1, max_size=50))
+def test_lower_le_upper(mf, xs):
+    up, low = upper_lower(mf, np.array(xs))
+    assert np.all(low <= up)
+    assert np.all(low >= 0) and np.all(up <= 1)
+
+
+@SETTINGS
+@given(st.data())
+def test_interval_contains_y(data):
+    sys = data.draw(system())
+    x = data.draw(rows(sys))
+    for form in FORMS:
+        for alg in INTERVAL:
+            r = sys.evaluate(x, f"{form}:{alg}")
+            assert np.all(r.yl <= r.y) and np.all(r.y <= r.yr), (form, alg)
+            lo, hi = sys.output.universe
+            tol = 1e-9 * (hi - lo)
+            assert np.all((r.yl >= lo - tol) & (r.yr <= hi + tol)), (form, alg)
+
+
+@SETTINGS
+@given(st.data())
+def test_iterative_equal_exact(data):
+    sys = data.draw(system())
+    x = data.draw(rows(sys))
+    span = sys.output.universe[1] - sys.output.universe[0]
+    for form in FORMS:
+        ex = sys.evaluate(x, f"{form}:exact")
+        for alg in ("km", "ekm", "eiasc"):
+            r = sys.evaluate(x, f"{form}:{alg}")
+            np.testing.assert_allclose(r.yl, ex.yl, rtol=0, atol=1e-9 * span)
+            np.testing.assert_allclose(r.yr, ex.yr, rtol=0, atol=1e-9 * span)
+            np.testing.assert_allclose(r.y, ex.y, rtol=0, atol=1e-9 * span)
+
+
+@SETTINGS
+@given(st.data())
+def test_fou0_is_t1_bit_for_bit(data):
+    t1 = data.draw(system(type2=False))
+    x = data.draw(rows(t1))
+    it2 = fou_shift(t1, 0.0)
+    assert it2.is_type2 and not t1.is_type2
+    for form in FORMS:
+        ref = t1.evaluate(x, form).y
+        for alg in ALL:
+            r = it2.evaluate(x, f"{form}:{alg}")
+            assert np.array_equal(r.y, ref, equal_nan=True), (form, alg)
+            if alg in INTERVAL:
+                assert np.array_equal(r.yl, ref, equal_nan=True)
+                assert np.array_equal(r.yr, ref, equal_nan=True)
+
+
+@SETTINGS
+@given(st.data())
+def test_shift_then_type1_of_is_identity(data):
+    t1 = data.draw(system(type2=False))
+    assert type1_of(fou_shift(t1, 3.0)) == t1
+
+
+@SETTINGS
+@given(st.data())
+def test_batch_equals_row_by_row(data):
+    sys = data.draw(system())
+    x = data.draw(rows(sys, max_rows=8))
+    for tr in ("exact", "km", "ekm", "eiasc", "nie_tan", "wu_mendel", "bmm",
+               "centre_of_sets:exact"):
+        b = sys.evaluate(x, tr)
+        for i in range(x.shape[0]):
+            one = sys.evaluate(x[i], tr)
+            for a, c in ((b.y, one.y), (b.yl, one.yl), (b.yr, one.yr)):
+                assert np.array_equal(a[i:i + 1], c, equal_nan=True), tr
+        # and reordering the batch does not change any row
+        perm = np.arange(x.shape[0])[::-1]
+        rb = sys.evaluate(x[perm], tr)
+        assert np.array_equal(rb.y, b.y[perm], equal_nan=True)
+
+
+def _brute_force(x, low, up):
+    """yl, yr over every switch point, plainly (O(N^2))."""
+    best_l, best_r = np.inf, -np.inf
+    idx = np.arange(len(x))
+    for k in range(-1, len(x)):
+        th = np.where(idx <= k, up, low)
+        if th.sum() > 0:
+            best_l = min(best_l, float((x * th).sum() / th.sum()))
+        th = np.where(idx <= k, low, up)
+        if th.sum() > 0:
+            best_r = max(best_r, float((x * th).sum() / th.sum()))
+    return best_l, best_r
+
+
+@SETTINGS
+@given(st.lists(st.tuples(unit, unit), min_size=1, max_size=40),
+       st.floats(-50, 50), st.floats(0.01, 10), st.integers(0, 2**32 - 1))
+def test_centroid_interval_against_brute_force_and_random_embedded_sets(pairs, x0, dx, seed):
+    low = np.array([min(p) for p in pairs])
+    up = np.array([max(p) for p in pairs])
+    if up.max() == 0:
+        up[0] = 0.5
+    x = x0 + dx * np.arange(len(pairs))
+    bl, br = _brute_force(x, low, up)
+    for alg in ("exact", "km", "ekm", "eiasc"):
+        y, yl, yr = centroid_interval(x, low, up, alg)
+        assert abs(yl - bl) <= 1e-9 * (1 + abs(bl)) and abs(yr - br) <= 1e-9 * (1 + abs(br))
+        assert yl <= y <= yr
+    # every embedded T1 set's centroid lies in [yl, yr]
+    _, yl, yr = centroid_interval(x, low, up, "exact")
+    rng = np.random.default_rng(seed)
+    for _ in range(20):
+        th = low + rng.random(len(x)) * (up - low)
+        if th.sum() > 0:
+            c = (x * th).sum() / th.sum()
+            assert yl - 1e-9 * (1 + abs(yl)) <= c <= yr + 1e-9 * (1 + abs(yr))
