@@ -96,14 +96,7 @@ def _sweep(code, par, m, plx, ply, x, s, union):
 
 @njit(cache=True, error_model="numpy")
 def mf_value(code, mod, par, m, plx, ply, x):
-    """Membership of one (already clipped) input value ``x``; values below the smallest
-    normal double are flushed to 0 (subnormal memberships would only add rounding noise)."""
-    v = _mf_value(code, mod, par, m, plx, ply, x)
-    return v if v >= TINY else 0.0
-
-
-@njit(cache=True, error_model="numpy")
-def _mf_value(code, mod, par, m, plx, ply, x):
+    """Membership of one (already clipped) input value ``x``."""
     if mod == 0:
         return _plain(code, par, m, plx, ply, x)
     if mod == 1 or mod == 2:
@@ -140,7 +133,8 @@ def mf_values(code, mod, par, plx, ply, xs):
     out = np.empty(xs.shape[0])
     p2 = par.reshape(1, par.shape[0])
     for i in range(xs.shape[0]):
-        out[i] = mf_value(code, mod, p2, 0, plx, ply, xs[i])
+        v = mf_value(code, mod, p2, 0, plx, ply, xs[i])
+        out[i] = v if v >= TINY else 0.0  # subnormal memberships only add rounding noise
     return out
 
 
@@ -528,7 +522,7 @@ def infer(
                         f_l = min(f_l, mu_l[m])
             f_u = f_u * weight[r]
             f_l = f_l * weight[r]
-            if f_u < TINY:
+            if f_u < TINY:  # subnormal firing only adds rounding noise
                 f_u = 0.0
             if f_l < TINY:
                 f_l = 0.0
