@@ -1,0 +1,120 @@
+"""Plots of fuzzy systems (matplotlib, imported lazily): a variable's sets with IT2 footprints
+shaded between lower and upper MF, and the control surface of a two-input system."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import numpy as np
+
+from floats.errors import FloatsError
+from floats.fuzzy.sets import upper_lower
+
+__all__ = ["plot_variable", "plot_surface", "plot_system"]
+
+
+def _plt():
+    import matplotlib
+
+    if matplotlib.get_backend().lower() not in ("agg", "pdf", "svg", "ps", "cairo"):
+        try:
+            matplotlib.use("Agg", force=False)
+        except Exception:  # pragma: no cover - an interactive backend is already running
+            pass
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def plot_variable(var, ax=None, n: int = 1001, title: str | None = None):
+    """Draw every set of ``var`` over its universe; an IT2 set is its footprint (shaded between
+    the lower and the upper MF) with both MFs drawn. Returns the axes."""
+    plt = _plt()
+    if ax is None:
+        _, ax = plt.subplots(figsize=(8, 3.2))
+    lo, hi = var.universe
+    xs = np.linspace(lo, hi, n)
+    colors = plt.rcParams["axes.prop_cycle"].by_key().get("color", ["C0"])
+    for i, t in enumerate(var.terms):
+        c = colors[i % len(colors)]
+        up, low = upper_lower(t.mf, xs)
+        if t.is_type2:
+            ax.fill_between(xs, low, up, color=c, alpha=0.25, linewidth=0)
+            ax.plot(xs, up, color=c, linewidth=1.4, label=t.label)
+            ax.plot(xs, low, color=c, linewidth=1.0, linestyle="--")
+        else:
+            ax.plot(xs, up, color=c, linewidth=1.4, label=t.label)
+    ax.set_xlim(lo, hi)
+    ax.set_ylim(-0.02, 1.05)
+    ax.set_xlabel(var.name)
+    ax.set_ylabel("membership")
+    ax.set_title(title if title is not None else f"{var.name}: sets"
+                 + (" (IT2: footprints shaded, lower MF dashed)" if var.is_type2 else ""))
+    ax.legend(loc="center left", bbox_to_anchor=(1.0, 0.5), fontsize="small", frameon=False)
+    return ax
+
+
+def surface(system, n: int = 61, type_reduction: str | None = None):
+    """(X0, X1, Y) grids of the output of a two-input system over its input universes."""
+    if len(system.inputs) != 2:
+        raise FloatsError(f"surface: needs a two-input system, this one has {len(system.inputs)}")
+    (a0, b0), (a1, b1) = system.inputs[0].universe, system.inputs[1].universe
+    g0, g1 = np.meshgrid(np.linspace(a0, b0, n), np.linspace(a1, b1, n))
+    y = system.evaluate(np.column_stack([g0.ravel(), g1.ravel()]), type_reduction).y
+    return g0, g1, y.reshape(g0.shape)
+
+
+def plot_surface(system, ax=None, n: int = 61, type_reduction: str | None = None):
+    """3-D control surface of a two-input system. Returns the axes."""
+    plt = _plt()
+    if ax is None:
+        fig = plt.figure(figsize=(6.4, 5))
+        ax = fig.add_subplot(projection="3d")
+    g0, g1, y = surface(system, n, type_reduction)
+    ax.plot_surface(g0, g1, y, cmap="viridis", linewidth=0, antialiased=True)
+    ax.set_xlabel(system.inputs[0].name)
+    ax.set_ylabel(system.inputs[1].name)
+    ax.set_zlabel(system.output.name)
+    kind = "IT2" if system.is_type2 else "T1"
+    tr = type_reduction or (system.type_reduction if system.is_type2 else system.defuzzification)
+    ax.set_title(f"control surface ({kind}, {tr})")
+    return ax
+
+
+def _safe(name: str) -> str:
+    return re.sub(r"[^A-Za-z0-9_.-]+", "_", name).strip("_") or "var"
+
+
+def plot_system(system, out_dir, type_reduction: str | None = None, dpi: int = 120) -> list[Path]:
+    """Write one PNG per variable (``sets_<name>.png``) and, for a two-input system, the control
+    surface (``surface.png``) into ``out_dir``. Returns the paths written."""
+    plt = _plt()
+    out = Path(out_dir)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise FloatsError(f"--out: cannot create directory {out} ({exc})") from None
+    paths = []
+    for i, var in enumerate((*system.inputs, system.output)):
+        fig, ax = plt.subplots(figsize=(8, 3.2))
+        role = "output" if i == len(system.inputs) else "input"
+        plot_variable(var, ax)
+        ax.set_title(f"{role} {ax.get_title()}")
+        fig.tight_layout()
+        p = out / f"sets_{_safe(var.name)}.png"
+        if p in paths:  # two names that sanitise alike
+            p = out / f"sets_{_safe(var.name)}_{i}.png"
+        fig.savefig(p, dpi=dpi)
+        plt.close(fig)
+        paths.append(p)
+    if len(system.inputs) == 2:
+        fig = plt.figure(figsize=(6.4, 5))
+        ax = fig.add_subplot(projection="3d")
+        plot_surface(system, ax, type_reduction=type_reduction)
+        fig.tight_layout()
+        p = out / "surface.png"
+        fig.savefig(p, dpi=dpi)
+        plt.close(fig)
+        paths.append(p)
+    return paths
