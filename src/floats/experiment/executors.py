@@ -153,6 +153,33 @@ def _ignore_sigint() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
+_PRELOAD = ["floats.experiment.executors", "floats.control", "floats.experiment._warm"]
+
+
+def _pool_context():
+    """``forkserver`` (preloading floats and warming its kernels once, so forked workers start
+    warm) where available, else ``spawn``."""
+    import multiprocessing as mp
+
+    if "forkserver" not in mp.get_all_start_methods():  # pragma: no cover - not POSIX
+        return mp.get_context("spawn")
+    ctx = mp.get_context("forkserver")
+    ctx.set_forkserver_preload(_PRELOAD)
+    return ctx
+
+
+def prestart_local_pool() -> None:
+    """Start the forkserver now (it imports and warms floats in the background) so that its
+    start-up overlaps the main process's planning; the pool created later forks from it."""
+    import multiprocessing as mp
+
+    if "forkserver" in mp.get_all_start_methods():
+        from multiprocessing import forkserver
+
+        _pool_context()
+        forkserver.ensure_running()
+
+
 def _never() -> bool:
     return False
 
@@ -173,13 +200,9 @@ def local_executor(tasks: Iterable[BatchTask], *, workers: int | None = None,
                 return
             yield sail_batch(t)
         return
-    import multiprocessing as mp
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 
-    ctx = mp.get_context("forkserver") if "forkserver" in mp.get_all_start_methods() \
-        else mp.get_context("spawn")
-    if ctx.get_start_method() == "forkserver":
-        ctx.set_forkserver_preload(["floats.experiment.executors", "floats.control"])
+    ctx = _pool_context()
     pool = ProcessPoolExecutor(max_workers=min(workers, len(tasks)), mp_context=ctx,
                                initializer=_ignore_sigint)
     pending = iter(tasks)

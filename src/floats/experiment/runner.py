@@ -28,6 +28,7 @@ from floats.experiment.executors import (
     dask_executor,
     default_workers,
     local_executor,
+    prestart_local_pool,
 )
 from floats.experiment.spec import ExperimentSpec, RunPlan
 from floats.experiment.store import Store
@@ -185,6 +186,8 @@ def run_experiment(
         raise FloatsError("--scheduler: only with --executor dask")
     t0 = time.perf_counter()
     n_workers = workers or default_workers()
+    if executor == "local" and n_workers > 1 and simulate is None:
+        prestart_local_pool()  # warms up in the background while the grid is planned
     store = Store.open(exp_dir, spec, add=add)
     try:
         eff = store.spec
