@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -263,8 +263,6 @@ class FuzzySystem:
     no_fire: float | None = None
     set_centroid_points: int = 60001
     name: str = ""
-    _cache: dict = field(default_factory=dict, init=False, repr=False, compare=False,
-                         hash=False)
 
     def __post_init__(self):
         inputs = tuple(self.inputs)
@@ -335,10 +333,10 @@ class FuzzySystem:
                     f"(known: {', '.join(self.output.labels)})"
                 )
 
-    # pickling drops the compiled cache
+    # the compiled form is cached in the instance dict (not a field); pickling drops it
     def __getstate__(self):
         state = dict(self.__dict__)
-        state["_cache"] = {}
+        state.pop("_compiled", None)
         return state
 
     def __setstate__(self, state):
@@ -362,12 +360,12 @@ class FuzzySystem:
 
     def compiled(self):
         """The compiled form (arrays for the kernels), built once per system object."""
-        c = self._cache.get("compiled")
+        c = self.__dict__.get("_compiled")
         if c is None:
             from floats.fuzzy._compiled import compile_system
 
             c = compile_system(self)
-            self._cache["compiled"] = c
+            object.__setattr__(self, "_compiled", c)
         return c
 
     def evaluate(self, x, type_reduction: str | None = None) -> Inference:
