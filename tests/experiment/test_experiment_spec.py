@@ -112,6 +112,14 @@ def test_bad_specs_name_the_field(changes, message):
     assert "\n" not in str(info.value)
 
 
+def test_rate_and_model_options_are_checked_before_running():
+    with pytest.raises(FloatsError, match=r"^rate_hz: .*whole number"):
+        parse_spec(_with(rate_hz=3.0), check=False)
+    assert parse_spec(_with(rate_hz=2.0, dt_s=0.05), check=False).rate_hz == 2.0
+    with pytest.raises(FloatsError, match=r"^model_options: "):
+        parse_spec(_with(model_options={"warp_drive": 9}))
+
+
 def test_missing_required_keys():
     for key in ("controllers", "courses", "winds", "replicates"):
         d = _with()

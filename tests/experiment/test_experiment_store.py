@@ -163,3 +163,13 @@ def test_one_writer_at_a_time(tmp_path):
             Store.open(tmp_path, spec)
         assert status(tmp_path)["total"] == 16  # readers are not blocked
     Store.open(tmp_path, spec).close()  # released on close
+
+
+def test_a_store_of_another_schema_is_not_written(tmp_path):
+    Store.open(tmp_path, _spec()).close()
+    with sqlite3.connect(store_path(tmp_path)) as con:
+        con.execute("UPDATE meta SET value = '99' WHERE name = 'schema_version'")
+    con.close()
+    with pytest.raises(FloatsError, match=r"^--out: .* has store schema 99"):
+        Store.open(tmp_path, _spec())
+    assert status(tmp_path)["total"] == 16  # still readable

@@ -285,6 +285,36 @@ def _check_model(model: str) -> None:
         raise FloatsError(f"model: unknown boat model {model!r} (known: {', '.join(known)})")
 
 
+def _check_rate(rate_hz: float, dt_s: float) -> None:
+    """The control period must be a whole number of simulator steps."""
+    try:
+        from floats.control import ticks_per_step
+    except ImportError:  # pragma: no cover - control not importable
+        return
+    try:
+        ticks_per_step(rate_hz, dt_s)
+    except FloatsError as exc:
+        msg = str(exc)
+        raise FloatsError(msg if msg.startswith(("rate_hz:", "dt_s:")) else f"rate_hz: {msg}"
+                          ) from None
+
+
+def _check_world(model: str, options: tuple, course, wind, time_limit_s: float,
+                 dt_s: float) -> None:
+    """Build a one-boat World once so that bad model options fail now, naming the field."""
+    try:
+        from floats.sim import World
+    except ImportError:  # pragma: no cover - sim not importable
+        return
+    try:
+        World([course], [wind], [0], model=model, time_limit_s=time_limit_s, dt_s=dt_s,
+              **dict(options))
+    except FloatsError as exc:
+        raise FloatsError(f"model_options: {exc}") from None
+    except (TypeError, ValueError) as exc:
+        raise FloatsError(f"model_options: {exc}") from None
+
+
 def _check_controller(entry: ControllerEntry, where: str) -> None:
     """Build the controller once so that a bad type-reduction or system file fails now,
     before anything is written, with the field named."""
@@ -453,7 +483,11 @@ def parse_spec(data: dict, *, base_dir: Path | str | None = None, check: bool = 
     _unique([c.name for c in courses], "courses")
     _unique([w.name for w in winds], "winds")
     _check_model(model)
+    _check_rate(rate_hz, dt_s)
+    model_options = _model_options(v.get("model_options", {}))
     if check:
+        _check_world(model, model_options, courses[0], winds[0], v.get("time_limit_s", 600.0),
+                     dt_s)
         for i, c in enumerate(controllers):
             _check_controller(c, f"controllers[{i}]")
     return ExperimentSpec(
@@ -468,7 +502,7 @@ def parse_spec(data: dict, *, base_dir: Path | str | None = None, check: bool = 
         dt_s=dt_s,
         keep_trace=keep,
         batch_size=batch_size,
-        model_options=_model_options(v.get("model_options", {})),
+        model_options=model_options,
         name=v.get("name", default_name),
         description=v.get("description", ""),
     )

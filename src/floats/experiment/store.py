@@ -284,6 +284,18 @@ def status(exp_dir: str | Path) -> dict:
 # ------------------------------------------------------------------------------------------
 # Write side (the single writer)
 # ------------------------------------------------------------------------------------------
+def _check_schema(exp_dir: Path) -> None:
+    con = _connect_ro(exp_dir)
+    try:
+        row = con.execute("SELECT value FROM meta WHERE name = 'schema_version'").fetchone()
+    finally:
+        con.close()
+    found = int(row[0]) if row else None
+    if found != SCHEMA_VERSION:
+        raise FloatsError(f"--out: {str(exp_dir)!r} has store schema {found}, this floats writes "
+                          f"schema {SCHEMA_VERSION}; use the floats that made it or a new --out")
+
+
 LOCK_NAME = "floats.lock"
 
 
@@ -353,6 +365,7 @@ class Store:
                               "give a CONFIG.toml or --preset")
         if exists:
             stored = read_spec(exp_dir)  # read-only first: refuse before opening for writing
+            _check_schema(exp_dir)
             if spec is None:
                 effective, mode = spec_from_canonical(stored), None
             else:
