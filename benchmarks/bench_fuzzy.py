@@ -232,11 +232,6 @@ def main(argv=None) -> int:
         cells = []
         for m in modes:
             v = res.get((name, m))
-            if v is None and m.startswith("batch") and name.startswith("scikit"):
-                v = next((res[k] for k in res if k[0] == name and k[1].startswith("batch")),
-                         None)
-                cells.append((f"{v * us:,.1f}*" if v is not None else "-").rjust(14))
-                continue
             cells.append((f"{v * us:,.2f}" if v is not None else "-").rjust(14))
         print(name.ljust(w) + "".join(cells))
     print()
@@ -295,8 +290,9 @@ def main(argv=None) -> int:
         print(f"  {k}: {v:.3g}")
     print("  (pyit2fls computes the same discrete KM centroid; scikit-fuzzy and simpful "
           "defuzzify differently, so they differ by their discretisation)")
-    if any(k[0] == "scikit-fuzzy T1" and k[1].startswith("batch") for k in res):
-        print("* scikit-fuzzy batched with its array inputs on", skb.split()[-1], "rows")
+    if skb:
+        print(f"scikit-fuzzy batched (its control API with array inputs): {skb.split()[-1]} rows")
+    print("pyit2fls and simpful have no batch API: their per-row time is the batched cost")
     for n in notes:
         print("note:", n)
     return 0
