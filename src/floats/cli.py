@@ -504,7 +504,8 @@ def _cmd_control(args) -> int:
     config = ControlConfig(host=args.host, port=args.port, controller=spec, rate_hz=args.rate_hz,
                            trace_path=args.trace, time_limit_s=args.time_limit,
                            no_go_deg=args.no_go, bearing=args.bearing, timeout_s=args.timeout,
-                           retries=args.retries, connect_wait_s=args.connect_wait)
+                           retries=args.retries, connect_wait_s=args.connect_wait,
+                           stall_s=args.stall_timeout)
     result = run_control(config)
     if args.json:
         print(json.dumps(result.metrics()))
@@ -592,6 +593,9 @@ def _register_protocol(sub) -> None:
                         "(default 3)")
     p.add_argument("--connect-wait", type=float, default=10.0,
                    help="seconds to keep trying to connect at the start (default 10)")
+    p.add_argument("--stall-timeout", type=float, default=30.0,
+                   help="give up if the server's clock (get time) stands still this many wall "
+                        "seconds while sailing (default 30)")
     p.set_defaults(func=_cmd_control)
 
 

@@ -211,9 +211,10 @@ class ControlConfig:
     timeout_s: float = 5.0
     retries: int = 3
     connect_wait_s: float = 10.0
+    stall_s: float = 30.0
 
     def __post_init__(self):
-        for name in ("rate_hz", "time_limit_s", "timeout_s", "connect_wait_s"):
+        for name in ("rate_hz", "time_limit_s", "timeout_s", "connect_wait_s", "stall_s"):
             v = getattr(self, name)
             if not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
                 raise FloatsError(f"--{name.replace('_s', '').replace('_', '-')}: "
@@ -264,8 +265,9 @@ class _Clock:
     """Simulated seconds from ``get time`` (with an estimate of the server's speed-up to sleep
     between polls), or wall seconds when the server has no clock."""
 
-    def __init__(self, client: TracksailClient):
+    def __init__(self, client: TracksailClient, stall_s: float = 30.0):
         self.client = client
+        self.stall_s = float(stall_s)
         first = client.probe("time")
         self.server = first is not None
         try:
@@ -274,7 +276,9 @@ class _Clock:
             t = 0.0
             self.server = False
         self._wall0 = time.monotonic()
-        self._sim0 = t
+        self._anchor = (self._wall0, t)  # (wall, server time) of the speed estimate
+        self._last = t
+        self._last_change = self._wall0
         self._speed = None
 
     @property
@@ -282,12 +286,21 @@ class _Clock:
         return "server" if self.server else "wall"
 
     def now(self) -> float:
+        """The clock's time; raises ProtocolError if the server's clock has stood still for
+        ``stall_s`` wall seconds (a paused or hung server)."""
         if not self.server:
             return time.monotonic() - self._wall0
         t = self.client.get_float("time")
-        dw = time.monotonic() - self._wall0
-        if dw > 0.05 and t > self._sim0:
-            self._speed = (t - self._sim0) / dw
+        w = time.monotonic()
+        if t != self._last:
+            self._last, self._last_change = t, w
+        elif w - self._last_change > self.stall_s:
+            raise ProtocolError(f"the server's clock has stood at {t:g} s for "
+                                f"{self.stall_s:g} s of wall time")
+        wa, ta = self._anchor
+        if w - wa >= 0.05 and t > ta:  # the server's speed-up over the last ~50 ms or more
+            self._speed = (t - ta) / (w - wa)
+            self._anchor = (w, t)
         return t
 
     def wait_until(self, target: float, ended: Callable[[], bool] | None = None) -> float:
@@ -348,7 +361,7 @@ def run_control(config: ControlConfig, *, on_step: Callable[[dict], None] | None
     clock_kind = "wall"
     try:
         client.connect()
-        clock = _Clock(client)
+        clock = _Clock(client, config.stall_s)
         clock_kind = clock.kind
         has_status = client.probe("status") is not None
         n_wp = client.get_int("numofwaypoints")

@@ -231,10 +231,11 @@ def parse_int(token: str | None) -> int | None:
     return int(token)
 
 
-def respond(raw: bytes | str, boat: BoatLink) -> str | None:
+def respond(raw: bytes | str, boat: BoatLink, extensions: bool = True) -> str | None:
     """The reply to one request (without its NUL), or None for an empty request.
 
-    Never raises for any input: bad requests get one of Tracksail's error strings.
+    Never raises for any input: bad requests get one of Tracksail's error strings. With
+    ``extensions=False`` floats' extra commands are unknown (ERROR-4), as on real Tracksail.
     """
     text = decode_request(raw.encode("ascii", "replace") if isinstance(raw, str) else raw)
     if text is None:
@@ -244,6 +245,8 @@ def respond(raw: bytes | str, boat: BoatLink) -> str | None:
     cmd = tokens[1].lower() if len(tokens) > 1 else ""
     arg = tokens[2] if len(tokens) > 2 else None
     if mode == "get":
+        if not extensions and cmd in EXTENSION_GET:
+            return ERR_COMMAND
         return _get(cmd, arg, boat)
     if mode == "set":
         return _set(cmd, arg, boat)

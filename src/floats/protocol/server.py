@@ -41,13 +41,16 @@ class TracksailServer:
 
     ``start()`` runs the I/O loop in a daemon thread; ``stop()`` ends it and closes every
     connection. Also a context manager. ``on_connect`` / ``on_disconnect`` are called (from the
-    I/O thread) with the number of clients connected after the change.
+    I/O thread) with the number of clients connected after the change. ``extensions=False``
+    answers floats' extra commands with ERROR-4, as real Tracksail does (to test clients).
     """
 
     def __init__(self, boat: BoatLink, host: str = "127.0.0.1", port: int = 5555, *,
                  idle_s: float = 0.2, max_backlog_bytes: int = 256 * 1024,
-                 max_clients: int = 512, on_connect=None, on_disconnect=None):
+                 max_clients: int = 512, extensions: bool = True, on_connect=None,
+                 on_disconnect=None):
         self.boat = boat
+        self.extensions = bool(extensions)
         self.idle_s = float(idle_s)
         self.max_backlog_bytes = int(max_backlog_bytes)
         self.max_clients = int(max_clients)
@@ -185,7 +188,7 @@ class TracksailServer:
                 reply = ERR_COMMAND
             else:
                 try:
-                    reply = respond(raw, self.boat)
+                    reply = respond(raw, self.boat, self.extensions)
                 except Exception:  # noqa: BLE001 - a bug must never take the server down
                     reply = ERR_COMMAND
                 if reply is None:
@@ -245,7 +248,7 @@ class TracksailServer:
 
 
 def serve(config, host: str = "127.0.0.1", port: int = 5555, *, linger_s: float = 5.0,
-          announce=None, report=None) -> list[dict]:
+          extensions: bool = True, announce=None, report=None) -> list[dict]:
     """``floats serve``: simulate one boat (a :class:`~floats.protocol.simboat.ServeConfig`) and
     serve it until its run ends (``on_end="exit"``; the final state stays readable until every
     client has left or ``linger_s`` wall seconds have passed) or until KeyboardInterrupt
@@ -263,8 +266,8 @@ def serve(config, host: str = "127.0.0.1", port: int = 5555, *, linger_s: float 
                 report(boat.summaries[reported])
             reported += 1
 
-    server = TracksailServer(boat, host, port, on_connect=boat.clients_changed,
-                             on_disconnect=boat.clients_changed)
+    server = TracksailServer(boat, host, port, extensions=extensions,
+                             on_connect=boat.clients_changed, on_disconnect=boat.clients_changed)
     try:
         server.start()
         boat.start()

@@ -1,0 +1,187 @@
+"""The client: pacing, finish detection, and what it does when the server misbehaves."""
+
+from __future__ import annotations
+
+import socket
+import threading
+
+import numpy as np
+import pytest
+
+from floats.control import ControllerSpec, make_rudder
+from floats.errors import FloatsError
+from floats.protocol.client import ControlConfig, ProtocolError, TracksailClient, run_control
+from floats.protocol.server import TracksailServer
+
+from .conftest import FakeBoat
+
+
+class CountingBoat(FakeBoat):
+    """Finishes the course after ``steps`` rudder commands (one per control step)."""
+
+    def __init__(self, steps: int, **kw):
+        super().__init__(**kw)
+        self.steps = steps
+
+    def set_rudder(self, rudder_deg):
+        super().set_rudder(rudder_deg)
+        if len(self.rudder_cmds) >= self.steps:
+            self.update(waypoint_index=len(self.state().waypoints), status="finished")
+
+
+def _cfg(port, **kw):
+    base = dict(port=port, controller=ControllerSpec(kind="pid"), rate_hz=50.0, timeout_s=1.0,
+                retries=1, connect_wait_s=0.3)
+    base.update(kw)
+    return ControlConfig(**base)
+
+
+def test_against_a_tracksail_only_server_uses_the_wall_clock(tmp_path):
+    boat = CountingBoat(5, heading_deg=350.0, waypoint_bearing_deg=10.0)
+    with TracksailServer(boat, "127.0.0.1", 0, extensions=False) as srv:
+        res = run_control(_cfg(srv.address[1], trace_path=str(tmp_path / "c.csv")))
+    assert res.error is None and res.finished and res.clock == "wall"
+    assert res.n_steps == 5
+    pid = make_rudder(ControllerSpec(kind="pid"), 50.0)
+    pid.reset(1)
+    expected = int(pid.step(np.array([20.0]))[0])  # e = 10 - 350 = +20 deg, truncated
+    assert expected > 0 and boat.rudder_cmds[0] == expected
+    # the sail went out on the leeward side: wind from 175 deg off the bow (starboard) -> port
+    assert boat.sheet_cmds[0] == 85.0
+    lines = (tmp_path / "c.csv").read_text().splitlines()
+    assert len(lines) == 6
+
+
+class TickingBoat(CountingBoat):
+    """Its clock advances 0.1 s at every ``get time`` while sailing (a fast server)."""
+
+    def tick(self):
+        st = self.state()
+        if st.status == "sailing":
+            self.update(time_s=round(st.time_s + 0.1, 10))
+
+
+def test_finish_seen_through_get_status_with_server_clock():
+    boat = TickingBoat(3, time_s=0.0)
+    stop = threading.Event()
+
+    def run():
+        while not stop.wait(0.002):
+            boat.tick()
+
+    threading.Thread(target=run, daemon=True).start()
+    try:
+        with TracksailServer(boat, "127.0.0.1", 0) as srv:
+            res = run_control(_cfg(srv.address[1], rate_hz=1.0))
+    finally:
+        stop.set()
+    assert res.error is None
+    assert res.finished and res.clock == "server" and res.n_steps == 3
+    # control steps on the multiples of the period; the finish at the server's frozen time
+    assert 2.0 <= res.finish_time_s < 2.5
+
+
+def test_a_stopped_server_clock_is_reported():
+    boat = FakeBoat()  # its time stands at 12.3 s
+    with TracksailServer(boat, "127.0.0.1", 0) as srv:
+        res = run_control(_cfg(srv.address[1], stall_s=0.3))
+    assert res.error is not None and "stood at 12.3 s" in res.error
+    assert res.n_steps == 1
+
+
+def test_dnf_status_ends_the_run():
+    boat = FakeBoat(status="DNF")
+    with TracksailServer(boat, "127.0.0.1", 0) as srv:
+        res = run_control(_cfg(srv.address[1]))
+    assert res.dnf and not res.finished and res.n_steps == 0 and res.error is None
+
+
+def test_client_time_limit_gives_a_dnf():
+    boat = FakeBoat()
+    with TracksailServer(boat, "127.0.0.1", 0, extensions=False) as srv:
+        res = run_control(_cfg(srv.address[1], time_limit_s=0.1))
+    assert res.dnf and res.n_steps >= 1
+
+
+def test_server_closing_mid_run_stops_with_a_message_and_keeps_the_log(tmp_path):
+    boat = FakeBoat()
+    srv = TracksailServer(boat, "127.0.0.1", 0, extensions=False).start()
+    seen = []
+
+    def on_step(row):
+        seen.append(row)
+        if len(seen) == 3:
+            srv.stop()
+
+    log = tmp_path / "c.csv"
+    res = run_control(_cfg(srv.address[1], trace_path=str(log)), on_step=on_step)
+    assert res.error is not None and not res.finished
+    assert "cannot connect" in res.error or "closed" in res.error
+    assert res.n_steps == 3
+    assert len(log.read_text().splitlines()) == 4
+
+
+def _garbage_server(reply: bytes, *, silent: bool = False):
+    lst = socket.create_server(("127.0.0.1", 0))
+    stop = threading.Event()
+
+    def serve():
+        lst.settimeout(0.1)
+        conns = []
+        while not stop.is_set():
+            try:
+                c, _ = lst.accept()
+                c.settimeout(0.05)
+                conns.append(c)
+            except TimeoutError:
+                pass
+            for c in list(conns):
+                try:
+                    data = c.recv(1024)
+                except TimeoutError:
+                    continue
+                except OSError:
+                    conns.remove(c)
+                    continue
+                if not data:
+                    conns.remove(c)
+                elif not silent:
+                    c.sendall(reply)
+        for c in conns:
+            c.close()
+        lst.close()
+
+    t = threading.Thread(target=serve, daemon=True)
+    t.start()
+    return lst.getsockname()[1], stop
+
+
+def test_garbage_replies_are_retried_then_reported():
+    port, stop = _garbage_server(b"\xff\xfegarbage\0")
+    try:
+        res = run_control(_cfg(port))
+    finally:
+        stop.set()
+    assert res.error is not None and "is not what Tracksail sends" in res.error
+    assert not res.finished
+
+
+def test_silent_server_times_out_and_reconnects_a_bounded_number_of_times():
+    port, stop = _garbage_server(b"", silent=True)
+    try:
+        client = TracksailClient("127.0.0.1", port, timeout_s=0.2, retries=2,
+                                 connect_wait_s=0.3).connect()
+        with pytest.raises(ProtocolError, match="failed 3 times"):
+            client.get_int("compass")
+        assert client.reconnects == 2
+        client.close()
+    finally:
+        stop.set()
+
+
+def test_config_errors():
+    for kw, field in [(dict(rate_hz=0), "--rate"), (dict(bearing="gps"), "--bearing"),
+                      (dict(port=70000), "--port"), (dict(no_go_deg=95), "--no-go"),
+                      (dict(retries=-1), "--retries"), (dict(stall_s=0), "--stall")]:
+        with pytest.raises(FloatsError, match=field):
+            ControlConfig(**kw)

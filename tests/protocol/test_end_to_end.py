@@ -1,0 +1,137 @@
+"""floats control against floats serve, as two processes over loopback, compared with
+floats sail (the same course, wind, seed and controller sailed in-process).
+
+Why the numbers differ at all (docs/protocol.md): the client sees what a Tracksail client sees,
+an integer compass (exact for the Tracksail boat, whose heading is an integer), an integer
+``waypointdir`` (rounded: up to 0.5 deg off) and an integer wind angle; and it runs
+asynchronously, so a control step may read the boat a tick (0.1 s) late. With
+``--bearing position`` the client computes the bearing from its GPS fix instead and matches
+floats sail to timing noise; with Tracksail's ``waypointdir`` it matches floats sail sailed on
+the same integer readings (``_integer_reading_reference``).
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import threading
+
+import numpy as np
+import pytest
+
+from floats.control import ControllerSpec, RunSetup, heading_error, make_rudder, sail_trim, simulate
+from floats.sim import World
+
+COURSE, WIND, SEED = "single-25", "A", 0
+
+
+def _start_server(tmp_path, *extra):
+    cmd = [sys.executable, "-m", "floats.cli", "serve", "--port", "0", "--speed", "50",
+           "--course", COURSE, "--wind", WIND, "--seed", str(SEED),
+           "--log", str(tmp_path / "server.csv"), *extra]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    line = [None]
+
+    def read():
+        line[0] = proc.stderr.readline()
+
+    t = threading.Thread(target=read, daemon=True)
+    t.start()
+    t.join(120)
+    if not line[0] or "listening on" not in line[0]:
+        proc.kill()
+        raise AssertionError(f"server did not start: {line[0]!r}")
+    port = int(line[0].split("listening on ")[1].split()[0].rsplit(":", 1)[1])
+    return proc, port
+
+
+def _control(port, tmp_path, *extra):
+    cmd = [sys.executable, "-m", "floats.cli", "control", "--port", str(port), "--json",
+           "--controller", "t1", "--trace", str(tmp_path / "client.csv"), *extra]
+    out = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    return json.loads(out.stdout)
+
+
+def _integer_reading_reference(kind="t1"):
+    """floats sail's loop fed the integer readings a Tracksail client gets."""
+    world = World(COURSE, WIND, [SEED])
+    rudder = make_rudder(ControllerSpec(kind=kind))
+    rudder.reset(1)
+    s = world.sensors()
+    e2 = []
+    while s.active.any():
+        e = heading_error(np.floor(s.waypoint_bearing_deg + 0.5) % 360, s.heading_deg)
+        r = np.trunc(rudder.step(e))
+        sheet = np.round(sail_trim(np.floor(s.wind_angle_deg + 0.5) % 360))
+        e2.append(float(e[0]) ** 2)
+        world.step(r, sheet, ticks=10)
+        s = world.sensors()
+    return float(np.sqrt(np.mean(e2)))
+
+
+@pytest.fixture(scope="module")
+def reference():
+    (res,) = simulate(ControllerSpec(kind="t1"), [RunSetup(COURSE, WIND, SEED)])
+    return res
+
+
+@pytest.mark.parametrize("bearing", ["position", "waypointdir"])
+def test_control_sails_single_25_against_serve(tmp_path, reference, bearing):
+    proc, port = _start_server(tmp_path)
+    try:
+        got = _control(port, tmp_path, "--bearing", bearing)
+        out, _ = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 0
+    summary = json.loads(out.strip().splitlines()[-1])
+    assert summary["finished"] and got["finished"] and got["error"] is None
+    assert got["clock"] == "server"
+    assert got["finish_time_s"] == pytest.approx(reference.finish_time_s, abs=1.0)
+    assert got["distance_m"] == pytest.approx(reference.distance_m, rel=0.02)
+    assert abs(got["n_steps"] - reference.n_steps) <= 1
+    if bearing == "position":
+        assert got["rmse_deg"] == pytest.approx(reference.rmse_deg, rel=0.05)
+    else:
+        assert got["rmse_deg"] == pytest.approx(_integer_reading_reference(), rel=0.05)
+    # both logs were written: the server's one row per simulated second, the client's per step
+    server_rows = (tmp_path / "server.csv").read_text().splitlines()
+    client_rows = (tmp_path / "client.csv").read_text().splitlines()
+    assert len(server_rows) - 1 == pytest.approx(summary["time_s"] + 1, abs=1.5)
+    assert len(client_rows) - 1 == got["n_steps"]
+
+
+def _run_cli(*args, timeout=60):
+    return subprocess.run([sys.executable, "-m", "floats.cli", *args], capture_output=True,
+                          text=True, timeout=timeout)
+
+
+@pytest.mark.parametrize("args, needle", [
+    (["serve", "--port", "70000"], "--port"),
+    (["serve", "--course", "nowhere"], "course"),
+    (["serve", "--speed", "0"], "--speed"),
+    (["control", "--controller", "nope"], "--controller"),
+    (["control", "--rate-hz", "-1"], "--rate"),
+])
+def test_bad_input_is_one_line_and_exit_2(args, needle):
+    out = _run_cli(*args)
+    assert out.returncode == 2
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and needle in lines[0] and "error" in lines[0], out.stderr
+
+
+def test_control_without_a_server_stops_with_one_clear_message(tmp_path):
+    import socket
+
+    with socket.socket() as s:  # a port with nobody listening
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    out = _run_cli("control", "--port", str(port), "--connect-wait", "0.3", "--json",
+                   "--trace", str(tmp_path / "t.csv"))
+    assert out.returncode == 1
+    assert "cannot connect" in out.stderr and len(out.stderr.strip().splitlines()) == 1
+    assert json.loads(out.stdout)["error"]
+    assert (tmp_path / "t.csv").exists()
