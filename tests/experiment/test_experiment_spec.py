@@ -200,3 +200,11 @@ def test_any_unknown_top_level_key_is_named(key):
         return
     with pytest.raises(FloatsError, match=rf"^{key}: unknown key"):
         parse_spec(_with(**{key: 1}), check=False)
+
+
+def test_type_reduction_spellings_share_one_canonical_name():
+    from floats.experiment.spec import _check_type_reduction
+
+    assert _check_type_reduction("EKM", "x") == "ekm"
+    assert _check_type_reduction("centroid:ekm", "x") == "ekm"
+    assert _check_type_reduction("cos:km", "x") == "centre_of_sets:km"

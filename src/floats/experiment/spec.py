@@ -364,15 +364,18 @@ def _sha256_file(path: Path, where: str) -> str:
         raise FloatsError(f"{where}: cannot read {str(path)!r} ({exc.strerror})") from None
 
 
-def _check_type_reduction(name: str, where: str) -> None:
+def _check_type_reduction(name: str, where: str) -> str:
+    """The canonical spelling of a type-reduction name (``ekm``, ``centre_of_sets:km``), so that
+    ``EKM`` and ``centroid:ekm`` give the same runs and the same run keys."""
     from floats.fuzzy import parse_type_reduction
 
     try:
-        parse_type_reduction(name)
+        form, alg = parse_type_reduction(name)
     except FloatsError as exc:
         msg = str(exc)
         msg = msg[len("type_reduction: "):] if msg.startswith("type_reduction: ") else msg
         raise FloatsError(f"{where}: {msg}") from None
+    return alg if form == "centroid" else f"{form}:{alg}"
 
 
 def _parse_controllers(items: list, base_dir: Path | None) -> list[ControllerEntry]:
@@ -395,7 +398,7 @@ def _parse_controllers(items: list, base_dir: Path | None) -> list[ControllerEnt
             known = " | ".join(CONTROLLER_KINDS)
             raise FloatsError(f"{where}.kind: unknown kind {kind!r} ({known})")
         tr = _typed(item.get("type_reduction", "exact"), str, f"{where}.type_reduction")
-        _check_type_reduction(tr, f"{where}.type_reduction")
+        tr = _check_type_reduction(tr, f"{where}.type_reduction")
         system = sha = None
         if "system" in item:
             if kind == "pid":
