@@ -7,7 +7,7 @@ an integer compass (exact for the Tracksail boat, whose heading is an integer), 
 asynchronously, so a control step may read the boat a tick (0.1 s) late. With
 ``--bearing position`` the client computes the bearing from its GPS fix instead and matches
 floats sail to timing noise; with Tracksail's ``waypointdir`` it matches floats sail sailed on
-the same integer readings (``_integer_reading_reference``).
+the same integer readings (``floats.protocol.reference.integer_reading_run``).
 """
 
 from __future__ import annotations
@@ -17,11 +17,10 @@ import subprocess
 import sys
 import threading
 
-import numpy as np
 import pytest
 
-from floats.control import ControllerSpec, RunSetup, heading_error, make_rudder, sail_trim, simulate
-from floats.sim import World
+from floats.control import ControllerSpec, RunSetup, simulate
+from floats.protocol.reference import integer_reading_run
 
 COURSE, WIND, SEED = "single-25", "A", 0
 
@@ -54,23 +53,6 @@ def _control(port, tmp_path, *extra):
     return json.loads(out.stdout)
 
 
-def _integer_reading_reference(kind="t1"):
-    """floats sail's loop fed the integer readings a Tracksail client gets."""
-    world = World(COURSE, WIND, [SEED])
-    rudder = make_rudder(ControllerSpec(kind=kind))
-    rudder.reset(1)
-    s = world.sensors()
-    e2 = []
-    while s.active.any():
-        e = heading_error(np.floor(s.waypoint_bearing_deg + 0.5) % 360, s.heading_deg)
-        r = np.trunc(rudder.step(e))
-        sheet = np.round(sail_trim(np.floor(s.wind_angle_deg + 0.5) % 360))
-        e2.append(float(e[0]) ** 2)
-        world.step(r, sheet, ticks=10)
-        s = world.sensors()
-    return float(np.sqrt(np.mean(e2)))
-
-
 @pytest.fixture(scope="module")
 def reference():
     (res,) = simulate(ControllerSpec(kind="t1"), [RunSetup(COURSE, WIND, SEED)])
@@ -96,7 +78,8 @@ def test_control_sails_single_25_against_serve(tmp_path, reference, bearing):
     if bearing == "position":
         assert got["rmse_deg"] == pytest.approx(reference.rmse_deg, rel=0.05)
     else:
-        assert got["rmse_deg"] == pytest.approx(_integer_reading_reference(), rel=0.05)
+        ref = integer_reading_run("t1", COURSE, WIND, SEED)
+        assert got["rmse_deg"] == pytest.approx(ref["rmse_deg"], rel=0.05)
     # both logs were written: the server's one row per simulated second, the client's per step
     server_rows = (tmp_path / "server.csv").read_text().splitlines()
     client_rows = (tmp_path / "client.csv").read_text().splitlines()
