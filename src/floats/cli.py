@@ -469,6 +469,12 @@ def _register_analysis(sub) -> None:
 
 
 # --- protocol: serve, control (issue 7) -----------------------------------------------------
+def _protocol_in_main_thread() -> bool:
+    import threading
+
+    return threading.current_thread() is threading.main_thread()
+
+
 def _cmd_serve(args) -> int:
     import json
 
@@ -490,6 +496,13 @@ def _cmd_serve(args) -> int:
     def report(summary):
         print(json.dumps(summary), flush=True)
 
+    def _terminate(signum, frame):  # SIGTERM: end like Ctrl-C (the run's log and summary kept)
+        raise KeyboardInterrupt
+
+    import signal
+
+    if _protocol_in_main_thread():
+        signal.signal(signal.SIGTERM, _terminate)
     serve(config, args.host, args.port, linger_s=args.linger, extensions=not args.tracksail_only,
           announce=announce, report=report)
     return 0
