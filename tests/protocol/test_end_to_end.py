@@ -118,3 +118,27 @@ def test_control_without_a_server_stops_with_one_clear_message(tmp_path):
     assert "cannot connect" in out.stderr and len(out.stderr.strip().splitlines()) == 1
     assert json.loads(out.stdout)["error"]
     assert (tmp_path / "t.csv").exists()
+
+
+def test_control_against_a_tracksail_only_server_in_real_time(tmp_path):
+    """No extensions (as real Tracksail): the client paces itself by the wall clock, detects
+    the finish through waypointnum, and the server sails in real time (--speed 1)."""
+    course = tmp_path / "short.toml"
+    course.write_text('name = "short"\nwaypoints = [[0, 40]]\n')
+    cmd = [sys.executable, "-m", "floats.cli", "serve", "--port", "0", "--speed", "1",
+           "--course", str(course), "--tracksail-only", "--linger", "2"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        line = proc.stderr.readline()
+        assert "listening on" in line, line
+        port = int(line.split("listening on ")[1].split()[0].rsplit(":", 1)[1])
+        got = _control(port, tmp_path, "--rate-hz", "2")
+        out, _ = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    summary = json.loads(out.strip().splitlines()[-1])
+    assert got["clock"] == "wall" and got["finished"] and got["error"] is None
+    assert summary["finished"] and summary["course"] == "short"
+    # the client's wall-clock finish time is close to the server's simulated one (speed 1)
+    assert got["finish_time_s"] == pytest.approx(summary["finish_time_s"], abs=1.5)
