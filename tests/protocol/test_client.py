@@ -94,6 +94,7 @@ def test_dnf_status_ends_the_run():
     with TracksailServer(boat, "127.0.0.1", 0) as srv:
         res = run_control(_cfg(srv.address[1]))
     assert res.dnf and not res.finished and res.n_steps == 0 and res.error is None
+    assert res.metrics()["rmse_deg"] is None  # no control step: no RMSE (null in JSON)
 
 
 def test_client_time_limit_gives_a_dnf():

@@ -258,7 +258,9 @@ class ControlResult:
         out.update(self.params)
         out.update({"dnf": self.dnf, "clock": self.clock, "requests": self.requests,
                     "reconnects": self.reconnects, "error": self.error})
-        return out
+        # JSON-ready: NaN (no control step) becomes null
+        return {k: (None if isinstance(v, float) and math.isnan(v) else v)
+                for k, v in out.items()}
 
 
 class _Clock:
@@ -339,6 +341,8 @@ def run_control(config: ControlConfig, *, on_step: Callable[[dict], None] | None
     params = {"controller": spec.kind, "fou": spec.fou, "type_reduction": spec.type_reduction,
               "rate_hz": config.rate_hz, "bearing": config.bearing, "host": config.host,
               "port": config.port, "transport": "tcp"}
+    if spec.system_path:
+        params["system_path"] = spec.system_path
 
     log_file = None
     writer = None
@@ -446,7 +450,7 @@ def run_control(config: ControlConfig, *, on_step: Callable[[dict], None] | None
         client.close()
         if log_file is not None:
             log_file.close()
-    cnt = max(n_steps, 1)
+    cnt = n_steps if n_steps else math.nan  # no control step: the means are undefined
     return ControlResult(
         rmse_deg=math.sqrt(sum_e2 / cnt), finished=finished, dnf=dnf,
         finish_time_s=finish_time, distance_m=distance, mean_cross_track_m=sum_xte / cnt,
