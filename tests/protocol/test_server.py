@@ -207,3 +207,32 @@ def test_port_in_use_is_a_floats_error(server, fake_boat):
 
     with pytest.raises(FloatsError, match="--host/--port"):
         TracksailServer(fake_boat, "127.0.0.1", server.address[1])
+
+
+def test_a_failing_boat_never_takes_the_server_down():
+    from floats.protocol.server import TracksailServer
+
+    class BrokenBoat:
+        def state(self):
+            raise RuntimeError("sensor on fire")
+
+        def set_rudder(self, r):
+            raise RuntimeError("rudder jammed")
+
+        def set_sheet(self, s):
+            pass
+
+        def skip_waypoint(self):
+            pass
+
+    def bad_callback(n):
+        raise RuntimeError("callback bug")
+
+    with TracksailServer(BrokenBoat(), "127.0.0.1", 0, on_connect=bad_callback,
+                         on_disconnect=bad_callback) as srv:
+        for _ in range(2):
+            with connect(srv) as s:
+                assert ask(s, "get compass") == c.ERR_COMMAND
+                assert ask(s, "set rudder 5") == c.ERR_COMMAND
+                assert ask(s, "set sail 5") == "OK"
+                assert ask(s, "jump") == c.ERR_MODE

@@ -101,15 +101,6 @@ class TracksailServer:
             self._thread.join(timeout)
         self._close_all()
 
-    def serve_until(self, done: threading.Event) -> None:
-        """Run the I/O loop in a thread until ``done`` is set (or KeyboardInterrupt)."""
-        self.start()
-        try:
-            while not done.wait(0.2):
-                pass
-        finally:
-            self.stop()
-
     def __enter__(self) -> TracksailServer:
         return self.start()
 
@@ -128,25 +119,31 @@ class TracksailServer:
             except OSError:  # pragma: no cover - selector closed under us by stop()
                 break
             for key, mask in events:
-                if key.data is None:
+                if key.fileobj is self._listener:
                     self._accept()
-                elif key.data == "wake":
+                elif key.fileobj is self._wake_r:
                     try:
                         self._wake_r.recv(4096)
                     except OSError:
                         pass
                 else:
                     client = key.data
-                    if mask & selectors.EVENT_READ:
-                        self._read(client)
-                    if mask & selectors.EVENT_WRITE and client.sock.fileno() in self._clients:
-                        self._write(client)
+                    try:
+                        if mask & selectors.EVENT_READ:
+                            self._read(client)
+                        if mask & selectors.EVENT_WRITE and client.sock.fileno() in self._clients:
+                            self._write(client)
+                    except Exception:  # noqa: BLE001 - one client's trouble never ends the loop
+                        self._drop(client)
             if deadlines:
                 now = time.monotonic()
                 for client in list(self._clients.values()):
                     due = client.framer.flush_due(now)
                     if due:
-                        self._answer(client, due)
+                        try:
+                            self._answer(client, due)
+                        except Exception:  # noqa: BLE001
+                            self._drop(client)
 
     def _accept(self) -> None:
         for _ in range(64):
@@ -165,7 +162,10 @@ class TracksailServer:
             self._clients[sock.fileno()] = client
             self._sel.register(sock, selectors.EVENT_READ, client)
             if self.on_connect is not None:
-                self.on_connect(len(self._clients))
+                try:
+                    self.on_connect(len(self._clients))
+                except Exception:  # noqa: BLE001 - a callback's bug must not end the loop
+                    pass
 
     def _read(self, client: _Client) -> None:
         try:
@@ -227,7 +227,10 @@ class TracksailServer:
                 pass
             self.connections_closed += 1
             if self.on_disconnect is not None:
-                self.on_disconnect(len(self._clients))
+                try:
+                    self.on_disconnect(len(self._clients))
+                except Exception:  # noqa: BLE001
+                    pass
         try:
             client.sock.close()
         except OSError:
