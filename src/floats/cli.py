@@ -503,8 +503,12 @@ def _cmd_serve(args) -> int:
 
     if _protocol_in_main_thread():
         signal.signal(signal.SIGTERM, _terminate)
-    serve(config, args.host, args.port, linger_s=args.linger, extensions=not args.tracksail_only,
-          announce=announce, report=report)
+    try:
+        serve(config, args.host, args.port, linger_s=args.linger,
+              extensions=not args.tracksail_only, announce=announce, report=report)
+    except RuntimeError as exc:
+        print(f"floats serve: {exc}", file=sys.stderr)
+        return 1
     return 0
 
 

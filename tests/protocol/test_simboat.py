@@ -108,3 +108,15 @@ def test_sail_commands_reach_the_world():
         assert float(respond(b"get speed", boat)) > 0
     finally:
         boat.stop()
+
+
+def test_a_failing_simulation_is_reported_not_silent(monkeypatch):
+    from floats.protocol import simboat
+    from floats.protocol.server import serve
+
+    def broken(self, ticks, log_every):
+        raise ValueError("kernel exploded")
+
+    monkeypatch.setattr(simboat.SimBoat, "_advance", broken)
+    with pytest.raises(RuntimeError, match="kernel exploded"):
+        serve(ServeConfig(start="now", speed=100), "127.0.0.1", 0, linger_s=0.1)

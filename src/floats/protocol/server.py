@@ -256,7 +256,8 @@ def serve(config, host: str = "127.0.0.1", port: int = 5555, *, linger_s: float 
     serve it until its run ends (``on_end="exit"``; the final state stays readable until every
     client has left or ``linger_s`` wall seconds have passed) or until KeyboardInterrupt
     (``on_end="wait"`` serves run after run). ``announce(host, port)`` is called once listening;
-    ``report(summary)`` after every run. Returns the runs' summaries."""
+    ``report(summary)`` after every run. Returns the runs' summaries; raises RuntimeError if the
+    simulation thread failed (after closing every connection)."""
     from .simboat import SimBoat
 
     boat = SimBoat(config)
@@ -286,4 +287,6 @@ def serve(config, host: str = "127.0.0.1", port: int = 5555, *, linger_s: float 
         server.stop()
         boat.stop()
         _report_new()
+    if boat.error is not None:
+        raise RuntimeError(f"the simulation stopped: {boat.error}")
     return boat.summaries

@@ -117,8 +117,13 @@ class SimBoat:
         self._sheet = 0.0
         self._thread: threading.Thread | None = None
         self._run_open = False
-        self._new_run()  # builds the first world (and compiles the kernels) before serving
-        self._world.step(0.0, 0.0, ticks=0)
+        self.error: str | None = None  # set if the simulation thread failed
+        self._new_run()
+        # compile (or load) the boat kernels now, on a throwaway world, not on the first tick
+        from floats.sim import World
+
+        World(self.course, self.wind, [0], model=config.model, time_limit_s=1.0,
+              dt_s=config.dt_s).step(0.0, 0.0, ticks=1)
 
     # --- BoatLink ---------------------------------------------------------------------------
     def state(self) -> BoatState:
@@ -165,6 +170,13 @@ class SimBoat:
                 self._finish_run(interrupted=True)
 
     def _loop(self) -> None:
+        try:
+            self._run_loop()
+        except Exception as exc:  # noqa: BLE001 - reported by serve(), never silent
+            self.error = f"{type(exc).__name__}: {exc}"
+            self.ended.set()
+
+    def _run_loop(self) -> None:
         cfg = self.config
         tick_wall = cfg.dt_s / cfg.speed
         max_lag_ticks = max(1, int(cfg.max_lag_s / tick_wall))
