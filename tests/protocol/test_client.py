@@ -186,3 +186,32 @@ def test_config_errors():
                       (dict(retries=-1), "--retries"), (dict(stall_s=0), "--stall")]:
         with pytest.raises(FloatsError, match=field):
             ControlConfig(**kw)
+
+
+def test_a_stray_reply_is_drained_so_lock_step_resynchronises():
+    lst = socket.create_server(("127.0.0.1", 0))
+
+    def serve():
+        conn, _ = lst.accept()
+        with conn:
+            first = True
+            while True:
+                data = conn.recv(1024)
+                if not data:
+                    return
+                if first:  # a garbage reply, then a stray extra one a moment later
+                    conn.sendall(b"oops\0")
+                    conn.sendall(b"999\0")
+                    first = False
+                else:
+                    conn.sendall(b"5\0")
+
+    t = threading.Thread(target=serve, daemon=True)
+    t.start()
+    try:
+        client = TracksailClient("127.0.0.1", lst.getsockname()[1], timeout_s=1.0).connect()
+        assert client.get_int("compass") == 5  # not the stray 999
+        assert client.get_int("compass") == 5
+        client.close()
+    finally:
+        lst.close()

@@ -149,6 +149,24 @@ class TracksailClient:
         raise ProtocolError(f"{request!r} to {self.host}:{self.port} failed "
                             f"{self.retries + 1} times: {last}")
 
+    def _drain(self, wait_s: float = 0.05) -> None:
+        """Drop whatever the server has sent beyond the last reply (resynchronise lock-step)."""
+        self._buf.clear()
+        if self._sock is None:
+            return
+        try:
+            self._sock.settimeout(wait_s)
+            while self._sock.recv(65536):
+                pass
+        except OSError:  # the timeout: nothing more pending (or a closed socket: next request)
+            pass
+        finally:
+            if self._sock is not None:
+                try:
+                    self._sock.settimeout(self.timeout_s)
+                except OSError:
+                    self.close()
+
     def _parsed(self, request: str, parse: Callable[[str], object]):
         reply = ""
         for _ in range(self.retries + 1):
@@ -156,6 +174,7 @@ class TracksailClient:
             try:
                 return parse(reply)
             except ValueError:
+                self._drain()  # an unexpected reply may mean a stray one is still in flight
                 continue
         raise ProtocolError(f"{request!r}: reply {reply[:60]!r} is not what Tracksail sends "
                             f"(asked {self.retries + 1} times)")
