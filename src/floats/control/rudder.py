@@ -35,7 +35,37 @@ from .navigation import reset_mask
 RUDDER_LIMIT_DEG = 90.0
 
 
-class FuzzyRudder:
+class _RudderState:
+    """Per-boat memory shared by the rudder controllers: the rudder, the previous heading error
+    (NaN before the first step), and the last de and Δr (for traces and rudder-effort metrics).
+    ``_STATE`` maps each state array to its value after a reset."""
+
+    _STATE = {"rudder_deg": 0.0, "prev_e_deg": np.nan, "last_de_deg": 0.0,
+              "last_delta_deg": 0.0}
+
+    def reset(self, n: int, mask=None) -> None:
+        """Start n boats afresh; with ``mask`` (bool (n,), n the current batch size) only the
+        masked boats."""
+        current = getattr(self, "rudder_deg", np.zeros(0)).shape[0]
+        m = reset_mask(n, mask, current)
+        for name, value in self._STATE.items():
+            setattr(self, name, np.full(n, value) if m is None
+                    else np.where(m, value, getattr(self, name)))
+
+    def _error_and_change(self, e_deg):
+        """(ok, e, de): which errors are finite, the errors with non-finite ones as 0, and the
+        change of error since the previous step (0 at the first step and for non-finite e)."""
+        e = np.asarray(e_deg, dtype=float)
+        ok = np.isfinite(e)
+        first = np.isnan(self.prev_e_deg)
+        e0 = np.where(ok, e, 0.0)
+        de = np.where(first | ~ok, 0.0, e0 - np.where(first, 0.0, self.prev_e_deg))
+        self.prev_e_deg = np.where(ok, e, self.prev_e_deg)
+        self.last_de_deg = de
+        return ok, e0, de
+
+
+class FuzzyRudder(_RudderState):
     """Incremental fuzzy rudder controller (T1 or IT2) for a batch of boats."""
 
     def __init__(self, system, type_reduction: str | None = None,
@@ -43,37 +73,15 @@ class FuzzyRudder:
         self.system = system
         self.type_reduction = type_reduction
         self.rudder_limit_deg = float(rudder_limit_deg)
-        self.rudder_deg = np.zeros(0)
         self.reset(0)
 
-    def reset(self, n: int, mask=None) -> None:
-        """Start n boats afresh; with ``mask`` (bool (n,), n the current batch size) only the
-        masked boats."""
-        m = reset_mask(n, mask, self.rudder_deg.shape[0])
-        if m is None:
-            self.rudder_deg = np.zeros(n)
-            self.prev_e_deg = np.full(n, np.nan)
-            self.last_de_deg = np.zeros(n)
-            self.last_delta_deg = np.zeros(n)
-            return
-        self.rudder_deg = np.where(m, 0.0, self.rudder_deg)
-        self.prev_e_deg = np.where(m, np.nan, self.prev_e_deg)
-        self.last_de_deg = np.where(m, 0.0, self.last_de_deg)
-        self.last_delta_deg = np.where(m, 0.0, self.last_delta_deg)
-
     def step(self, e_deg) -> np.ndarray:
-        e = np.asarray(e_deg, dtype=float)
-        ok = np.isfinite(e)
-        first = np.isnan(self.prev_e_deg)
-        e0 = np.where(ok, e, 0.0)
-        de = np.where(first, 0.0, e0 - np.where(first, 0.0, self.prev_e_deg))
-        delta = self.system.evaluate(np.column_stack([e0, de]),
+        ok, e, de = self._error_and_change(e_deg)
+        delta = self.system.evaluate(np.column_stack([e, de]),
                                      type_reduction=self.type_reduction).y
         delta = np.where(ok & np.isfinite(delta), delta, 0.0)
         self.rudder_deg = np.clip(self.rudder_deg + delta,
                                   -self.rudder_limit_deg, self.rudder_limit_deg)
-        self.prev_e_deg = np.where(ok, e, self.prev_e_deg)
-        self.last_de_deg = np.where(ok, de, 0.0)
         self.last_delta_deg = delta
         return self.rudder_deg.copy()
 
@@ -94,48 +102,26 @@ class PIDGains:
     i_max: float = 200.0
 
 
-class PIDRudder:
+class PIDRudder(_RudderState):
     """PID rudder controller for a batch of boats (absolute rudder, not incremental)."""
+
+    _STATE = {**_RudderState._STATE, "integral": 0.0}
 
     def __init__(self, gains: PIDGains = PIDGains(), period_s: float = 1.0,
                  rudder_limit_deg: float = RUDDER_LIMIT_DEG):
         self.gains = gains
         self.period_s = float(period_s)
         self.rudder_limit_deg = float(rudder_limit_deg)
-        self.rudder_deg = np.zeros(0)
         self.reset(0)
-
-    def reset(self, n: int, mask=None) -> None:
-        """Start n boats afresh; with ``mask`` (bool (n,), n the current batch size) only the
-        masked boats."""
-        m = reset_mask(n, mask, self.rudder_deg.shape[0])
-        if m is None:
-            self.rudder_deg = np.zeros(n)
-            self.prev_e_deg = np.full(n, np.nan)
-            self.integral = np.zeros(n)
-            self.last_de_deg = np.zeros(n)
-            self.last_delta_deg = np.zeros(n)
-            return
-        self.rudder_deg = np.where(m, 0.0, self.rudder_deg)
-        self.prev_e_deg = np.where(m, np.nan, self.prev_e_deg)
-        self.integral = np.where(m, 0.0, self.integral)
-        self.last_de_deg = np.where(m, 0.0, self.last_de_deg)
-        self.last_delta_deg = np.where(m, 0.0, self.last_delta_deg)
 
     def step(self, e_deg) -> np.ndarray:
         g = self.gains
-        e = np.asarray(e_deg, dtype=float)
-        ok = np.isfinite(e)
-        first = np.isnan(self.prev_e_deg)
-        e0 = np.where(ok, e, 0.0)
-        de = np.where(first | ~ok, 0.0, e0 - np.where(first, 0.0, self.prev_e_deg))
+        ok, e, de = self._error_and_change(e_deg)
         self.integral = np.where(
-            ok, np.clip(self.integral + e0 * self.period_s, -g.i_max, g.i_max), self.integral)
-        r = g.kp * e0 + g.ki * self.integral + g.kd * de / self.period_s
+            ok, np.clip(self.integral + e * self.period_s, -g.i_max, g.i_max), self.integral)
+        r = g.kp * e + g.ki * self.integral + g.kd * de / self.period_s
         r = np.clip(r, -self.rudder_limit_deg, self.rudder_limit_deg)
         r = np.where(ok, r, self.rudder_deg)
         self.last_delta_deg = r - self.rudder_deg
-        self.last_de_deg = de
         self.rudder_deg = r
-        self.prev_e_deg = np.where(ok, e, self.prev_e_deg)
         return r.copy()
