@@ -1,14 +1,17 @@
 """Property tests on random systems and inputs (hypothesis)."""
 
 import numpy as np
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, Phase, given, settings
 from hypothesis import strategies as st
 
 from floats.fuzzy import centroid_interval, fou_shift, type1_of, upper_lower
 
 from .strategies import it2_set, rows, system
 
+# no "explain" phase: its line tracer makes a failing example take minutes to report
 SETTINGS = settings(max_examples=60, deadline=None,
+                    phases=[Phase.explicit, Phase.reuse, Phase.generate, Phase.target,
+                            Phase.shrink],
                     suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
 INTERVAL = ["exact", "km", "ekm", "eiasc", "wu_mendel"]
 ALL = INTERVAL + ["nie_tan", "bmm"]

@@ -215,6 +215,39 @@ def _exact(x, l, u, lo, hi, cu, sxl, sl):
 
 
 @njit(cache=True, error_model="numpy")
+def _polish(x, l, u, lo, hi, k, right, y):
+    """Local check around a converged switch point k: step to a neighbour while that improves
+    y (min for yl, max for yr), recomputing the sums afresh. Steps across points with
+    u == l change nothing and are free, so plateaus are crossed. The true objective is
+    quasi-convex in k; this repairs stops that rounding made at a tie (y == x[k] to the last
+    bits) or on a plateau of absorbed tiny weights."""
+    for step in (-1, 1):
+        kk = k
+        moved = False
+        for _ in range(hi - lo + 1):
+            kn = kk + step
+            if kn < lo - 1 or kn > hi - 1:
+                break
+            p = kn if step > 0 else kk  # the point whose weight switches
+            if u[p] == l[p]:
+                kk = kn
+                continue
+            num, den = _switch_sums(x, l, u, lo, hi, kn, not right)
+            if den <= 0.0:
+                break
+            yn = num / den
+            if (right and yn > y) or (not right and yn < y):
+                y = yn
+                kk = kn
+                moved = True
+            else:
+                break
+        if moved:
+            break
+    return y
+
+
+@njit(cache=True, error_model="numpy")
 def _km_side(x, l, u, lo, hi, cu, right):
     # start from the midpoint weights
     num = 0.0
@@ -246,6 +279,8 @@ def _km_side(x, l, u, lo, hi, cu, right):
             if (right and best > y) or (not right and best < y):
                 y = best
             break
+    if k >= lo:
+        y = _polish(x, l, u, lo, hi, k, right, y)
     return y
 
 
@@ -299,7 +334,7 @@ def _ekm_side(x, l, u, lo, hi, cu, right):
             y2 = num / den
             if (right and y2 > y) or (not right and y2 < y):
                 y = y2
-    return y
+    return _polish(x, l, u, lo, hi, k, right, y)
 
 
 @njit(cache=True, error_model="numpy")
@@ -500,8 +535,9 @@ def infer(
         for m in range(m_sets):
             v = xr[set_var[m]]
             mu_u[m] = mf_value(code_u[m], mod_u[m], par_u, m, plx, ply, v)
-            if not is_t1:
-                mu_l[m] = mf_value(code_l[m], mod_l[m], par_l, m, plx, ply, v)
+            if not is_t1:  # lower <= upper even where rounding would put it an ulp above
+                lv = mf_value(code_l[m], mod_l[m], par_l, m, plx, ply, v)
+                mu_l[m] = lv if lv < mu_u[m] else mu_u[m]
         for k in range(k_cons):
             fu[k] = 0.0
             fl[k] = 0.0

@@ -372,9 +372,11 @@ def encode_term(mf, points: list) -> tuple[tuple[int, int, list[float]], tuple[i
     raise FloatsError(f"set: not a membership function: {mf!r}")
 
 
-def upper_lower(mf, x) -> tuple[np.ndarray, np.ndarray]:
+def upper_lower(mf, x, _raw: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """Upper and lower membership of the values ``x`` (no clipping to a universe) for a type-1
-    MF (both equal) or an IT2 set, computed by the engine's own kernel."""
+    MF (both equal) or an IT2 set, computed by the engine's own kernel. Like inference, the lower
+    MF is capped by the upper one (which only ever moves it by rounding; ``_raw`` skips that, to
+    check explicit sets)."""
     from floats.fuzzy import _kernels
 
     xs = np.ascontiguousarray(np.atleast_1d(np.asarray(x, dtype=np.float64)).ravel())
@@ -385,6 +387,8 @@ def upper_lower(mf, x) -> tuple[np.ndarray, np.ndarray]:
     up = _kernels.mf_values(cu, mu, np.array(pu), plx, ply, xs)
     if not (is_type1_mf(mf)):
         lo = _kernels.mf_values(cl, ml, np.array(pl), plx, ply, xs)
+        if not _raw:
+            lo = np.minimum(lo, up)
     else:
         lo = up.copy()
     shape = np.shape(x)

@@ -165,7 +165,7 @@ def _check_lower_le_upper(where: str, mf: IntervalSet, lo: float, hi: float) -> 
     xs = np.linspace(lo, hi, 4001)
     extra = [v for v in breakpoints(mf) if lo <= v <= hi]
     xs = np.unique(np.concatenate([xs, np.array(extra, dtype=float)]))
-    up, low = upper_lower(mf, xs)
+    up, low = upper_lower(mf, xs, _raw=True)
     bad = np.nonzero(low > up + 1e-12)[0]
     if bad.size:
         i = bad[0]
