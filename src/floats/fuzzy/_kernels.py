@@ -217,28 +217,40 @@ def _exact(x, l, u, lo, hi, cu, sxl, sl):
 @njit(cache=True, error_model="numpy")
 def _polish(x, l, u, lo, hi, k, right, y):
     """Local check around a converged switch point k: step to a neighbour while that improves
-    y (min for yl, max for yr), recomputing the sums afresh. Steps across points with
-    u == l change nothing and are free, so plateaus are crossed. The true objective is
-    quasi-convex in k; this repairs stops that rounding made at a tie (y == x[k] to the last
-    bits) or on a plateau of absorbed tiny weights."""
+    y (min for yl, max for yr). Steps across points with u == l change nothing and are free,
+    so plateaus are crossed. The true objective is quasi-convex in k; this repairs stops that
+    rounding made at a tie (y == x[k] to the last bits) or on a plateau of absorbed tiny
+    weights. Sums are taken afresh at k and updated by one point per step, recomputed afresh
+    whenever an update removes more than half the denominator (no bad cancellation)."""
+    num0, den0 = _switch_sums(x, l, u, lo, hi, k, not right)
     for step in (-1, 1):
         kk = k
+        num = num0
+        den = den0
         moved = False
         for _ in range(hi - lo + 1):
             kn = kk + step
             if kn < lo - 1 or kn > hi - 1:
                 break
             p = kn if step > 0 else kk  # the point whose weight switches
-            if u[p] == l[p]:
+            d = u[p] - l[p]
+            if d == 0.0:
                 kk = kn
                 continue
-            num, den = _switch_sums(x, l, u, lo, hi, kn, not right)
-            if den <= 0.0:
+            # yl (left upper): moving right puts p on u (+d); yr (left lower): on l (-d)
+            sgn = 1.0 if (step > 0) != right else -1.0
+            nn = num + sgn * x[p] * d
+            dn = den + sgn * d
+            if sgn < 0.0 and dn < 0.5 * den:
+                nn, dn = _switch_sums(x, l, u, lo, hi, kn, not right)
+            if dn <= 0.0:
                 break
-            yn = num / den
+            yn = nn / dn
             if (right and yn > y) or (not right and yn < y):
                 y = yn
                 kk = kn
+                num = nn
+                den = dn
                 moved = True
             else:
                 break
