@@ -199,20 +199,25 @@ def _controller_spec_from_args(args):
                           system_path=path)
 
 
-def _add_run_options(p) -> None:
+def _add_world_options(p, seed_help: str = "wind seed (default 0)") -> None:
+    """--course, --wind, --seed, --model, --time-limit: what a simulated run sails in."""
     p.add_argument("--course", default="single-25",
                    help="study course name (single-0 ... double-100) or a course TOML file")
     p.add_argument("--wind", default="A", help="wind configuration A..I (default A)")
+    p.add_argument("--seed", type=int, default=0, help=seed_help)
+    p.add_argument("--model", choices=("tracksail", "dynamic"), default="tracksail")
+    p.add_argument("--time-limit", type=float, default=600.0,
+                   help="seconds of simulated time before a DNF (default 600)")
+
+
+def _add_controller_options(p) -> None:
+    """--controller, --fou, --type-reduction, --rate-hz (read by _controller_spec_from_args)."""
     p.add_argument("--controller", default="t1",
                    help="t1, it2, pid, or a fuzzy system TOML file (default t1)")
     p.add_argument("--fou", type=float, default=None, help="FOU size for it2 (default 0)")
     p.add_argument("--type-reduction", default="exact",
                    help="IT2 type-reduction algorithm (default exact)")
-    p.add_argument("--seed", type=int, default=0, help="wind seed (default 0)")
-    p.add_argument("--model", choices=("tracksail", "dynamic"), default="tracksail")
     p.add_argument("--rate-hz", type=float, default=1.0, help="control rate (default 1 Hz)")
-    p.add_argument("--time-limit", type=float, default=600.0,
-                   help="seconds of simulated time before a DNF (default 600)")
 
 
 def _cmd_sail(args) -> int:
@@ -274,7 +279,8 @@ def _register_sail(sub) -> None:
     p = sub.add_parser("sail", help="sail one run and print its RMSE and metrics",
                        description="Sail one run: a controller on a course in a wind "
                                    "configuration, and print the RMSE of the heading error.")
-    _add_run_options(p)
+    _add_world_options(p)
+    _add_controller_options(p)
     p.add_argument("--plot", metavar="PNG", help="write the course plot here")
     p.add_argument("--trace", metavar="CSV", help="write one row per control step here")
     p.add_argument("--json", action="store_true", help="print the result as one JSON object")
@@ -555,15 +561,9 @@ def _register_protocol(sub) -> None:
                                    "times faster. Logs each run; prints one JSON line per run.")
     p.add_argument("--host", default="127.0.0.1", help="address to bind (default 127.0.0.1)")
     p.add_argument("--port", type=int, default=5555, help="TCP port (default 5555; 0 = any)")
-    p.add_argument("--course", default="single-25",
-                   help="study course name (single-0 ... double-100) or a course TOML file")
-    p.add_argument("--wind", default="A", help="wind configuration A..I (default A)")
-    p.add_argument("--seed", type=int, default=0, help="wind seed of the first run (default 0)")
-    p.add_argument("--model", choices=("tracksail", "dynamic"), default="tracksail")
+    _add_world_options(p, seed_help="wind seed of the first run (default 0)")
     p.add_argument("--speed", type=float, default=1.0,
                    help="times faster than real time (default 1, Tracksail's pace)")
-    p.add_argument("--time-limit", type=float, default=600.0,
-                   help="seconds of simulated time before a DNF (default 600)")
     p.add_argument("--log", metavar="CSV",
                    help="trace of each run, one row per simulated second (run k > 1: "
                         "CSV stem + .runK)")
@@ -586,12 +586,7 @@ def _register_protocol(sub) -> None:
                                    "using only Tracksail's own commands.")
     p.add_argument("--host", default="127.0.0.1", help="server address (default 127.0.0.1)")
     p.add_argument("--port", type=int, default=5555, help="server port (default 5555)")
-    p.add_argument("--controller", default="t1",
-                   help="t1, it2, pid, or a fuzzy system TOML file (default t1)")
-    p.add_argument("--fou", type=float, default=None, help="FOU size for it2 (default 0)")
-    p.add_argument("--type-reduction", default="exact",
-                   help="IT2 type-reduction algorithm (default exact)")
-    p.add_argument("--rate-hz", type=float, default=1.0, help="control rate (default 1 Hz)")
+    _add_controller_options(p)
     p.add_argument("--bearing", choices=("waypointdir", "position"), default="waypointdir",
                    help="desired heading from Tracksail's integer waypointdir (default) or from "
                         "the GPS fix and waypoint coordinates at full precision")
