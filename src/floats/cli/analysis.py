@@ -1,0 +1,64 @@
+"""``floats report`` and ``floats reproduce``: the study's statistics, tables, figures, report."""
+
+from __future__ import annotations
+
+import sys
+
+
+def _analysis_options(p) -> None:
+    p.add_argument("--fou", type=float, metavar="F",
+                   help="FOU size of the fixed-FOU table and figure (default: the most often best)")
+    p.add_argument("--alpha", type=float, default=0.0005, metavar="A",
+                   help="significance threshold on one-sided p (default 0.0005)")
+    p.add_argument("--test", choices=("ranksum", "signedrank"), default="ranksum",
+                   help="test behind verdicts, markers and summary (both are always tabled)")
+    p.add_argument("--dnf", choices=("worst", "rmse"), default="worst",
+                   help="DNF runs in the tests: rank worst (default) or by sailed-part RMSE")
+
+
+def _analysis_cmd_report(args) -> int:
+    from floats.analysis.report import build_report
+
+    rep = build_report(args.dir, fou=args.fou, alpha=args.alpha, test=args.test, dnf=args.dnf)
+    print(f"report: {rep.index}")
+    return 0
+
+
+def _analysis_cmd_reproduce(args) -> int:
+    from floats.analysis.report import reproduce
+    from floats.experiment.progress import ProgressReporter
+
+    reporter = ProgressReporter(sys.stderr, enabled=not args.quiet)
+    try:
+        run, rep = reproduce(args.out, preset=args.preset, executor=args.executor,
+                             workers=args.workers, scheduler=args.scheduler, progress=reporter,
+                             fou=args.fou, alpha=args.alpha, test=args.test, dnf=args.dnf)
+    finally:
+        reporter.close()
+    if rep is None:
+        print("floats reproduce: interrupted; rerun the same command to resume",
+              file=sys.stderr)
+        return 130
+    print(f"{run.name}: {run.already + run.written}/{run.total} runs stored in {run.exp_dir}"
+          + (f" ({run.failed} failed this session)" if run.failed else ""))
+    print(f"report: {rep.index}")
+    return 0
+
+
+def register(sub) -> None:
+    p = sub.add_parser("report", help="statistics, tables, figures and the HTML report of DIR")
+    p.add_argument("dir", metavar="DIR", help="experiment directory (from `floats run`)")
+    _analysis_options(p)
+    p.set_defaults(func=_analysis_cmd_report)
+
+    p = sub.add_parser("reproduce", help="run the study (the `paper` preset), then its report")
+    p.add_argument("--out", default="floats-paper", metavar="DIR",
+                   help="experiment directory (default ./floats-paper); rerun to resume")
+    p.add_argument("--preset", default="paper", metavar="NAME",
+                   help="preset grid to run (default paper; smoke for a quick check)")
+    p.add_argument("--executor", choices=("local", "dask"), default="local")
+    p.add_argument("--workers", type=int, metavar="N", help="worker processes (default: cores)")
+    p.add_argument("--scheduler", metavar="ADDR", help="dask scheduler, tcp://HOST:PORT")
+    p.add_argument("--quiet", action="store_true", help="no progress output")
+    _analysis_options(p)
+    p.set_defaults(func=_analysis_cmd_reproduce)

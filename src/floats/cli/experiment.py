@@ -1,0 +1,124 @@
+"""``floats presets``, ``run``, ``status``, ``export``: experiment grids and their store."""
+
+from __future__ import annotations
+
+import sys
+
+from floats.errors import FloatsError
+
+
+def _exp_cmd_presets(args) -> int:
+    from floats.experiment.spec import preset_info, preset_names, preset_text
+
+    if args.action == "show":
+        if not args.name:
+            raise FloatsError(f"NAME: which preset to show ({', '.join(preset_names())})")
+        sys.stdout.write(preset_text(args.name))
+        return 0
+    if args.name:
+        raise FloatsError(f"{args.name}: unexpected argument (did you mean `presets show`?)")
+    for name in preset_names():
+        info = preset_info(name)
+        print(f"{name:<10} {info['runs']:>6} runs  {info['description']}")
+    return 0
+
+
+def _exp_cmd_run(args) -> int:
+    from floats.experiment.progress import ProgressReporter
+    from floats.experiment.runner import run_experiment
+    from floats.experiment.spec import load_preset, load_spec
+
+    if args.config and args.preset:
+        raise FloatsError("--preset: give either CONFIG.toml or --preset, not both")
+    spec = None  # neither: resume the experiment stored in --out
+    if args.preset:
+        spec = load_preset(args.preset)
+    elif args.config:
+        spec = load_spec(args.config)
+    reporter = ProgressReporter(sys.stderr, enabled=not args.quiet)
+    try:
+        s = run_experiment(spec, args.out, executor=args.executor, workers=args.workers,
+                           scheduler=args.scheduler, batch_size=args.batch_size, add=args.add,
+                           retry_failed=args.retry_failed, progress=reporter)
+    finally:
+        reporter.close()
+    for w in s.warnings:
+        print(f"floats run: warning: {w}", file=sys.stderr)
+    speed = s.simulated_s / s.wall_time_s if s.wall_time_s > 0 else float("nan")
+    print(f"{s.name}: sailed {s.written} runs ({s.failed} failed) in {s.wall_time_s:.1f} s, "
+          f"{s.runs_per_s:.1f} runs/s, {speed:.0f} simulated s per wall s; "
+          f"{s.already + s.written}/{s.total} runs stored in {s.exp_dir}")
+    if s.interrupted:
+        print(f"floats run: interrupted; {s.total - s.already - s.written} runs missing, "
+              "rerun the same command to resume", file=sys.stderr)
+        return 130
+    if s.failed:
+        print(f"floats run: {s.failed} runs failed (errors in the store: "
+              f"`floats status {s.exp_dir}`)", file=sys.stderr)
+        return 1
+    return 0
+
+
+def _exp_cmd_status(args) -> int:
+    import json
+
+    from floats.experiment.store import status
+
+    st = status(args.dir)
+    if args.json:
+        print(json.dumps(st, indent=2, sort_keys=True))
+        return 0
+    print(f"experiment {st['experiment']!r} in {args.dir}")
+    for k in ("total", "done", "failed", "missing"):
+        print(f"  {k:<8} {st[k]:>7}")
+    print(f"  {'traces':<8} {st['traces']:>7}")
+    width = max([len(label) for label in st["by_controller"]] + [8])
+    for label, c in st["by_controller"].items():
+        print(f"  {label:<{width}} {c['done']:>6} done {c['failed']:>5} failed "
+              f"{c['missing']:>6} missing")
+    if st["first_error"]:
+        print(f"  first error: {st['first_error']}")
+    return 0
+
+
+def _exp_cmd_export(args) -> int:
+    from floats.experiment.export import export_runs
+
+    where = export_runs(args.dir, args.format, args.output)
+    if where != "-":
+        print(where)
+    return 0
+
+
+def register(sub) -> None:
+    p = sub.add_parser("presets", help="list the built-in experiment grids, or show one's TOML")
+    p.add_argument("action", nargs="?", choices=("list", "show"), default="list")
+    p.add_argument("name", nargs="?", help="preset to show (paper, smoke)")
+    p.set_defaults(func=_exp_cmd_presets)
+
+    p = sub.add_parser("run", help="run (or resume) an experiment grid into a directory")
+    p.add_argument("config", nargs="?", metavar="CONFIG.toml",
+                   help="grid TOML (see `floats presets show paper`); omit to resume --out")
+    p.add_argument("--preset", metavar="NAME", help="a built-in grid instead of CONFIG.toml")
+    p.add_argument("--out", required=True, metavar="DIR", help="experiment directory (store)")
+    p.add_argument("--executor", choices=("local", "dask"), default="local")
+    p.add_argument("--workers", type=int, metavar="N", help="worker processes (default: cores)")
+    p.add_argument("--scheduler", metavar="ADDR", help="dask scheduler, tcp://HOST:PORT")
+    p.add_argument("--batch-size", type=int, metavar="N", help="runs per batch (0 = automatic)")
+    p.add_argument("--add", action="store_true",
+                   help="extend the experiment in DIR with this grid's controllers/courses/...")
+    p.add_argument("--retry-failed", action="store_true", help="sail failed runs again")
+    p.add_argument("--quiet", action="store_true", help="no progress output")
+    p.set_defaults(func=_exp_cmd_run)
+
+    p = sub.add_parser("status", help="counts of an experiment's runs by status")
+    p.add_argument("dir", metavar="DIR")
+    p.add_argument("--json", action="store_true", help="machine-readable output")
+    p.set_defaults(func=_exp_cmd_status)
+
+    p = sub.add_parser("export", help="write an experiment's runs as CSV or Parquet")
+    p.add_argument("dir", metavar="DIR")
+    p.add_argument("--format", choices=("csv", "parquet"), default="csv")
+    p.add_argument("--output", "-o", metavar="FILE",
+                   help="output file (default DIR/runs.FORMAT; '-' = stdout for CSV)")
+    p.set_defaults(func=_exp_cmd_export)

@@ -1,0 +1,143 @@
+"""``floats serve`` and ``floats control``: Tracksail's TCP protocol, both ways."""
+
+from __future__ import annotations
+
+import sys
+
+from .common import add_controller_options, add_world_options, controller_spec_from_args
+
+
+def _protocol_in_main_thread() -> bool:
+    import threading
+
+    return threading.current_thread() is threading.main_thread()
+
+
+def _cmd_serve(args) -> int:
+    import json
+
+    from floats.protocol.server import serve
+    from floats.protocol.simboat import ServeConfig
+
+    if args.host in ("", "0.0.0.0", "::"):
+        print(f"floats serve: warning: listening on {args.host or 'all interfaces'}: any host "
+              "that can reach this machine can steer the boat", file=sys.stderr)
+    config = ServeConfig(course=args.course, wind=args.wind, seed=args.seed, model=args.model,
+                         speed=args.speed, time_limit_s=args.time_limit, start=args.start,
+                         on_end=args.on_end, log_path=args.log)
+
+    def announce(host, port):
+        print(f"floats serve: listening on {host}:{port} ({config.course}, wind {config.wind}, "
+              f"seed {config.seed}, {config.model} boat, speed x{config.speed:g})",
+              file=sys.stderr, flush=True)
+
+    def report(summary):
+        print(json.dumps(summary), flush=True)
+
+    def _terminate(signum, frame):  # SIGTERM: end like Ctrl-C (the run's log and summary kept)
+        raise KeyboardInterrupt
+
+    import signal
+
+    if _protocol_in_main_thread():
+        signal.signal(signal.SIGTERM, _terminate)
+    try:
+        serve(config, args.host, args.port, linger_s=args.linger,
+              extensions=not args.tracksail_only, announce=announce, report=report)
+    except RuntimeError as exc:
+        print(f"floats serve: {exc}", file=sys.stderr)
+        return 1
+    return 0
+
+
+def _cmd_control(args) -> int:
+    import json
+
+    from floats.protocol.client import ControlConfig, run_control
+
+    spec = controller_spec_from_args(args)
+    config = ControlConfig(host=args.host, port=args.port, controller=spec, rate_hz=args.rate_hz,
+                           trace_path=args.trace, time_limit_s=args.time_limit,
+                           no_go_deg=args.no_go, bearing=args.bearing, timeout_s=args.timeout,
+                           retries=args.retries, connect_wait_s=args.connect_wait,
+                           stall_s=args.stall_timeout)
+    result = run_control(config)
+    if args.json:
+        print(json.dumps(result.metrics()))
+    else:
+        fou = f" FOU {spec.fou:g} ({spec.type_reduction})" if spec.kind == "it2" else ""
+        print(f"controller {spec.kind}{fou} on {args.host}:{args.port}, {args.rate_hz:g} Hz, "
+              f"{result.clock} clock, bearing from {args.bearing}")
+        print(f"RMSE of heading error: {result.rmse_deg:.4f} deg over {result.n_steps} steps")
+        if result.finished:
+            print(f"finished: yes, at {result.finish_time_s:.1f} s")
+        else:
+            print("finished: no" + (" (DNF)" if result.dnf else ""))
+        print(f"distance sailed (from the GPS fixes): {result.distance_m:.1f} m")
+        print(f"mean cross-track error: {result.mean_cross_track_m:.2f} m")
+        print(f"rudder effort: {result.rudder_effort_deg:.2f} deg per control step")
+        if args.trace:
+            print(f"trace: {args.trace}")
+    if result.error is not None:
+        where = f"; log kept in {args.trace}" if args.trace else ""
+        print(f"floats control: stopped after {result.n_steps} control steps: "
+              f"{result.error}{where}", file=sys.stderr)
+        return 1
+    return 0
+
+
+def register(sub) -> None:
+    p = sub.add_parser("serve", help="serve one simulated boat over Tracksail's TCP protocol",
+                       description="Simulate one boat and serve it over TCP with Tracksail's "
+                                   "commands (docs/protocol.md), in wall-clock time or --speed "
+                                   "times faster. Logs each run; prints one JSON line per run.")
+    p.add_argument("--host", default="127.0.0.1", help="address to bind (default 127.0.0.1)")
+    p.add_argument("--port", type=int, default=5555, help="TCP port (default 5555; 0 = any)")
+    add_world_options(p, seed_help="wind seed of the first run (default 0)")
+    p.add_argument("--speed", type=float, default=1.0,
+                   help="times faster than real time (default 1, Tracksail's pace)")
+    p.add_argument("--log", metavar="CSV",
+                   help="trace of each run, one row per simulated second (run k > 1: "
+                        "CSV stem + .runK)")
+    p.add_argument("--start", choices=("connect", "now"), default="connect",
+                   help="start a run's clock at the first connection (default) or at once")
+    p.add_argument("--on-end", choices=("exit", "wait"), default="exit",
+                   help="when a run ends: exit once the clients have left (default), or wait "
+                        "for them to leave and start a new run (seed + 1)")
+    p.add_argument("--linger", type=float, default=5.0,
+                   help="with --on-end exit: wall seconds the final state stays served to "
+                        "connected clients (default 5)")
+    p.add_argument("--tracksail-only", action="store_true",
+                   help="answer floats' extension commands (time, status, speed, wind_speed, "
+                        "rudder) with ERROR-4, as real Tracksail does")
+    p.set_defaults(func=_cmd_serve)
+
+    p = sub.add_parser("control", help="steer a boat on a Tracksail(-compatible) server",
+                       description="Run a floats rudder controller against a TCP server speaking "
+                                   "Tracksail's protocol (floats serve, or Tracksail itself), "
+                                   "using only Tracksail's own commands.")
+    p.add_argument("--host", default="127.0.0.1", help="server address (default 127.0.0.1)")
+    p.add_argument("--port", type=int, default=5555, help="server port (default 5555)")
+    add_controller_options(p)
+    p.add_argument("--bearing", choices=("waypointdir", "position"), default="waypointdir",
+                   help="desired heading from Tracksail's integer waypointdir (default) or from "
+                        "the GPS fix and waypoint coordinates at full precision")
+    p.add_argument("--no-go", type=float, default=0.0,
+                   help="no-go half-angle for tacking, degrees (0 = sail at the waypoint; "
+                        "45 suits the dynamic boat)")
+    p.add_argument("--time-limit", type=float, default=900.0,
+                   help="give up (DNF) after this many seconds on the client's clock "
+                        "(default 900)")
+    p.add_argument("--trace", metavar="CSV", help="the client's log, one row per control step")
+    p.add_argument("--json", action="store_true", help="print the result as one JSON object")
+    p.add_argument("--timeout", type=float, default=5.0,
+                   help="seconds to wait for a reply before reconnecting (default 5)")
+    p.add_argument("--retries", type=int, default=3,
+                   help="retries per request after a lost connection or a garbage reply "
+                        "(default 3)")
+    p.add_argument("--connect-wait", type=float, default=10.0,
+                   help="seconds to keep trying to connect at the start (default 10)")
+    p.add_argument("--stall-timeout", type=float, default=30.0,
+                   help="give up if the server's clock (get time) stands still this many wall "
+                        "seconds while sailing (default 30)")
+    p.set_defaults(func=_cmd_control)
