@@ -4,7 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from .common import add_controller_options, add_world_options, controller_spec_from_args
+from .common import (
+    add_controller_options,
+    add_readings_option,
+    add_world_options,
+    controller_spec_from_args,
+)
 
 
 def _cmd_sail(args) -> int:
@@ -18,10 +23,14 @@ def _cmd_sail(args) -> int:
     wind = get_wind(args.wind)
     (result,) = simulate(spec, [RunSetup(course, wind, args.seed)], model=args.model,
                          rate_hz=args.rate_hz, time_limit_s=args.time_limit,
-                         keep_trace=bool(args.plot or args.trace))
+                         keep_trace=bool(args.plot or args.trace), readings=args.readings)
     params = {"course": course.name, "wind": wind.name, "controller": spec.kind,
-              "fou": spec.fou, "type_reduction": spec.type_reduction, "seed": args.seed,
-              "model": args.model, "rate_hz": args.rate_hz, "time_limit_s": args.time_limit}
+              "fou": dict(spec.fou) if isinstance(spec.fou, tuple) else spec.fou,
+              "type_reduction": spec.type_reduction, "seed": args.seed,
+              "model": args.model, "rate_hz": args.rate_hz, "time_limit_s": args.time_limit,
+              "design": spec.design if spec.kind in ("t1", "it2") else None,
+              "gain": spec.gain, "de": spec.de, "readings": args.readings,
+              "observed_rmse_deg": result.observed_rmse_deg}
     if spec.system_path:
         params["system_path"] = spec.system_path
     if args.trace:
@@ -44,10 +53,14 @@ def _cmd_sail(args) -> int:
     if args.json:
         print(json.dumps({**result.metrics(), **params}))
         return 0
-    fou = f" FOU {spec.fou:g} ({spec.type_reduction})" if spec.kind == "it2" else ""
-    print(f"{course.name}, wind {wind.name}, controller {spec.kind}{fou}, seed {args.seed}, "
-          f"{args.model} boat, {args.rate_hz:g} Hz")
+    print(f"{course.name}, wind {wind.name}, controller {spec.label}"
+          + (f" ({spec.type_reduction})" if spec.kind == "it2" else "")
+          + f", seed {args.seed}, {args.model} boat, {args.rate_hz:g} Hz, "
+          f"{args.readings} readings")
     print(f"RMSE of heading error: {result.rmse_deg:.4f} deg")
+    if args.readings != "exact":
+        print(f"RMSE of the heading error as the controller saw it: "
+              f"{result.observed_rmse_deg:.4f} deg")
     if result.finished:
         print(f"finished: yes, at {result.finish_time_s:.1f} s")
     else:
@@ -68,6 +81,7 @@ def register(sub) -> None:
                                    "configuration, and print the RMSE of the heading error.")
     add_world_options(p)
     add_controller_options(p)
+    add_readings_option(p)
     p.add_argument("--plot", metavar="PNG", help="write the course plot here")
     p.add_argument("--trace", metavar="CSV", help="write one row per control step here")
     p.add_argument("--json", action="store_true", help="print the result as one JSON object")

@@ -22,10 +22,8 @@ bit-identical whatever batch it sails in (the experiment rig relies on it).
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from functools import lru_cache
-from importlib import resources
 
 import numpy as np
 
@@ -35,89 +33,201 @@ from floats.sim import World, get_course, get_wind
 from floats.sim.courses import Course
 from floats.sim.wind import WindConfig
 
+from .designs import (
+    DEFAULT_DESIGN,
+    check_gain,
+    design_label,
+    design_path,
+    load_design,
+    scale_output,
+)
 from .navigation import Navigator, heading_error
-from .rudder import FuzzyRudder, PIDRudder
+from .rudder import RUDDER_LIMIT_DEG, FuzzyRudder, PIDRudder, check_de
 from .sail import sail_trim
 
 CONTROLLER_KINDS = ("t1", "it2", "pid", "file")
 MODELS = ("tracksail", "dynamic")
+READINGS = ("exact", "tracksail")
 TRACE_FIELDS = ("time_s", "x_m", "y_m", "heading_deg", "desired_heading_deg", "e_deg", "de_deg",
                 "rudder_deg", "sail_deg", "wind_dir_deg", "wind_speed_ms", "waypoint_index")
 DYNAMIC_NO_GO_DEG = 45.0
 
 
-@lru_cache(maxsize=1)
 def default_rudder_system():
-    """The shipped type-1 rudder FLC (``floats/control/data/rudder_t1.toml``); see
-    docs/controllers.md for its sets and rules."""
-    path = resources.files("floats.control") / "data" / "rudder_t1.toml"
-    with resources.as_file(path) as p:
-        return load_system(p)
+    """The shipped default type-1 rudder FLC, design ``tuned``
+    (``floats/control/data/rudder_t1.toml``); see docs/designs.md for its sets and rules."""
+    return load_design(DEFAULT_DESIGN)
 
 
 def default_rudder_system_path() -> str:
-    """Where the shipped T1 rudder system file lives (to copy and edit)."""
-    return str(resources.files("floats.control") / "data" / "rudder_t1.toml")
+    """Where the shipped default T1 rudder system file lives (to copy and edit)."""
+    return design_path(DEFAULT_DESIGN)
+
+
+def _check_fou(fou):
+    """A FOU size: one number (every input) or a mapping input name -> size; returned as a float
+    or a sorted tuple of (name, size) pairs (hashable)."""
+    if isinstance(fou, Mapping) or (isinstance(fou, tuple) and fou
+                                    and all(isinstance(p, tuple) for p in fou)):
+        items = dict(fou)
+        out = []
+        for name in sorted(items):
+            v = items[name]
+            if not isinstance(name, str) or not name:
+                raise FloatsError(f"fou: expected input names as keys, got {name!r}")
+            if isinstance(v, bool):
+                raise FloatsError(f"fou: expected a number for {name!r}, got {v!r}")
+            try:
+                v = float(v)
+            except (TypeError, ValueError):
+                raise FloatsError(f"fou: expected a number for {name!r}, got {v!r}") from None
+            if not np.isfinite(v) or v < 0:
+                raise FloatsError(f"fou: size for {name!r} must be a finite number >= 0, "
+                                  f"got {v!r}")
+            out.append((name, v))
+        if not out:
+            raise FloatsError("fou: an empty mapping (give a size per input, or one number)")
+        return tuple(out)
+    if isinstance(fou, bool):
+        raise FloatsError(f"fou: must be a finite number >= 0, got {fou!r}")
+    try:
+        v = float(fou)
+    except (TypeError, ValueError):
+        raise FloatsError(f"fou: must be a finite number >= 0, got {fou!r}") from None
+    if not np.isfinite(v) or v < 0:
+        raise FloatsError(f"fou: must be a finite number >= 0, got {fou!r}")
+    return v
+
+
+def fou_text(fou) -> str:
+    """A FOU size as text: ``10`` or ``e=20,de=10``."""
+    if isinstance(fou, tuple):
+        return ",".join(f"{k}={v:g}" for k, v in fou)
+    return f"{fou:g}"
+
+
+def fou_is_zero(fou) -> bool:
+    """True for FOU 0 (one number, or every per-input size 0)."""
+    return all(v == 0.0 for _, v in fou) if isinstance(fou, tuple) else fou == 0.0
+
+
+def fou_argument(fou):
+    """The FOU as ``fou_shift`` takes it: a number or a dict input name -> size."""
+    return dict(fou) if isinstance(fou, tuple) else fou
 
 
 @dataclass(frozen=True)
 class ControllerSpec:
-    """Which rudder controller: ``t1``, ``it2`` (the T1 system moved by ``fou``), ``pid``, or
-    ``file`` (a fuzzy system TOML at ``system_path``, moved by ``fou`` if it is type-1)."""
+    """Which rudder controller.
+
+    ``kind``: ``t1`` (the design), ``it2`` (the design with every input set moved by ``fou``),
+    ``pid``, or ``file`` (any fuzzy system TOML at ``system_path``, moved by ``fou`` if type-1).
+    ``fou``: one number for every input, or a mapping input name -> size (e.g.
+    ``{"e": 20, "de": 10}``; inputs not named keep their type-1 sets); stored as a float or a
+    sorted tuple of pairs.
+    ``design``: the T1 design of ``t1`` / ``it2``: a shipped name (``tuned``, ``weaving``) or a
+    TOML path (``system_path`` given with ``t1`` / ``it2`` is the same thing: the design file).
+    ``gain``: the design's output scaled by this factor (``floats.control.designs``).
+    ``de``: ``error`` (the change of heading error per step, the study's) or ``heading``
+    (minus the change of heading: no kick when the waypoint switches).
+    """
 
     kind: str = "t1"
-    fou: float = 0.0
+    fou: float | tuple = 0.0
     type_reduction: str = "exact"
     system_path: str | None = None
+    design: str = DEFAULT_DESIGN
+    gain: float = 1.0
+    de: str = "error"
 
     def __post_init__(self):
         if self.kind not in CONTROLLER_KINDS:
             raise FloatsError(f"controller: unknown kind {self.kind!r} "
                               f"(known: {', '.join(CONTROLLER_KINDS)})")
-        fou = float(self.fou)
-        if not np.isfinite(fou) or fou < 0:
-            raise FloatsError(f"fou: must be a finite number >= 0, got {self.fou!r}")
+        fou = _check_fou(self.fou)
         object.__setattr__(self, "fou", fou)
+        object.__setattr__(self, "gain", check_gain(self.gain))
+        check_de(self.de)
         if self.kind == "file" and not self.system_path:
             raise FloatsError("controller: kind 'file' needs a system_path")
-        if self.kind in ("t1", "pid") and fou != 0.0:
-            raise FloatsError(f"fou: controller {self.kind!r} takes no FOU size (got {fou:g})")
+        if self.kind in ("t1", "pid") and not fou_is_zero(fou):
+            raise FloatsError(f"fou: controller {self.kind!r} takes no FOU size "
+                              f"(got {fou_text(fou)})")
+        if self.kind == "pid" and (self.design != DEFAULT_DESIGN or self.gain != 1.0
+                                   or self.system_path):
+            raise FloatsError("controller: a pid controller takes no design, gain or system")
+        if self.kind in ("t1", "it2") and self.system_path:
+            if self.design not in (DEFAULT_DESIGN, self.system_path):
+                raise FloatsError(f"design: give either design ({self.design!r}) or "
+                                  f"system_path ({self.system_path!r}), not both")
+            object.__setattr__(self, "design", self.system_path)
+        if self.kind == "file" and self.design != DEFAULT_DESIGN:
+            raise FloatsError("design: kind 'file' takes its system from system_path")
 
     @property
     def label(self) -> str:
-        """Short name: ``t1``, ``it2-fou10``, ``pid``, ``file:NAME``."""
+        """Short name: ``t1``, ``it2-fou10``, ``pid``, ``file:NAME``, with the non-default
+        design, gain and de in brackets (``it2-fou10[weaving,g2,de=heading]``)."""
         if self.kind == "it2":
-            return f"it2-fou{self.fou:g}"
-        if self.kind == "file":
-            return f"file:{self.system_path}"
-        return self.kind
+            base = f"it2-fou{fou_text(self.fou)}"
+        elif self.kind == "file":
+            base = f"file:{self.system_path}"
+        else:
+            base = self.kind
+        design = self.design if self.kind in ("t1", "it2") else DEFAULT_DESIGN
+        return base + variant_suffix(design, self.gain, self.de)
+
+
+def variant_suffix(design: str = DEFAULT_DESIGN, gain: float = 1.0, de: str = "error",
+                   readings: str = "exact") -> str:
+    """``[weaving,g2,de=heading,tracksail]``: the non-default variant settings of a controller,
+    or ``""``."""
+    parts = []
+    if design != DEFAULT_DESIGN:
+        parts.append(design_label(design))
+    if gain != 1.0:
+        parts.append(f"g{gain:g}")
+    if de != "error":
+        parts.append(f"de={de}")
+    if readings != "exact":
+        parts.append(readings)
+    return f"[{','.join(parts)}]" if parts else ""
 
 
 def fuzzy_system_for(spec: ControllerSpec):
-    """The fuzzy system a spec steers with (None for PID)."""
+    """The fuzzy system a spec steers with (None for PID): the design (or file) scaled by the
+    gain, then moved by the FOU for ``it2`` (and for a type-1 ``file`` with a FOU)."""
     if spec.kind == "pid":
         return None
     if spec.kind == "file":
-        system = load_system(spec.system_path)
-        if spec.fou > 0:
+        system = scale_output(load_system(spec.system_path), spec.gain)
+        if not fou_is_zero(spec.fou):
             if system.is_type2:
                 raise FloatsError(f"fou: {spec.system_path} is already type-2; "
                                   "a FOU size applies to a type-1 system")
-            system = fou_shift(system, spec.fou)
+            system = fou_shift(system, fou_argument(spec.fou))
         return system
-    system = default_rudder_system()
-    return fou_shift(system, spec.fou) if spec.kind == "it2" else system
+    system = load_design(spec.design)
+    if system.is_type2:
+        raise FloatsError(f"design: {spec.design!r} is type-2; a design must be type-1 "
+                          "(use kind 'file' for a type-2 system)")
+    system = scale_output(system, spec.gain)
+    if spec.kind == "it2":
+        system = fou_shift(system, fou_argument(spec.fou))
+    return system
 
 
 def make_rudder(spec: ControllerSpec, rate_hz: float = 1.0):
-    """A fresh rudder controller for a spec (call ``reset(n)`` before use)."""
+    """A fresh rudder controller for a spec (call ``reset(n)`` before use). A type-1 system
+    gets the spec's type-reduction too: it uses only its form (centroid or centre of sets), so
+    T1 and IT2 FOU 0 defuzzify the same way."""
     if spec.kind == "pid":
-        return PIDRudder(period_s=1.0 / rate_hz)
+        return PIDRudder(period_s=1.0 / rate_hz, de=spec.de)
     system = fuzzy_system_for(spec)
     if len(system.inputs) != 2:
         raise FloatsError(f"controller: a rudder system needs two inputs (e, de), "
                           f"got {len(system.inputs)}")
-    return FuzzyRudder(system, type_reduction=spec.type_reduction if system.is_type2 else None)
+    return FuzzyRudder(system, type_reduction=spec.type_reduction, de=spec.de)
 
 
 @dataclass(frozen=True)
@@ -140,6 +250,7 @@ class RunResult:
     rudder_effort_deg: float
     n_steps: int
     trace: dict | None = field(default=None, compare=False, repr=False)
+    observed_rmse_deg: float = float("nan")  # RMSE of the heading error the controller saw
 
     @property
     def dnf(self) -> bool:
@@ -178,14 +289,67 @@ def _resolve(runs: Sequence[RunSetup]):
     return courses, winds, [r.seed for r in runs]
 
 
+def check_readings(readings: str) -> str:
+    """A readings option (``exact`` or ``tracksail``), or a one-line error naming the field."""
+    if readings not in READINGS:
+        raise FloatsError(f"readings: expected one of {', '.join(READINGS)}, got {readings!r}")
+    return readings
+
+
+def compass_int(angle_deg):
+    """Angles as Tracksail's protocol reports them: the nearest whole degree in 0..359 (half
+    degrees round up), as floats (n,)."""
+    return np.floor(np.asarray(angle_deg, dtype=float) + 0.5) % 360.0
+
+
+@dataclass(frozen=True)
+class Readings:
+    """What the controller sees at one control step (arrays (n,), degrees)."""
+
+    heading_deg: np.ndarray
+    bearing_deg: np.ndarray
+    wind_angle_deg: np.ndarray
+
+    @property
+    def wind_dir_deg(self) -> np.ndarray:
+        """The true wind direction as the controller reckons it: compass + wind angle."""
+        return (self.heading_deg + self.wind_angle_deg) % 360.0
+
+
+def read_sensors(s, readings: str) -> Readings:
+    """The controller's view of the sensors: exact, or as Tracksail's protocol gives them
+    (``get compass``, ``get waypointdir``, ``get wind_dir``: whole degrees)."""
+    if readings == "tracksail":
+        return Readings(compass_int(s.heading_deg), compass_int(s.waypoint_bearing_deg),
+                        compass_int(s.wind_angle_deg))
+    return Readings(s.heading_deg, s.waypoint_bearing_deg, s.wind_angle_deg)
+
+
+def commands_sent(rudder_deg, sheet_deg, readings: str):
+    """The rudder and sheet the boat gets: as computed (exact), or as Tracksail's ``set rudder``
+    and ``set sail`` take them (whole degrees: the rudder truncated towards zero, the sheet
+    rounded half to even, as the floats client sends them)."""
+    if readings == "tracksail":
+        r = np.trunc(np.clip(rudder_deg, -RUDDER_LIMIT_DEG, RUDDER_LIMIT_DEG))
+        return r, np.round(np.clip(sheet_deg, 0.0, 90.0))
+    return rudder_deg, sheet_deg
+
+
 def simulate(controller: ControllerSpec, runs: Sequence[RunSetup], *, model: str = "tracksail",
              rate_hz: float = 1.0, time_limit_s: float = 600.0, dt_s: float = 0.1,
-             keep_trace: bool = False, model_options: dict | None = None) -> list[RunResult]:
-    """Sail every run as one batch with the given controller; one RunResult per run, in order."""
+             keep_trace: bool = False, model_options: dict | None = None,
+             readings: str = "exact") -> list[RunResult]:
+    """Sail every run as one batch with the given controller; one RunResult per run, in order.
+
+    ``readings="tracksail"``: the controller sees what Tracksail's protocol would give it
+    (integer compass, waypoint bearing and wind angle) and its rudder and sheet are sent as
+    integers; the metric stays the true heading error (``RunResult.observed_rmse_deg`` is the
+    RMSE of the error the controller saw)."""
     if not isinstance(controller, ControllerSpec):
         raise FloatsError("controller: expected a ControllerSpec")
     if model not in MODELS:
         raise FloatsError(f"model: unknown boat model {model!r} (known: {', '.join(MODELS)})")
+    check_readings(readings)
     runs = list(runs)
     if not runs:
         return []
@@ -200,6 +364,7 @@ def simulate(controller: ControllerSpec, runs: Sequence[RunSetup], *, model: str
     nav.reset(n)
 
     sum_e2 = np.zeros(n)
+    sum_seen2 = np.zeros(n)
     sum_xte = np.zeros(n)
     sum_effort = np.zeros(n)
     n_steps = np.zeros(n, dtype=np.int64)
@@ -208,11 +373,19 @@ def simulate(controller: ControllerSpec, runs: Sequence[RunSetup], *, model: str
     s = world.sensors()
     while s.active.any():
         act = s.active
-        desired = nav.desired_heading(s.waypoint_bearing_deg, s.wind_dir_deg)
-        e = heading_error(desired, s.heading_deg)
-        r = rudder.step(e)
-        sheet = sail_trim(s.wind_angle_deg)
+        seen = read_sensors(s, readings)
+        desired_seen = nav.desired_heading(seen.bearing_deg, seen.wind_dir_deg)
+        e_seen = heading_error(desired_seen, seen.heading_deg)
+        r = rudder.step(e_seen, seen.heading_deg)
+        sheet = sail_trim(seen.wind_angle_deg)
+        if readings == "exact":
+            desired, e = desired_seen, e_seen
+        else:
+            desired = nav.heading_for(s.waypoint_bearing_deg, s.wind_dir_deg)
+            e = heading_error(desired, s.heading_deg)
+            r, sheet = commands_sent(r, sheet, readings)
         sum_e2 += np.where(act, e * e, 0.0)
+        sum_seen2 += np.where(act, e_seen * e_seen, 0.0)
         sum_xte += np.where(act, np.abs(s.cross_track_m), 0.0)
         sum_effort += np.where(act, np.abs(rudder.last_delta_deg), 0.0)
         n_steps += act
@@ -239,6 +412,7 @@ def simulate(controller: ControllerSpec, runs: Sequence[RunSetup], *, model: str
         cnt = max(int(n_steps[i]), 1)
         results.append(RunResult(
             rmse_deg=float(np.sqrt(sum_e2[i] / cnt)),
+            observed_rmse_deg=float(np.sqrt(sum_seen2[i] / cnt)),
             finished=bool(s.finished[i]),
             finish_time_s=float(finish_time[i]),
             distance_m=float(s.distance_m[i]),

@@ -95,3 +95,13 @@ class Navigator:
         self._tack = tack
         tacked = np.asarray(wind_dir_deg, dtype=float) + tack * self.no_go_deg
         return np.where(tack != 0.0, tacked, bearing) % 360.0
+
+    def heading_for(self, bearing_deg, wind_dir_deg):
+        """The desired heading for other readings of the bearing and wind, on the tacks the last
+        ``desired_heading`` call chose (the state is not changed): what the navigator's choice
+        means in true values when it steered on rounded readings."""
+        bearing = np.asarray(bearing_deg, dtype=float)
+        if self.no_go_deg <= 0.0:
+            return bearing % 360.0
+        tacked = np.asarray(wind_dir_deg, dtype=float) + self._tack * self.no_go_deg
+        return np.where(self._tack != 0.0, tacked, bearing) % 360.0

@@ -353,7 +353,7 @@ def run_control(config: ControlConfig, *, on_step: Callable[[dict], None] | None
     spec = config.controller if config.controller is not None else ControllerSpec()
     rudder = make_rudder(spec, config.rate_hz)
     rudder.reset(1)
-    rudder.step(np.zeros(1))  # compile and warm up before the clock matters
+    rudder.step(np.zeros(1), np.zeros(1))  # compile and warm up before the clock matters
     rudder.reset(1)
     nav = Navigator(no_go_deg=config.no_go_deg)
     nav.reset(1)
@@ -426,7 +426,7 @@ def run_control(config: ControlConfig, *, on_step: Callable[[dict], None] | None
             desired = float(nav.desired_heading(np.array([float(bearing)]),
                                                 np.array([float((compass + wind_angle) % 360)]))[0])
             e = float(wrap_180(desired - compass))
-            r = float(rudder.step(np.array([e]))[0])
+            r = float(rudder.step(np.array([e]), np.array([float(compass)]))[0])
             sheet = float(sail_trim(np.array([float(wind_angle)]))[0])
             rudder_cmd = rudder_deg_to_robot(r)
             sail_cmd = sheet_deg_to_robot(sheet, float(wind_angle))

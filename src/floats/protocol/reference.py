@@ -1,15 +1,15 @@
 """What a Tracksail-protocol client should score, sailed in-process (no sockets, no timing).
 
-``floats sail`` steers on exact readings. A controller behind Tracksail's protocol sees integers:
-``get compass`` (exact for the Tracksail boat, whose heading is an integer), ``get waypointdir``
-(the bearing rounded to a whole degree) and ``get wind_dir``; and it sends whole degrees (the
-rudder truncated, which keeps Tracksail's ``int(|r| / 10)`` turning exact; the sheet rounded).
-:func:`integer_reading_run` sails floats sail's loop on those integer readings, so the effect of
-the protocol's integers can be told apart from the effect of asynchronous timing:
+A thin wrapper over ``floats sail --readings tracksail``. A controller behind Tracksail's
+protocol sees integers: ``get compass`` (exact for the Tracksail boat, whose heading is an
+integer), ``get waypointdir`` (the bearing rounded to a whole degree) and ``get wind_dir``; and it
+sends whole degrees (the rudder truncated, which keeps Tracksail's ``int(|r| / 10)`` turning
+exact; the sheet rounded). So the effect of the protocol's integers can be told apart from the
+effect of asynchronous timing:
 
-    floats sail              exact readings, lock-step       (floats.control.simulate)
-    integer_reading_run      integer readings, lock-step     (this module)
-    floats control + serve   integer readings, asynchronous  (over TCP)
+    floats sail                       exact readings, lock-step      (simulate)
+    floats sail --readings tracksail  integer readings, lock-step    (simulate, readings=...)
+    floats control + floats serve     integer readings, asynchronous (over TCP)
 
     .venv/bin/python -m floats.protocol.reference [--course single-25] [--controller t1]
                                                   [--fou 0] [--seed 0]
@@ -20,41 +20,24 @@ prints, per wind configuration, the RMSE on exact and on integer readings and th
 from __future__ import annotations
 
 import argparse
-import math
-
-import numpy as np
 
 
 def integer_reading_run(controller="t1", course="single-25", wind="A", seed=0, fou=0.0,
                         rate_hz=1.0, time_limit_s=600.0, model="tracksail") -> dict:
-    """RMSE (and finish) of one run steered on Tracksail's integer readings, lock-step."""
-    from floats.control import ControllerSpec, make_rudder, sail_trim, ticks_per_step, wrap_180
-    from floats.sim import World
+    """What a lock-step Tracksail client scores on one run: ``floats sail --readings
+    tracksail`` (:func:`floats.control.simulate` with ``readings="tracksail"``). ``rmse_deg``
+    is the RMSE of the heading error the client sees (integer compass and bearing), which is what
+    ``floats control`` reports; ``true_rmse_deg`` the true one (``floats sail``'s metric)."""
+    from floats.control import ControllerSpec, RunSetup, simulate
 
     spec = controller if isinstance(controller, ControllerSpec) else ControllerSpec(
         kind=controller, fou=fou)
-    k = ticks_per_step(rate_hz, 0.1)
-    world = World(course, wind, [seed], model=model, time_limit_s=time_limit_s)
-    rudder = make_rudder(spec, rate_hz)
-    rudder.reset(1)
-    s = world.sensors()
-    sum_e2 = 0.0
-    n = 0
-    while s.active.any():
-        compass = np.floor(s.heading_deg + 0.5) % 360
-        bearing = np.floor(s.waypoint_bearing_deg + 0.5) % 360
-        wind_angle = np.floor(s.wind_angle_deg + 0.5) % 360
-        e = wrap_180(bearing - compass)
-        r = np.trunc(rudder.step(e))
-        sheet = np.round(sail_trim(wind_angle))
-        sum_e2 += float(e[0]) ** 2
-        n += 1
-        world.step(r, sheet, ticks=k)
-        s = world.sensors()
-    finished = bool(s.finished[0])
-    return {"rmse_deg": math.sqrt(sum_e2 / max(n, 1)), "finished": finished,
-            "finish_time_s": float(s.time_s[0]) if finished else None, "n_steps": n,
-            "distance_m": float(s.distance_m[0])}
+    (r,) = simulate(spec, [RunSetup(course, wind, seed)], model=model, rate_hz=rate_hz,
+                    time_limit_s=time_limit_s, readings="tracksail")
+    return {"rmse_deg": r.observed_rmse_deg, "true_rmse_deg": r.rmse_deg,
+            "finished": r.finished,
+            "finish_time_s": r.finish_time_s if r.finished else None, "n_steps": r.n_steps,
+            "distance_m": r.distance_m}
 
 
 def main(argv=None) -> int:

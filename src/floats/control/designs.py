@@ -1,0 +1,124 @@
+"""Type-1 rudder designs as data: the shipped named designs, and a gain that scales any design.
+
+The study's verdict (does IT2 beat T1?) depends on the T1 design it starts from, above all on
+the T1's gain near e = 0, so a design is never a constant in code: it is a fuzzy system file,
+chosen by name or path, and a one-parameter family on top of it:
+
+    design "tuned"    control/data/rudder_t1.toml       a well-damped T1 (half-widths 30)
+    design "weaving"  control/data/rudder_weaving.toml  a high-gain T1 that weaves at 1 Hz
+    design PATH       any type-1 rudder system TOML (inputs e, de; output the rudder change)
+
+    gain g            every output set and the output universe multiplied by g (g > 0), so the
+                      crisp output is g·y (exactly so for a power of two, to rounding otherwise);
+                      g = 1 is the design itself
+
+Both designs, why they were chosen and their surfaces and step responses are in
+docs/designs.md (the sweep that chose them: ``benchmarks/sweep_designs.py``).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+from dataclasses import replace
+from functools import lru_cache
+from importlib import resources
+from pathlib import Path
+
+from floats.errors import FloatsError
+from floats.fuzzy import Gaussian, PiecewiseLinear, Term, Trapezoid, Triangle, load_system
+
+DESIGNS = {"tuned": "rudder_t1.toml", "weaving": "rudder_weaving.toml"}
+DEFAULT_DESIGN = "tuned"
+
+
+def design_names() -> tuple[str, ...]:
+    """The shipped design names, in order."""
+    return tuple(DESIGNS)
+
+
+def design_path(design: str) -> str:
+    """The file of a design: a shipped name (``tuned``, ``weaving``) or a path to a TOML file."""
+    if not isinstance(design, str) or not design:
+        raise FloatsError(f"design: expected a design name ({', '.join(DESIGNS)}) or a path to "
+                          f"a fuzzy system TOML file, got {design!r}")
+    if design in DESIGNS:
+        return str(resources.files("floats.control") / "data" / DESIGNS[design])
+    p = Path(design).expanduser()
+    if not p.exists():
+        raise FloatsError(f"design: no such file: {design!r} (shipped designs: "
+                          f"{', '.join(DESIGNS)})")
+    if not p.is_file():
+        raise FloatsError(f"design: {design!r} is not a file")
+    return str(p)
+
+
+def design_sha256(design: str) -> str:
+    """SHA-256 of a design's file content (what identifies it in a run key)."""
+    path = design_path(design)
+    try:
+        return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+    except OSError as exc:
+        raise FloatsError(f"design: cannot read {path!r} ({exc.strerror})") from None
+
+
+def design_label(design: str) -> str:
+    """Short name of a design for labels: the shipped name, or the file's stem."""
+    return design if design in DESIGNS else Path(design).stem
+
+
+@lru_cache(maxsize=32)
+def _load(path: str, mtime_ns: int):
+    return load_system(path)
+
+
+def load_design(design: str):
+    """The fuzzy system of a design (cached per file and modification time)."""
+    path = design_path(design)
+    try:
+        mtime = Path(path).stat().st_mtime_ns
+    except OSError:
+        mtime = 0
+    return _load(path, mtime)
+
+
+def _scaled_mf(mf, g: float, where: str):
+    if isinstance(mf, Triangle):
+        return Triangle(mf.a * g, mf.b * g, mf.c * g, mf.height)
+    if isinstance(mf, Trapezoid):
+        return Trapezoid(mf.a * g, mf.b * g, mf.c * g, mf.d * g, mf.height)
+    if isinstance(mf, Gaussian):
+        return Gaussian(mf.mean * g, mf.sigma * g, mf.height)
+    if isinstance(mf, PiecewiseLinear):
+        return PiecewiseLinear(tuple((x * g, y) for x, y in mf.points))
+    raise FloatsError(f"gain: {where} is a {type(mf).__name__}; a gain scales type-1 output "
+                      "sets only")
+
+
+def check_gain(gain) -> float:
+    """A gain as a float, or a one-line error naming the field."""
+    if isinstance(gain, bool):
+        raise FloatsError(f"gain: expected a number > 0, got {gain!r}")
+    try:
+        g = float(gain)
+    except (TypeError, ValueError):
+        raise FloatsError(f"gain: expected a number > 0, got {gain!r}") from None
+    if not math.isfinite(g) or g <= 0:
+        raise FloatsError(f"gain: must be a finite number > 0, got {gain!r}")
+    return g
+
+
+def scale_output(system, gain: float):
+    """The system whose output universe, output sets and no-fire value are multiplied by
+    ``gain`` (> 0): its crisp output is ``gain`` times the original's. ``gain = 1`` returns the
+    system itself (bit for bit the design)."""
+    g = check_gain(gain)
+    if g == 1.0:
+        return system
+    out = system.output
+    terms = tuple(Term(t.label, _scaled_mf(t.mf, g, f"output set {t.label!r}"))
+                  for t in out.terms)
+    lo, hi = out.universe
+    output = replace(out, universe=(lo * g, hi * g), terms=terms)
+    no_fire = None if system.no_fire is None else system.no_fire * g
+    return replace(system, output=output, no_fire=no_fire)
