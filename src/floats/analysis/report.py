@@ -76,9 +76,17 @@ def build_report(exp_dir, *, fou: float | None = None, alpha: float = 0.0005,
                          f"{st['done'] + st['failed']} stored runs.")
     except Exception:  # status is informative only
         pass
-    return write_report(runs, spec, exp_dir / "report", config=config,
-                        trace_reader=lambda key: store.read_trace(exp_dir, key),
-                        extra_notes=tuple(extra), figures=figures)
+    from floats.analysis import variants
+
+    reader = lambda key: store.read_trace(exp_dir, key)  # noqa: E731
+    found = variants.variants_of(runs)
+    if len(found) > 1:
+        return variants.write_variant_report(runs, spec, exp_dir / "report", config=config,
+                                             trace_reader=reader, extra_notes=tuple(extra),
+                                             figures=figures)
+    system = variants._system_of(found[0]) if found else None
+    return write_report(runs, spec, exp_dir / "report", config=config, trace_reader=reader,
+                        rudder_system=system, extra_notes=tuple(extra), figures=figures)
 
 
 def reproduce(out_dir="floats-paper", *, preset: str = "paper", executor: str = "local",
@@ -124,7 +132,9 @@ def write_report(
     analysis = analyse(dict(runs), config, course_defs=course_defs)
     notes = list(extra_notes) + list(analysis.notes)
 
-    tables = tuple(study_tables(analysis))
+    from floats.analysis.variants import wind_table
+
+    tables = tuple(study_tables(analysis)) + (wind_table(spec, analysis.winds),)
     table_files = tuple(write_tables(tables, out / "tables"))
 
     figs: list[FigureFile] = []
@@ -448,6 +458,9 @@ def render_html(a: Analysis, spec: Mapping, summary: str, tables, figures, notes
         body += "<ul>" + "".join(f'<li class="note">{html.escape(n)}</li>' for n in notes) + "</ul>"
     sec.append(("summary", "Summary", body))
     sec.append(("setup", "Setup", _setup_block(spec, a)))
+    winds = by_name.get("wind_configs")
+    if winds:
+        sec.append(("winds", "Wind configurations", _table_block(winds, root)))
     sanity = by_name.get("sanity_check")
     body = _table_block(sanity, root) if sanity else ""
     if sanity is not None and any(v.startswith("differs") for v in a.sanity["verdict"]):

@@ -58,6 +58,7 @@ class BatchTask:
     keep_trace: bool = False
     model_options: tuple[tuple[str, Any], ...] = ()
     simulate: Callable | None = None
+    readings: str = "exact"
 
     def __len__(self) -> int:
         return len(self.keys)
@@ -89,6 +90,8 @@ def _call(task: BatchTask, idx: Sequence[int]):
                   dt_s=task.dt_s, keep_trace=task.keep_trace)
     if task.model_options:
         kwargs["model_options"] = dict(task.model_options)
+    if task.readings != "exact":
+        kwargs["readings"] = task.readings
     results = sim(task.controller, runs, **kwargs)
     if len(results) != len(runs):
         raise RuntimeError(f"simulate returned {len(results)} results for {len(runs)} runs")

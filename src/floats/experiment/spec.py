@@ -80,9 +80,16 @@ _TOP_KEYS = {
     "batch_size": int,
     "controllers": list,
     "model_options": dict,
+    "designs": object,
+    "gains": object,
+    "de": object,
+    "readings": object,
 }
 _REQUIRED = ("controllers", "courses", "winds", "replicates")
-_CONTROLLER_KEYS = ("kind", "fou", "type_reduction", "system")
+_CONTROLLER_KEYS = ("kind", "fou", "type_reduction", "system", "design", "gain", "de",
+                    "readings")
+# Variant axes: a top-level list applies to every fuzzy controller that does not set its own.
+_AXES = {"design": "designs", "gain": "gains", "de": "de", "readings": "readings"}
 # Fields that do not change any run's result: free to differ between a store and a config.
 _NOT_IDENTITY = ("name", "description", "batch_size")
 
@@ -92,52 +99,85 @@ _NOT_IDENTITY = ("name", "description", "batch_size")
 # ------------------------------------------------------------------------------------------
 @dataclass(frozen=True)
 class ControllerEntry:
-    """One controller of the grid (an ``it2`` group with n FOU sizes expands to n entries).
+    """One controller of the grid (an ``it2`` group with n FOU sizes, or a list of designs,
+    gains, de definitions or readings, expands to one entry per combination).
 
-    ``fou`` is the FOU size in each input's units (0.0 for kinds other than ``it2``);
-    ``system`` the absolute path of the system file or None, ``system_sha256`` its content hash.
+    ``fou`` is the FOU size in each input's units (0.0 for kinds other than ``it2``), or a
+    sorted tuple of (input, size) pairs for a per-input FOU; ``system`` the absolute path of the
+    system file or None, ``system_sha256`` its content hash. ``design`` is a shipped design name
+    or the absolute path of a design file (``design_sha256`` its content hash), ``gain`` scales
+    the design's output, ``de`` is ``error`` | ``heading``, ``readings`` ``exact`` |
+    ``tracksail`` (how the controller reads its sensors).
     """
 
     kind: str
-    fou: float = 0.0
+    fou: float | tuple = 0.0
     type_reduction: str = "exact"
     system: str | None = None
     system_sha256: str | None = None
+    design: str = "tuned"
+    design_sha256: str | None = None
+    gain: float = 1.0
+    de: str = "error"
+    readings: str = "exact"
+
+    @property
+    def variant(self) -> tuple:
+        """(design, gain, de, readings): what T1 and IT2 arms must share to be compared."""
+        return (self.design, float(self.gain), self.de, self.readings)
 
     @property
     def label(self) -> str:
-        """Short human name: ``t1``, ``it2-fou10``, ``pid``, ``file:rudder.toml``."""
+        """Short human name: ``t1``, ``it2-fou10``, ``pid``, ``file:rudder.toml``, with the
+        non-default design, gain, de and readings in brackets (``t1[weaving,g2,tracksail]``)."""
+        from floats.control.episode import fou_text, variant_suffix
+
         base = self.kind
         if self.kind == "it2" or (self.kind == "file" and self.fou):
-            base = f"{self.kind}-fou{self.fou:g}"
+            base = f"{self.kind}-fou{fou_text(self.fou)}"
         if self.system is not None:
             base += f"[{Path(self.system).name}]"
         if self.kind == "it2" and self.type_reduction != "exact":
             base += f"/{self.type_reduction}"
-        return base
+        design = self.design if self.kind in ("t1", "it2") and self.system is None else "tuned"
+        return base + variant_suffix(design, self.gain, self.de, self.readings)
 
     def identity(self) -> dict:
-        """What of the controller changes results (the file's content, not its path)."""
-        return {
+        """What of the controller changes results (the file's content, not its path). The
+        variant settings enter only when they differ from the defaults, so stores made before
+        they existed keep their run keys."""
+        out = {
             "kind": self.kind,
-            "fou": float(self.fou),
+            "fou": dict(self.fou) if isinstance(self.fou, tuple) else float(self.fou),
             "type_reduction": self.type_reduction,
             "system_sha256": self.system_sha256,
         }
+        if self.design != "tuned":
+            out["design_sha256"] = self.design_sha256
+        if self.gain != 1.0:
+            out["gain"] = float(self.gain)
+        if self.de != "error":
+            out["de"] = self.de
+        if self.readings != "exact":
+            out["readings"] = self.readings
+        return out
 
     def canonical(self) -> dict:
-        return {**self.identity(), "system": self.system}
+        return {**self.identity(), "system": self.system, "design": self.design,
+                "design_sha256": self.design_sha256, "gain": float(self.gain), "de": self.de,
+                "readings": self.readings}
 
     def to_controller_spec(self):
         """The :class:`floats.control.ControllerSpec` that ``simulate`` takes. A ``t1`` or
-        ``it2`` entry with its own system file becomes ``kind="file"`` (the file's type-1 system,
-        moved by ``fou``); the store still records it as ``t1`` / ``it2``."""
+        ``it2`` entry with its own system file sails that file as its design; the store still
+        records it as ``t1`` / ``it2``. (``readings`` is a run option: ``simulate(readings=)``.)"""
         from floats.control import ControllerSpec
 
-        kind = "file" if self.system is not None else self.kind
+        design = self.design if self.kind in ("t1", "it2") else "tuned"
         return ControllerSpec(
-            kind=kind, fou=float(self.fou), type_reduction=self.type_reduction,
-            system_path=self.system,
+            kind=self.kind, fou=self.fou, type_reduction=self.type_reduction,
+            system_path=self.system, design=design if self.system is None else "tuned",
+            gain=self.gain, de=self.de,
         )
 
 
@@ -341,6 +381,8 @@ def _check_controller(entry: ControllerEntry, where: str) -> None:
 # Parsing
 # ------------------------------------------------------------------------------------------
 def _typed(value: Any, kind: type, where: str) -> Any:
+    if kind is object:
+        return value
     if kind is float:
         if isinstance(value, bool) or not isinstance(value, int | float):
             raise FloatsError(f"{where}: must be a number, not {type(value).__name__}")
@@ -378,11 +420,114 @@ def _check_type_reduction(name: str, where: str) -> str:
     return alg if form == "centroid" else f"{form}:{alg}"
 
 
-def _parse_controllers(items: list, base_dir: Path | None) -> list[ControllerEntry]:
+def _parse_fou(value: Any, where: str):
+    """One FOU size: a number >= 0, or a table input name -> size (a per-input FOU)."""
+    if isinstance(value, dict):
+        if not value:
+            raise FloatsError(f"{where}: an empty table (give a size per input, e.g. "
+                              "{ e = 20, de = 10 })")
+        pairs = []
+        for name in sorted(value):
+            v = _typed(value[name], float, f"{where}.{name}")
+            if v < 0:
+                raise FloatsError(f"{where}.{name}: must be >= 0")
+            pairs.append((name, v))
+        return tuple(pairs)
+    v = _typed(value, float, where)
+    if v < 0:
+        raise FloatsError(f"{where}: must be >= 0")
+    return v
+
+
+def _axis_values(value: Any, where: str) -> list:
+    values = value if isinstance(value, list) else [value]
+    if not values:
+        raise FloatsError(f"{where}: must list at least one value")
+    return values
+
+
+def _variant_values(item: dict, kind: str, where: str, axes: dict, base_dir: Path | None,
+                    has_system: bool) -> list[tuple]:
+    """Every (design, design_sha256, gain, de, readings) combination of one [[controllers]]
+    entry: its own keys, else the grid's top-level axes, else the defaults."""
+    from floats.control.designs import DESIGNS, check_gain
+    from floats.control.episode import READINGS
+    from floats.control.rudder import DE_DEFINITIONS
+
+    def values(key: str) -> tuple[list, str]:
+        if key in item:
+            return _axis_values(item[key], f"{where}.{key}"), f"{where}.{key}"
+        top = _AXES[key]
+        if top in axes:
+            return _axis_values(axes[top], top), top
+        return [None], key
+
+    designs, dw = values("design")
+    gains, gw = values("gain")
+    des, ew = values("de")
+    readings, rw = values("readings")
+    if kind == "pid":
+        if "design" in item or "gain" in item:
+            raise FloatsError(f"{where}: a pid controller takes no design or gain")
+        designs, gains = [None], [None]
+    if (kind == "file" or has_system) and "design" in item:
+        raise FloatsError(f"{where}.design: a controller with a system file takes no design "
+                          "(the file is its design)")
+    if kind == "file" or has_system:
+        designs = [None]
+    resolved_designs = []
+    for j, d in enumerate(designs):
+        w = dw if len(designs) == 1 else f"{dw}[{j}]"
+        if d is None:
+            resolved_designs.append(("tuned", None))
+            continue
+        d = _typed(d, str, w)
+        if d in DESIGNS:
+            from floats.control.designs import design_sha256
+
+            resolved_designs.append((d, design_sha256(d)) if d != "tuned" else ("tuned", None))
+            continue
+        p = Path(d).expanduser()
+        if not p.is_absolute() and base_dir is not None:
+            p = base_dir / p
+        p = p.resolve()
+        resolved_designs.append((str(p), _sha256_file(p, w)))
+    resolved_gains = []
+    for j, g in enumerate(gains):
+        w = gw if len(gains) == 1 else f"{gw}[{j}]"
+        if g is None:
+            resolved_gains.append(1.0)
+            continue
+        _typed(g, float, w)
+        try:
+            resolved_gains.append(check_gain(g))
+        except FloatsError as exc:
+            raise FloatsError(f"{w}: {str(exc).split(':', 1)[1].strip()}") from None
+    resolved_de = []
+    for j, d in enumerate(des):
+        w = ew if len(des) == 1 else f"{ew}[{j}]"
+        d = "error" if d is None else _typed(d, str, w)
+        if d not in DE_DEFINITIONS:
+            raise FloatsError(f"{w}: must be one of {' | '.join(DE_DEFINITIONS)}, not {d!r}")
+        resolved_de.append(d)
+    resolved_readings = []
+    for j, r in enumerate(readings):
+        w = rw if len(readings) == 1 else f"{rw}[{j}]"
+        r = "exact" if r is None else _typed(r, str, w)
+        if r not in READINGS:
+            raise FloatsError(f"{w}: must be one of {' | '.join(READINGS)}, not {r!r}")
+        resolved_readings.append(r)
+    return [(d, sha, g, e, r) for d, sha in resolved_designs for g in resolved_gains
+            for e in resolved_de for r in resolved_readings]
+
+
+def _parse_controllers(items: list, base_dir: Path | None,
+                       axes: dict | None = None) -> list[ControllerEntry]:
+    axes = axes or {}
     if not items:
         raise FloatsError("controllers: at least one controller is required")
     out: list[ControllerEntry] = []
-    seen: dict[tuple, str] = {}
+    seen: dict[str, str] = {}
     for i, item in enumerate(items):
         where = f"controllers[{i}]"
         if not isinstance(item, dict):
@@ -422,22 +567,22 @@ def _parse_controllers(items: list, base_dir: Path | None) -> list[ControllerEnt
             values = []
             for j, f in enumerate(fous):
                 fw = f"{where}.fou" if not isinstance(raw_fou, list) else f"{where}.fou[{j}]"
-                v = _typed(f, float, fw)
-                if v < 0:
-                    raise FloatsError(f"{fw}: must be >= 0")
-                values.append(v)
+                values.append(_parse_fou(f, fw))
         else:
             if "fou" in item:
                 raise FloatsError(f"{where}.fou: a {kind!r} controller has no FOU size "
                                   "(only 'it2' and 'file')")
             values = [0.0]
+        variants = _variant_values(item, kind, where, axes, base_dir, system is not None)
         for v in values:
-            entry = ControllerEntry(kind, v, tr, system, sha)
-            ident = tuple(sorted(entry.identity().items()))
-            if ident in seen:
-                raise FloatsError(f"{where}: duplicate of {seen[ident]} ({entry.label})")
-            seen[ident] = where
-            out.append(entry)
+            for design, design_sha, gain, de, readings in variants:
+                entry = ControllerEntry(kind, v, tr, system, sha, design, design_sha, gain, de,
+                                        readings)
+                ident = repr(sorted(entry.identity().items()))
+                if ident in seen:
+                    raise FloatsError(f"{where}: duplicate of {seen[ident]} ({entry.label})")
+                seen[ident] = where
+                out.append(entry)
     return out
 
 
@@ -476,7 +621,8 @@ def parse_spec(data: dict, *, base_dir: Path | str | None = None, check: bool = 
         raise FloatsError("batch_size: must be >= 0 (0 = automatic)")
     model = v.get("model", "tracksail")
 
-    controllers = _parse_controllers(v["controllers"], base)
+    axes = {k: v[k] for k in _AXES.values() if k in v}
+    controllers = _parse_controllers(v["controllers"], base, axes)
     if not v["courses"]:
         raise FloatsError("courses: at least one course is required")
     if not v["winds"]:
@@ -572,9 +718,20 @@ def preset_info(name: str) -> dict:
     courses or building controllers (cheap: for ``floats presets``)."""
     data = _parse_toml_text(preset_text(name), f"preset {name}")
     n_ctrl = 0
+
+    def count(c: dict, key: str) -> int:
+        v = c.get(key, data.get(_AXES[key], None))
+        return len(v) if isinstance(v, list) else 1
+
     for c in data.get("controllers", []):
         fou = c.get("fou", [0])
-        n_ctrl += len(fou) if isinstance(fou, list) else 1
+        n = len(fou) if isinstance(fou, list) else 1
+        n *= count(c, "de") * count(c, "readings")
+        if c.get("kind") != "pid":
+            n *= count(c, "gain")
+            if c.get("kind") != "file" and "system" not in c:
+                n *= count(c, "design")
+        n_ctrl += n
     runs = n_ctrl * len(data.get("courses", [])) * len(data.get("winds", [])) * int(
         data.get("replicates", 0))
     return {"name": name, "description": data.get("description", ""), "runs": runs}
@@ -601,14 +758,27 @@ def spec_from_canonical(canonical: dict, *, check_files: bool = True) -> Experim
 
     controllers = []
     for i, c in enumerate(canonical["controllers"]):
-        entry = ControllerEntry(c["kind"], float(c["fou"]), c["type_reduction"], c.get("system"),
-                                c.get("system_sha256"))
-        if check_files and entry.system is not None:
-            sha = _sha256_file(Path(entry.system), f"controllers[{i}].system")
-            if sha != entry.system_sha256:
-                raise FloatsError(
-                    f"controllers[{i}].system: {entry.system!r} changed since the experiment "
-                    "started (its SHA-256 differs)")
+        fou = c["fou"]
+        fou = tuple(sorted((k, float(v)) for k, v in fou.items())) if isinstance(fou, dict) \
+            else float(fou)
+        entry = ControllerEntry(c["kind"], fou, c["type_reduction"], c.get("system"),
+                                c.get("system_sha256"), c.get("design", "tuned"),
+                                c.get("design_sha256"), float(c.get("gain", 1.0)),
+                                c.get("de", "error"), c.get("readings", "exact"))
+        if check_files:
+            for field_name, path, want in (("system", entry.system, entry.system_sha256),
+                                           ("design", entry.design, entry.design_sha256)):
+                if path is None or want is None:
+                    continue
+                if field_name == "design":
+                    from floats.control.designs import design_path
+
+                    path = design_path(path)
+                sha = _sha256_file(Path(path), f"controllers[{i}].{field_name}")
+                if sha != want:
+                    raise FloatsError(
+                        f"controllers[{i}].{field_name}: {path!r} changed since the experiment "
+                        "started (its SHA-256 differs)")
         controllers.append(entry)
     courses = tuple(
         course_cls(**{k: _tupled(v) for k, v in canonical["course_defs"][n].items()})

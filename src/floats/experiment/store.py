@@ -227,16 +227,60 @@ def _columns(rows: Sequence[tuple]) -> dict[str, np.ndarray]:
     return out
 
 
+def fou_number(fou) -> float:
+    """The number stored in the plan's ``fou`` column: the size, or for a per-input FOU the
+    largest of its sizes (the whole per-input FOU is in the ``fou_spec`` column of read_runs)."""
+    return max(v for _, v in fou) if isinstance(fou, tuple) else float(fou)
+
+
+# Columns read_runs derives from the stored spec (by controller label), after RUN_COLUMNS.
+VARIANT_COLUMNS = ("design", "gain", "de", "readings", "fou_spec")
+
+
+def _variant_columns(exp_dir, labels: np.ndarray) -> dict[str, np.ndarray]:
+    """design, gain, de, readings and fou_spec (``10`` or ``de=10,e=20``) of every run, from the
+    spec's controller entries matched by label (defaults for labels the spec does not know)."""
+    from floats.control.episode import fou_text
+    from floats.experiment.spec import spec_from_canonical
+
+    by_label = {}
+    try:
+        spec = spec_from_canonical(read_spec(exp_dir), check_files=False)
+        by_label = {c.label: c for c in spec.controllers}
+    except (FloatsError, KeyError, TypeError, ValueError):
+        pass
+    uniq, inv = np.unique(labels, return_inverse=True) if labels.size else (labels, labels)
+    cols = {name: [] for name in VARIANT_COLUMNS}
+    for label in uniq:
+        c = by_label.get(str(label))
+        if c is None:
+            vals = ("tuned", 1.0, "error", "exact", "")
+        else:
+            design = c.design if c.kind in ("t1", "it2") and c.system is None else ""
+            vals = (design, float(c.gain), c.de, c.readings, fou_text(c.fou))
+        for name, v in zip(VARIANT_COLUMNS, vals):
+            cols[name].append(v)
+    out = {}
+    for name in VARIANT_COLUMNS:
+        arr = np.array(cols[name], dtype=np.float64 if name == "gain" else str)
+        out[name] = arr[inv] if labels.size else arr
+    return out
+
+
 def read_runs(exp_dir: str | Path) -> dict[str, np.ndarray]:
     """Every stored run (done or failed), one array per column, in study order (controller,
     course, wind, replicate as the spec lists them). Float metrics of a failed run (and the
-    finish time of a DNF) are NaN; ``fou`` is 0.0 for controllers without one."""
+    finish time of a DNF) are NaN; ``fou`` is 0.0 for controllers without one (the largest size
+    of a per-input FOU). The columns ``design``, ``gain``, ``de``, ``readings`` and
+    ``fou_spec`` (the FOU as text) follow the stored ones."""
     con = _connect_ro(exp_dir)
     try:
         rows = con.execute(_READ_SQL).fetchall()
     finally:
         con.close()
-    return _columns(rows)
+    out = _columns(rows)
+    out.update(_variant_columns(exp_dir, out["label"]))
+    return out
 
 
 def read_trace(exp_dir: str | Path, key: str) -> dict[str, np.ndarray] | None:
@@ -427,9 +471,10 @@ class Store:
             con.executemany(  # new runs inserted; existing ones get their new position
                 "INSERT INTO plan VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?) "
                 "ON CONFLICT(key) DO UPDATE SET idx = excluded.idx",
-                [(p.key, p.index, p.controller.label, p.controller.kind, p.controller.fou,
-                  p.controller.type_reduction, p.controller.system, p.course_name, p.wind_name,
-                  p.replicate) for p in plans])
+                [(p.key, p.index, p.controller.label, p.controller.kind,
+                  fou_number(p.controller.fou), p.controller.type_reduction,
+                  p.controller.system, p.course_name, p.wind_name, p.replicate)
+                 for p in plans])
             con.execute("COMMIT")
         except BaseException:
             con.execute("ROLLBACK")

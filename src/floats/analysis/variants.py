@@ -1,0 +1,587 @@
+"""Design sensitivity: the study's verdict per T1 design variant, side by side.
+
+A *variant* is what a T1 arm and its IT2 arms share, so that they can be compared:
+``(design, gain, de, readings)`` (the columns of :func:`floats.experiment.store.read_runs`). An
+experiment with one variant (the study as it was) gets the classic report. With several, the
+report has an overview page (``report/index.html``) with
+
+- the verdict per variant: counts of significantly better / worse cells, the best FOU per
+  course, the FOU at which IT2's advantage peaks, the T1's gain near e = 0 and its rudder effort;
+- one paragraph that says why the verdicts differ (gain near zero, weaving, the de kick);
+- heatmaps per course of (median RMSE IT2 − T1) over T1 gain × FOU, significant cells marked,
+  for every (design, de, readings) swept over more than one gain;
+- a trajectory figure, T1 vs IT2 FOU 20 of the ``weaving`` design on ``single-25``;
+- the wind configurations as a table;
+
+and one full classic report per variant under ``report/variants/<slug>/`` (for a gain sweep,
+only the variants at gain 1 get a full page; the others are in the heatmaps and the table).
+"""
+
+from __future__ import annotations
+
+import html
+import math
+import re
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from floats.analysis.cells import TEST_NAMES, Analysis, AnalysisConfig, analyse
+from floats.analysis.tables import Column, Table, fmt_diff, fmt_fou, fmt_int, fmt_str
+
+__all__ = ["Variant", "variants_of", "runs_of_variant", "has_variants", "wind_table",
+           "heatmap_figure", "variant_table", "why_paragraph", "variant_paragraph",
+           "t1_gain_near_zero"]
+
+VARIANT_KEYS = ("design", "gain", "de", "readings")
+_DEFAULTS = {"design": "tuned", "gain": 1.0, "de": "error", "readings": "exact",
+             "fou_spec": ""}
+
+
+@dataclass(frozen=True)
+class Variant:
+    """(design, gain, de, readings) of a family of T1 and IT2 arms."""
+
+    design: str
+    gain: float
+    de: str
+    readings: str
+
+    @property
+    def design_name(self) -> str:
+        return self.design if "/" not in self.design else Path(self.design).stem
+
+    @property
+    def label(self) -> str:
+        """``weaving`` or ``weaving, gain 2, de = heading, tracksail readings``."""
+        parts = [f"design {self.design_name}"]
+        if self.gain != 1.0:
+            parts.append(f"gain {self.gain:g}")
+        if self.de != "error":
+            parts.append(f"de = {self.de}")
+        parts.append(f"{self.readings} readings")
+        return ", ".join(parts)
+
+    @property
+    def slug(self) -> str:
+        text = f"{self.design_name}-g{self.gain:g}-de-{self.de}-{self.readings}"
+        return re.sub(r"[^A-Za-z0-9.]+", "-", text).strip("-")
+
+
+def _with_defaults(runs: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
+    out = dict(runs)
+    n = len(out["key"])
+    for k, v in _DEFAULTS.items():
+        if k not in out:
+            out[k] = np.full(n, v, dtype=np.float64 if k == "gain" else object).astype(
+                np.float64 if k == "gain" else str)
+    return out
+
+
+def variants_of(runs: Mapping[str, np.ndarray]) -> list[Variant]:
+    """The variants of the fuzzy (T1 / IT2) runs, in the order they first appear."""
+    r = _with_defaults(runs)
+    fuzzy = np.isin(r["controller"], ("t1", "it2"))
+    seen: dict[Variant, None] = {}
+    for i in np.flatnonzero(fuzzy):
+        seen.setdefault(Variant(str(r["design"][i]) or "tuned", float(r["gain"][i]),
+                                str(r["de"][i]), str(r["readings"][i])), None)
+    return list(seen)
+
+
+def has_variants(runs: Mapping[str, np.ndarray]) -> bool:
+    return len(variants_of(runs)) > 1
+
+
+def runs_of_variant(runs: Mapping[str, np.ndarray], v: Variant) -> dict[str, np.ndarray]:
+    """The runs of one variant (its T1 and IT2 arms, and PID runs that read and differentiate
+    the same way). A per-input FOU (``fou_spec`` like ``de=10,e=20``) enters as its own
+    type-reduction family, ``exact (FOU de=0.5·s, e=1·s)``, with the largest size as its FOU s."""
+    r = _with_defaults(runs)
+    design = np.where(r["design"] == "", "tuned", r["design"])
+    mine = ((np.isin(r["controller"], ("t1", "it2")) & (design == v.design)
+             & (r["gain"] == v.gain))
+            | ~np.isin(r["controller"], ("t1", "it2"))) & (r["de"] == v.de) \
+        & (r["readings"] == v.readings)
+    out = {k: np.asarray(col)[mine] for k, col in r.items()}
+    spec = out["fou_spec"]
+    per_input = np.char.find(spec.astype(str), "=") >= 0 if spec.size else np.zeros(0, bool)
+    if per_input.any():
+        tr = out["type_reduction"].astype(object)
+        for i in np.flatnonzero(per_input):
+            pairs = [p.split("=", 1) for p in str(spec[i]).split(",")]
+            sizes = {k: float(x) for k, x in pairs}
+            m = max(sizes.values())
+            if m > 0:
+                shape = ", ".join(f"{k}={s / m:g}·s" for k, s in sizes.items())
+                tr[i] = f"{tr[i]} (FOU {shape})"
+        out["type_reduction"] = tr.astype(str)
+    return out
+
+
+# ------------------------------------------------------------------------------------------
+# numbers per variant
+
+
+def t1_gain_near_zero(v: Variant) -> float:
+    """Degrees of rudder change per degree of heading error per control step at e = de = 0 (the
+    slope of the T1 surface, central difference over ±1°), gain included; NaN if the design
+    cannot be loaded."""
+    try:
+        from floats.control import ControllerSpec, fuzzy_system_for
+
+        system = fuzzy_system_for(ControllerSpec("t1", design=v.design, gain=v.gain))
+        y = system.evaluate(np.array([[1.0, 0.0], [-1.0, 0.0]])).y
+        return float((y[0] - y[1]) / 2.0)
+    except Exception:  # noqa: BLE001 - informative only
+        return float("nan")
+
+
+def _counts_row(a: Analysis) -> dict:
+    k = a.counts
+    m = (k["test"] == a.config.test) & (k["course"] == "all courses with turns")
+    i = int(np.flatnonzero(m)[0]) if m.any() else None
+    keys = ("n_comparisons", "better", "worse", "better_holm", "worse_holm", "better_bh",
+            "worse_bh")
+    return {key: (int(k[key][i]) if i is not None else 0) for key in keys}
+
+
+def _peak(a: Analysis) -> tuple[float | None, float]:
+    """The FOU with the lowest mean (median RMSE IT2 − T1) over the courses with turns."""
+    c = a.comparisons
+    if c["course"].size == 0:
+        return None, float("nan")
+    m = np.isin(c["course"], list(a.turn_courses)) & np.isfinite(c["diff_median_rmse_deg"])
+    best, best_v = None, math.inf
+    for f in sorted(set(c["fou"][m].tolist())):
+        val = float(np.mean(c["diff_median_rmse_deg"][m & (c["fou"] == f)]))
+        if val < best_v:
+            best, best_v = f, val
+    return best, (best_v if best is not None else float("nan"))
+
+
+def _best_per_course(a: Analysis) -> list[tuple[str, float, int, int]]:
+    """(course, the FOU best in most winds, winds where it is best, winds where that best
+    arm is significantly better than T1) for each course with turns."""
+    b = a.best
+    out = []
+    for course in a.turn_courses:
+        m = b["course"] == course
+        if not m.any():
+            continue
+        fous = b["best_fou"][m]
+        vals, cnt = np.unique(fous, return_counts=True)
+        f = float(vals[np.argmax(cnt)])
+        better = int((b["verdict"][m] == "better").sum())
+        out.append((course, f, int(cnt.max()), better))
+    return out
+
+
+def _t1_effort(a: Analysis) -> float:
+    c = a.cells
+    m = (c["controller"] == "t1") & np.isin(c["course"], list(a.turn_courses))
+    return float(np.median(c["median_rudder_effort_deg"][m])) if m.any() else float("nan")
+
+
+def variant_paragraph(v: Variant, a: Analysis) -> str:
+    """The verdict of one variant in one paragraph."""
+    k = _counts_row(a)
+    peak, peak_v = _peak(a)
+    parts = [f"{v.label.capitalize()}: IT2 was significantly better than T1 in {k['better']} "
+             f"and significantly worse in {k['worse']} of {k['n_comparisons']} cells (wind × "
+             f"FOU on the courses with turns; {TEST_NAMES[a.config.test]}, p < "
+             f"{a.config.alpha:g}; after Holm {k['better_holm']} / {k['worse_holm']})."]
+    best = _best_per_course(a)
+    if best:
+        parts.append("Best FOU per course: " + "; ".join(
+            f"{c} {fmt_fou(f)} (best in {n} winds, significantly better than T1 in {b})"
+            for c, f, n, b in best) + ".")
+    if peak is not None:
+        word = "advantage" if peak_v < 0 else "smallest loss"
+        parts.append(f"IT2's {word} peaks at FOU {fmt_fou(peak)} (mean difference of the "
+                     f"median RMSE, IT2 − T1, {peak_v:+.2f}° over the courses with turns).")
+    g = t1_gain_near_zero(v)
+    e = _t1_effort(a)
+    if math.isfinite(g):
+        parts.append(f"T1 gain near e = 0: {g:.2f}° of rudder change per degree of heading "
+                     f"error per control step; median T1 rudder effort {e:.2f}° per step.")
+    return " ".join(parts)
+
+
+def why_paragraph(items: list[tuple[Variant, Analysis]]) -> str:
+    """Why the verdicts differ, written from the numbers: gain near zero, weaving, kick."""
+    rows = []
+    for v, a in items:
+        k = _counts_row(a)
+        rows.append((t1_gain_near_zero(v), _t1_effort(a), k["better"] - k["worse"], v, k))
+    rows = [r for r in rows if math.isfinite(r[0])]
+    if len(rows) < 2:
+        return ""
+    rows.sort(key=lambda r: r[0])
+    lo, hi = rows[0], rows[-1]
+    if lo[0] == hi[0]:
+        return ("The variants share the T1's gain near e = 0, so their differences come from "
+                "how the controller reads its sensors (readings) or how de is defined.")
+    text = (f"The T1 designs differ above all in their gain near e = 0: "
+            f"{lo[0]:.2f}°/° per step ({lo[3].label}) against {hi[0]:.2f}°/° "
+            f"({hi[3].label}); their T1s work the rudder {lo[1]:.2f}° and {hi[1]:.2f}° per step. ")
+    if hi[2] > lo[2]:
+        text += ("A high-gain T1 overshoots at the 1 Hz control rate: at every waypoint the "
+                 "bearing jump enters de as a kick (with de = error), the rudder swings towards "
+                 "its stops and the boat weaves; whole-degree readings add steps of their own. "
+                 "An IT2 footprint lowers the controller's gain near zero (as the lower "
+                 "membership functions shrink, the centroid interval widens towards the middle "
+                 "of the output), which damps the weaving, so IT2 wins there "
+                 f"({hi[4]['better']} better / {hi[4]['worse']} worse). On a well-damped T1 the "
+                 "same loss of gain only slows the response to a turn, so IT2 does not help "
+                 f"({lo[4]['better']} better / {lo[4]['worse']} worse).")
+    else:
+        text += (f"Here the verdict does not follow the gain: the lower-gain variant fares "
+                 f"better with IT2 ({lo[4]['better']} better / {lo[4]['worse']} worse) than the "
+                 f"higher-gain one ({hi[4]['better']} / {hi[4]['worse']}).")
+    return text
+
+
+def variant_table(items: list[tuple[Variant, Analysis]]) -> Table:
+    """The verdict per variant, one row each."""
+    rows = {k: [] for k in ("variant", "gain_near_zero", "t1_effort", "n_comparisons", "better",
+                            "worse", "better_holm", "worse_holm", "better_bh", "worse_bh",
+                            "peak_fou", "peak_diff")}
+    for v, a in items:
+        k = _counts_row(a)
+        peak, peak_v = _peak(a)
+        rows["variant"].append(v.label)
+        rows["gain_near_zero"].append(t1_gain_near_zero(v))
+        rows["t1_effort"].append(_t1_effort(a))
+        for key in ("n_comparisons", "better", "worse", "better_holm", "worse_holm",
+                    "better_bh", "worse_bh"):
+            rows[key].append(k[key])
+        rows["peak_fou"].append(float("nan") if peak is None else peak)
+        rows["peak_diff"].append(peak_v)
+    data = {}
+    for key, vals in rows.items():
+        data[key] = np.array(vals, dtype=str if key == "variant" else
+                             (np.int64 if isinstance(vals[0] if vals else 0.0, int)
+                              else np.float64))
+    cols = (
+        Column("variant", "Variant", fmt_str),
+        Column("gain_near_zero", "T1 gain near 0 (°/° per step)", lambda x: f"{x:.2f}"),
+        Column("t1_effort", "T1 rudder effort (°/step)", lambda x: f"{x:.2f}"),
+        Column("n_comparisons", "Cells (wind × FOU)", fmt_int),
+        Column("better", "IT2 better", fmt_int), Column("worse", "IT2 worse", fmt_int),
+        Column("better_holm", "better (Holm)", fmt_int),
+        Column("worse_holm", "worse (Holm)", fmt_int),
+        Column("better_bh", "better (BH)", fmt_int), Column("worse_bh", "worse (BH)", fmt_int),
+        Column("peak_fou", "Peak FOU", fmt_fou),
+        Column("peak_diff", "Mean Δ median RMSE at peak (°)", fmt_diff),
+    )
+    a0 = items[0][1]
+    note = (f"Cells = wind × FOU (> 0) on the courses with turns; significant = one-sided "
+            f"p < {a0.config.alpha:g} ({TEST_NAMES[a0.config.test]}). Peak FOU = the FOU with "
+            "the lowest mean difference of the median RMSE (IT2 − T1) over those courses.")
+    return Table("verdict_per_variant", "The verdict per T1 design variant", cols, data, note)
+
+
+# ------------------------------------------------------------------------------------------
+# figures
+
+
+def heatmap_figure(group: list[tuple[Variant, Analysis]], course: str, out_dir, name: str):
+    """(median RMSE IT2 − T1) over T1 gain (rows) × FOU (columns), one panel per wind config;
+    a diverging colour map centred at 0 (blue = IT2 better); circle = significantly better,
+    cross = significantly worse."""
+    from matplotlib.colors import TwoSlopeNorm
+
+    from floats.analysis.figures import _new_figure, _save
+
+    group = sorted(group, key=lambda x: x[0].gain)
+    gains = [v.gain for v, _ in group]
+    winds = list(dict.fromkeys(w for _, a in group for w in a.winds))
+    fous = sorted({float(f) for _, a in group for f in a.comparisons["fou"]
+                   if a.comparisons["course"].size})
+    if not fous or not winds:
+        return None
+    vals = np.full((len(winds), len(gains), len(fous)), np.nan)
+    sig = np.zeros_like(vals, dtype=np.int8)
+    for gi, (_, a) in enumerate(group):
+        c = a.comparisons
+        for j in np.flatnonzero(c["course"] == course):
+            wi = winds.index(str(c["wind"][j]))
+            fi = fous.index(float(c["fou"][j]))
+            vals[wi, gi, fi] = c["diff_median_rmse_deg"][j]
+            sig[wi, gi, fi] = 1 if c["significant_better"][j] else (
+                -1 if c["significant_worse"][j] else 0)
+    if not np.isfinite(vals).any():
+        return None
+    lim = float(np.nanmax(np.abs(vals))) or 1.0
+    norm = TwoSlopeNorm(vcenter=0.0, vmin=-lim, vmax=lim)
+    fig = _new_figure(2.2 + 2.6 * len(winds), 0.9 + 0.42 * len(gains))
+    axes = fig.subplots(1, len(winds), squeeze=False, sharey=True)[0]
+    im = None
+    for wi, (ax, wind) in enumerate(zip(axes, winds)):
+        im = ax.imshow(vals[wi], cmap="RdBu_r", norm=norm, aspect="auto", origin="lower")
+        for gi in range(len(gains)):
+            for fi in range(len(fous)):
+                if sig[wi, gi, fi] == 1:
+                    ax.plot(fi, gi, "o", mfc="none", mec="k", ms=7, mew=1.2)
+                elif sig[wi, gi, fi] == -1:
+                    ax.plot(fi, gi, "x", color="k", ms=6, mew=1.2)
+        ax.set_xticks(range(len(fous)), [fmt_fou(f) for f in fous])
+        ax.set_yticks(range(len(gains)), [f"{g:g}" for g in gains])
+        ax.set_xlabel("FOU size")
+        ax.set_title(f"wind {wind}", fontsize=10)
+    axes[0].set_ylabel("T1 gain")
+    fig.colorbar(im, ax=list(axes), label="median RMSE IT2 − T1 (°)", shrink=0.9)
+    v0 = group[0][0]
+    title = f"Design sensitivity on {course}: {v0.design_name}, de = {v0.de}, {v0.readings}"
+    fig.suptitle(title, fontsize=10)
+    caption = ("Median RMSE of IT2 minus T1 (degrees) for each T1 gain (rows) and FOU size "
+               "(columns), one panel per wind configuration; blue = IT2 lower (better), red = "
+               "IT2 higher; circle = IT2 significantly better, cross = significantly worse "
+               f"({TEST_NAMES[group[0][1].config.test]}, p < {group[0][1].config.alpha:g}).")
+    return _save(fig, out_dir, name, title, caption)
+
+
+def weaving_trajectory_figure(runs, trace_reader, out_dir, *, course="single-25",
+                              fou=20.0, design="weaving"):
+    """T1 vs IT2 FOU ``fou`` of a design on one course: replicate 0 of each wind with kept
+    traces (track over the waypoints, and heading error against time)."""
+    from floats.analysis.figures import _new_figure, _save, _wind_colours
+
+    r = _with_defaults(runs)
+    base = ((r["course"] == course) & (r["replicate"] == 0) & (r["design"] == design)
+            & (r["gain"] == 1.0) & (r["de"] == "error") & (r["status"] == "done"))
+    readings = [x for x in ("tracksail", "exact") if (base & (r["readings"] == x)).any()]
+    if not readings or trace_reader is None:
+        return None
+    base &= r["readings"] == readings[0]
+    winds = list(dict.fromkeys(r["wind"][base].tolist()))
+    arms = (("T1", base & (r["controller"] == "t1")),
+            (f"IT2 FOU {fmt_fou(fou)}", base & (r["controller"] == "it2") & (r["fou"] == fou)
+             & (r["fou_spec"] == fmt_fou(fou))))
+    traces = {}
+    for label, m in arms:
+        for i in np.flatnonzero(m):
+            t = trace_reader(str(r["key"][i]))
+            if t is not None:
+                traces[(label, str(r["wind"][i]))] = (t, float(r["rmse_deg"][i]))
+    if not traces:
+        return None
+    colours = _wind_colours(winds)
+    fig = _new_figure(11.0, 6.2)
+    axes = fig.subplots(2, 2, gridspec_kw={"height_ratios": [1.4, 1.0]})
+    try:
+        from floats.sim import get_course
+
+        wps = np.array(get_course(course).waypoints)
+    except Exception:  # noqa: BLE001
+        wps = None
+    for col, (label, _) in enumerate(arms):
+        ax, ax_e = axes[0, col], axes[1, col]
+        for w in winds:
+            if (label, w) not in traces:
+                continue
+            t, rmse = traces[(label, w)]
+            ax.plot(t["x_m"], t["y_m"], color=colours[w], lw=1.1, label=f"{w} ({rmse:.2f}°)")
+            ax_e.plot(t["time_s"], t["e_deg"], color=colours[w], lw=0.9)
+        if wps is not None:
+            ax.plot(wps[:, 0], wps[:, 1], "k^", ms=6)
+            ax.plot([0, *wps[:, 0]], [0, *wps[:, 1]], "k:", lw=0.7)
+        ax.set_title(f"{label}, design {design}, {readings[0]} readings", fontsize=10)
+        ax.set_xlabel("x east (m)")
+        ax.set_ylabel("y north (m)")
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=7, title="wind (RMSE)", title_fontsize=7, loc="upper left")
+        ax_e.set_xlabel("time (s)")
+        ax_e.set_ylabel("heading error e (°)")
+        ax_e.axhline(0, color="k", lw=0.5)
+    title = f"Weaving T1 vs IT2 FOU {fmt_fou(fou)} on {course}"
+    caption = (f"Replicate 0 of every wind configuration (the same wind series for both): track "
+               f"over the waypoints (triangles) and heading error against time, T1 (left) and "
+               f"IT2 FOU {fmt_fou(fou)} (right), design {design}. The T1 overshoots after the "
+               "waypoint switch and weaves; the footprint damps it.")
+    return _save(fig, out_dir, f"trajectory_{design}_{re.sub(r'[^A-Za-z0-9]+', '-', course)}",
+                 title, caption)
+
+
+# ------------------------------------------------------------------------------------------
+# wind configurations
+
+
+def wind_table(spec: Mapping, winds) -> Table:
+    """The wind configurations the figures name by letter: limits and uncertainty score."""
+    defs = dict(spec.get("wind_defs") or {})
+    rows = {k: [] for k in ("wind", "direction", "speed", "sd", "score")}
+    levels = {}
+    for name in winds:
+        d = defs.get(name)
+        if d is None:
+            try:
+                import dataclasses
+
+                from floats.sim import get_wind
+
+                d = dataclasses.asdict(get_wind(name))
+            except Exception:  # noqa: BLE001
+                d = {}
+        dl = d.get("dir_limits_deg") or d.get("direction_limits_deg")
+        sl = d.get("speed_limits_ms")
+        rows["wind"].append(str(name))
+        rows["direction"].append(_limits(dl, "°"))
+        rows["speed"].append(_limits(sl, " m/s"))
+        rows["sd"].append(f"{d.get('sd_fraction', float('nan')):g} of range"
+                          if "sd_fraction" in d else "–")
+        score = 0
+        for lim, lo_w, hi_w in ((dl, 40, 80), (sl, 6, 12)):
+            if lim is not None and len(lim) == 2:
+                width = float(lim[1]) - float(lim[0])
+                score += 0 if width == 0 else (1 if width <= lo_w else 2 if width <= hi_w else 2)
+        levels[name] = score
+        rows["score"].append(score)
+    data = {k: np.array(v, dtype=np.int64 if k == "score" else str) for k, v in rows.items()}
+    cols = (Column("wind", "Wind", fmt_str), Column("direction", "Direction from (limits)",
+                                                    fmt_str),
+            Column("speed", "Speed (limits)", fmt_str), Column("sd", "Draw s.d.", fmt_str),
+            Column("score", "Uncertainty score", fmt_int))
+    note = ("Every 4 s of simulated time a new direction and speed are drawn from Gaussians "
+            "centred between the limits and kept inside them (redrawn); a level with equal "
+            "limits is constant. Uncertainty score = 0 (none), 1 (low) or 2 (high) for each of "
+            "direction and speed, added.")
+    return Table("wind_configs", "Wind configurations", cols, data, note)
+
+
+def _limits(lim, unit: str) -> str:
+    if lim is None or len(lim) != 2:
+        return "–"
+    a, b = float(lim[0]), float(lim[1])
+    return f"{a:g}{unit}" if a == b else f"{a:g}–{b:g}{unit}"
+
+
+def variant_runs_pairs(runs, config: AnalysisConfig, course_defs) -> list[tuple[Variant,
+                                                                                 Analysis]]:
+    """Every variant with its analysis."""
+    return [(v, analyse(runs_of_variant(runs, v), config, course_defs=course_defs))
+            for v in variants_of(runs)]
+
+
+def _esc(text: str) -> str:
+    return html.escape(text)
+
+
+# ------------------------------------------------------------------------------------------
+# the overview page
+
+
+def _system_of(v: Variant):
+    try:
+        from floats.control import ControllerSpec, fuzzy_system_for
+
+        return fuzzy_system_for(ControllerSpec("t1", design=v.design, gain=v.gain))
+    except Exception:  # noqa: BLE001 - the membership figure is then skipped
+        return None
+
+
+def write_variant_report(runs, spec: Mapping, out_dir, *, config: AnalysisConfig,
+                         trace_reader=None, extra_notes: tuple[str, ...] = (),
+                         figures: bool = True):
+    """The report of an experiment with several variants: ``out_dir/index.html`` (overview) and
+    one classic report per variant (gain 1 only when gains are swept) under
+    ``out_dir/variants/<slug>/``. Returns the overview's :class:`floats.analysis.report.Report`
+    (its ``analysis`` is the first variant's)."""
+    from floats.analysis.report import CSS, Report, _figure_block, _table_block, write_report
+    from floats.analysis.tables import write_tables
+
+    out = Path(out_dir)
+    (out / "tables").mkdir(parents=True, exist_ok=True)
+    (out / "figures").mkdir(parents=True, exist_ok=True)
+    course_defs = dict(spec.get("course_defs") or {})
+    items = variant_runs_pairs(runs, config, course_defs)
+    swept = len({v.gain for v, _ in items}) > 1
+    full = [(v, a) for v, a in items if v.gain == 1.0] if swept else list(items)
+    subs = []
+    for v, _ in full:
+        note = (f"This page covers one variant of the experiment: {v.label}. The overview "
+                "with every variant side by side is ../../index.html.")
+        rep = write_report(runs_of_variant(runs, v), spec, out / "variants" / v.slug,
+                           config=config, trace_reader=trace_reader, rudder_system=_system_of(v),
+                           extra_notes=(note, *extra_notes), figures=figures)
+        subs.append((v, rep))
+
+    a0 = items[0][1]
+    tables = [variant_table(items), wind_table(spec, a0.winds)]
+    write_tables(tables, out / "tables")
+    figs = []
+    notes = list(extra_notes)
+    if figures:
+        groups: dict[tuple, list] = {}
+        for v, a in items:
+            groups.setdefault((v.design, v.de, v.readings), []).append((v, a))
+        for (design, de, readings), group in groups.items():
+            if len(group) < 2:
+                continue
+            for course in a0.turn_courses:
+                name = "heatmap_" + re.sub(r"[^A-Za-z0-9.]+", "-",
+                                           f"{Path(design).stem}-{de}-{readings}-{course}")
+                f = heatmap_figure(group, course, out / "figures", name)
+                if f is not None:
+                    figs.append(f)
+        f = weaving_trajectory_figure(runs, trace_reader, out / "figures")
+        if f is not None:
+            figs.append(f)
+    paragraphs = [variant_paragraph(v, a) for v, a in items]
+    why = why_paragraph(items)
+    summary = "\n\n".join(paragraphs + ([why] if why else []))
+
+    def section(i, title, body):
+        return f'<section id="{i}"><h2>{html.escape(title)}</h2>{body}</section>'
+
+    body = ['<div class="summary">' + "".join(f"<p>{html.escape(p)}</p>" for p in paragraphs)
+            + "</div>"]
+    if why:
+        body.append(f"<h3>Why the verdicts differ</h3><p>{html.escape(why)}</p>")
+    if notes:
+        body.append("<ul>" + "".join(f'<li class="note">{html.escape(n)}</li>' for n in notes)
+                    + "</ul>")
+    sections = [section("summary", "The verdict per design", "".join(body)),
+                section("verdicts", "Counts per variant", _table_block(tables[0], out))]
+    links = "".join(
+        f'<li><a href="variants/{html.escape(v.slug)}/index.html">{html.escape(v.label)}</a>'
+        f" — sanity check: {_sanity_word(rep.analysis)}</li>" for v, rep in subs)
+    sections.append(section("variants", "Full report per variant", f"<ul>{links}</ul>"))
+    heat = [f for f in figs if f.name.startswith("heatmap_")]
+    if heat:
+        sections.append(section("sensitivity", "Design sensitivity: T1 gain × FOU",
+                                "".join(_figure_block(f, out) for f in heat)))
+    traj = [f for f in figs if f.name.startswith("trajectory_")]
+    if traj:
+        sections.append(section("trajectory", "The weaving design, T1 vs IT2",
+                                "".join(_figure_block(f, out) for f in traj)))
+    sections.append(section("winds", "Wind configurations", _table_block(tables[1], out)))
+    readings_note = ("Readings: exact = the controller sees the simulator's values; tracksail = "
+                     "what Tracksail's protocol gives (compass, waypoint bearing and wind angle "
+                     "in whole degrees; rudder and sheet sent as integers), as the original rig "
+                     "read its sensors. The metric is always the true heading error.")
+    sections.append(section("method", "Method", f"<p>{html.escape(readings_note)}</p><p>"
+                            f"{html.escape(TEST_NAMES[config.test])}, p &lt; "
+                            f"{config.alpha:g}.</p>"))
+    title = f"floats report: {spec.get('name', 'experiment')}"
+    page = ("<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"
+            "<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">"
+            f"<title>{html.escape(title)}</title><link rel=\"icon\" href=\"data:,\">"
+            f"<style>{CSS}</style></head><body><main><h1>{html.escape(title)}</h1>"
+            "<p class=\"note\">When does an interval type-2 fuzzy controller beat a type-1 "
+            "controller, and for which T1 designs, sensors and noise does a given FOU help?</p>"
+            + "".join(sections) + "</main></body></html>\n")
+    index = out / "index.html"
+    index.write_text(page, encoding="utf-8")
+    first = subs[0][1] if subs else None
+    return Report(index, first.analysis if first else a0, tuple(tables), (), tuple(figs),
+                  summary, tuple(notes))
+
+
+def _sanity_word(a: Analysis) -> str:
+    ran = a.sanity["verdict"] != "not run"
+    n_ok = int((a.sanity["verdict"][ran] == "identical").sum())
+    return f"identical in {n_ok} of {int(ran.sum())} (course, wind) cells"
