@@ -89,7 +89,7 @@ def test_every_table_is_written(report):
 def test_tables_say_which_test_they_use(report):
     root = report.index.parent
     for t in report.tables:
-        if t.name in ("cells",):
+        if t.name in ("cells", "wind_configs"):
             continue
         md = (root / "tables" / f"{t.name}.md").read_text()
         assert "Mann-Whitney" in md or "signed-rank" in md, t.name

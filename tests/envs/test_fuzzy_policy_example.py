@@ -75,3 +75,19 @@ def test_example_main_runs(example, capsys):
                          "--vector", "3"]) == 0
     out = capsys.readouterr().out
     assert "t1" in out and "it2-fou20" in out and "False" not in out
+
+
+@pytest.mark.parametrize("spec", [ControllerSpec("t1", design="weaving"),
+                                  ControllerSpec("it2", fou=20.0, design="weaving")])
+def test_tracksail_readings_match_simulate(example, spec):
+    """readings="tracksail": the policy sees whole-degree readings (info e_deg), the boat gets an
+    integer rudder, and the metrics are the true heading error's, as simulate(readings=...)."""
+    # the weaving design asks for rudder changes beyond 90 degrees: let the action space hold
+    # them (any |change| >= 180 reaches a rudder stop either way)
+    env = gym.make("floats/Sailing-v0", course="double-50", wind="D", readings="tracksail",
+                   max_rudder_change_deg=180.0)
+    m = example.run_episode(env, example.FuzzyPolicy(spec), options={"wind_seed": 4})
+    (ref,) = simulate(spec, [RunSetup("double-50", "D", 4)], readings="tracksail")
+    (exact,) = simulate(spec, [RunSetup("double-50", "D", 4)])
+    assert m["rmse_deg"] == ref.rmse_deg and m["n_steps"] == ref.n_steps
+    assert ref.rmse_deg != exact.rmse_deg  # the readings do change the run

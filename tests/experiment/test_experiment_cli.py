@@ -49,7 +49,7 @@ def experiment(tmp_path_factory):
 def test_presets_list_and_show(capsys):
     assert main(["presets"]) == 0
     out = capsys.readouterr().out
-    assert "paper" in out and "13230 runs" in out and "smoke" in out
+    assert "paper" in out and "26460 runs" in out and "smoke" in out
     assert main(["presets", "show", "paper"]) == 0
     shown = capsys.readouterr().out
     assert shown == preset_text("paper") and tomllib.loads(shown)["replicates"] == 30
@@ -104,8 +104,8 @@ BAD = [
     ("zero replicates", GOOD.replace("replicates = 1", "replicates = 0"),
      "replicates: must be >= 1"),
     ("unknown key", "colour = 'red'\n" + GOOD, "colour: unknown key"),
-    ("unknown controller key", GOOD.replace('kind = "t1"', 'kind = "t1"\ngain = 2'),
-     "controllers[0].gain: unknown key"),
+    ("unknown controller key", GOOD.replace('kind = "t1"', 'kind = "t1"\ngian = 2'),
+     "controllers[0].gian: unknown key"),
     ("different grid", GOOD.replace("replicates = 1", "replicates = 2"),
      "holds a different experiment"),
 ]

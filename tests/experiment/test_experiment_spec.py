@@ -42,9 +42,10 @@ def _with(**changes) -> dict:
 def test_presets_listed_and_paper_is_the_study():
     assert {"paper", "smoke"} <= set(preset_names())
     paper = load_preset("paper")
-    assert paper.n_runs == 13230 == preset_info("paper")["runs"]
+    assert paper.n_runs == 2 * 13230 == preset_info("paper")["runs"]
     assert [c.label for c in paper.controllers] == [
-        "t1", "it2-fou0", "it2-fou5", "it2-fou10", "it2-fou15", "it2-fou20", "it2-fou25"]
+        f"{k}[{d}tracksail]" for k in ("t1", "it2-fou0", "it2-fou5", "it2-fou10", "it2-fou15",
+                                        "it2-fou20", "it2-fou25") for d in ("", "weaving,")]
     assert len(paper.courses) == 7 and len(paper.winds) == 9 and paper.replicates == 30
     assert [w.name for w in paper.winds] == list("ABCDEFGHI")
     assert paper.rate_hz == 1.0 and paper.dt_s == 0.1 and paper.keep_trace == "first"
@@ -99,7 +100,7 @@ def test_expansion_and_defaults():
      r"^controllers\[1\]\.fou\[1\]: must be >= 0"),
     ({"controllers": [{"kind": "it2"}]}, r"^controllers\[0\]\.fou: required"),
     ({"controllers": [{"kind": "t1", "fou": 5}]}, r"^controllers\[0\]\.fou: a 't1' controller"),
-    ({"controllers": [{"kind": "t1", "gain": 5}]}, r"^controllers\[0\]\.gain: unknown key"),
+    ({"controllers": [{"kind": "t1", "gian": 5}]}, r"^controllers\[0\]\.gian: unknown key"),
     ({"controllers": [{"kind": "file"}]}, r"^controllers\[0\]\.system: required"),
     ({"controllers": [{"kind": "t1", "system": "/no/such/file.toml"}]},
      r"^controllers\[0\]\.system: cannot read"),
@@ -158,7 +159,8 @@ def test_relative_system_path_and_wind_override(tmp_path):
     spec = load_spec(cfg)
     (c,) = spec.controllers
     assert c.system == str(sysfile.resolve()) and len(c.system_sha256) == 64
-    assert c.to_controller_spec().kind == "file" and c.to_controller_spec().fou == 10.0
+    cs = c.to_controller_spec()  # the file is the design of an it2 controller
+    assert cs.kind == "it2" and cs.fou == 10.0 and cs.design == c.system
     (w,) = spec.winds
     assert w.name == "D-wide" and w.sd_fraction == 0.5
     assert spec.name == "grid"

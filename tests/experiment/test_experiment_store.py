@@ -13,6 +13,7 @@ from floats.errors import FloatsError
 from floats.experiment.spec import parse_spec
 from floats.experiment.store import (
     RUN_COLUMNS,
+    VARIANT_COLUMNS,
     Store,
     decode_trace,
     encode_trace,
@@ -57,7 +58,7 @@ def test_round_trip_and_read_api(tmp_path):
         store.write_batch([_row(todo[5].key, 5, "failed")], batch_id=1)
         assert len(store.todo()) == 10 and len(store.todo(retry_failed=True)) == 11
     runs = read_runs(tmp_path)
-    assert list(runs) == list(RUN_COLUMNS)
+    assert list(runs) == list(RUN_COLUMNS) + list(VARIANT_COLUMNS)
     assert all(len(v) == 6 for v in runs.values())
     assert list(runs["key"]) == [p.key for p in todo[:6]]  # study order
     assert runs["status"].tolist() == ["done"] * 5 + ["failed"]

@@ -162,9 +162,9 @@ def _peak(a: Analysis) -> tuple[float | None, float]:
     return best, (best_v if best is not None else float("nan"))
 
 
-def _best_per_course(a: Analysis) -> list[tuple[str, float, int, int]]:
-    """(course, the FOU best in most winds, winds where it is best, winds where that best
-    arm is significantly better than T1) for each course with turns."""
+def _best_per_course(a: Analysis) -> list[tuple[str, float, int, int, int]]:
+    """(course, the FOU best in most winds, winds where it is best, winds where the best IT2
+    arm is significantly better than T1, winds) for each course with turns."""
     b = a.best
     out = []
     for course in a.turn_courses:
@@ -175,7 +175,7 @@ def _best_per_course(a: Analysis) -> list[tuple[str, float, int, int]]:
         vals, cnt = np.unique(fous, return_counts=True)
         f = float(vals[np.argmax(cnt)])
         better = int((b["verdict"][m] == "better").sum())
-        out.append((course, f, int(cnt.max()), better))
+        out.append((course, f, int(cnt.max()), better, int(m.sum())))
     return out
 
 
@@ -196,12 +196,12 @@ def variant_paragraph(v: Variant, a: Analysis) -> str:
     best = _best_per_course(a)
     if best:
         parts.append("Best FOU per course: " + "; ".join(
-            f"{c} {fmt_fou(f)} (best in {n} winds, significantly better than T1 in {b})"
-            for c, f, n, b in best) + ".")
+            f"{c} FOU {fmt_fou(f)} (the best in {n} of {w} winds; the best IT2 significantly "
+            f"better than T1 in {b} of {w})" for c, f, n, b, w in best) + ".")
     if peak is not None:
-        word = "advantage" if peak_v < 0 else "smallest loss"
-        parts.append(f"IT2's {word} peaks at FOU {fmt_fou(peak)} (mean difference of the "
-                     f"median RMSE, IT2 − T1, {peak_v:+.2f}° over the courses with turns).")
+        what = ("IT2's advantage peaks at" if peak_v < 0 else "IT2's loss is smallest at")
+        parts.append(f"{what} FOU {fmt_fou(peak)} (mean difference of the median RMSE, "
+                     f"IT2 − T1, {peak_v:+.2f}° over the courses with turns).")
     g = t1_gain_near_zero(v)
     e = _t1_effort(a)
     if math.isfinite(g):
@@ -333,7 +333,7 @@ def heatmap_figure(group: list[tuple[Variant, Analysis]], course: str, out_dir, 
         ax.set_xlabel("FOU size")
         ax.set_title(f"wind {wind}", fontsize=10)
     axes[0].set_ylabel("T1 gain")
-    fig.colorbar(im, ax=list(axes), label="median RMSE IT2 − T1 (°)", shrink=0.9)
+    fig.colorbar(im, ax=list(axes), label="IT2 − T1 (°)", shrink=0.9)
     v0 = group[0][0]
     title = f"Design sensitivity on {course}: {v0.design_name}, de = {v0.de}, {v0.readings}"
     fig.suptitle(title, fontsize=10)

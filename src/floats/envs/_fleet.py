@@ -23,7 +23,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from floats.control.episode import DYNAMIC_NO_GO_DEG, MODELS, ticks_per_step
+from floats.control.episode import (
+    DYNAMIC_NO_GO_DEG,
+    MODELS,
+    check_readings,
+    commands_sent,
+    read_sensors,
+    ticks_per_step,
+)
 from floats.control.navigation import Navigator, heading_error, wrap_180
 from floats.control.rudder import RUDDER_LIMIT_DEG
 from floats.control.sail import sail_trim
@@ -87,8 +94,10 @@ class Fleet:
     def __init__(self, *, model: str = "tracksail", rate_hz: float = 1.0, dt_s: float = 0.1,
                  time_limit_s: float = 600.0, model_options: dict | None = None,
                  sail_action: bool = False, max_rudder_change_deg: float = 90.0,
-                 finish_bonus: float = 10.0, dnf_penalty: float = 10.0):
+                 finish_bonus: float = 10.0, dnf_penalty: float = 10.0,
+                 readings: str = "exact"):
         self.model = check_model(model)
+        self.readings = check_readings(readings)
         self.k = ticks_per_step(rate_hz, dt_s)
         self.rate_hz = float(rate_hz)
         self.dt_s = float(dt_s)
@@ -138,6 +147,7 @@ class Fleet:
         self.over = np.zeros(n, dtype=bool)     # episode ended (terminated or truncated)
         self.desired = np.zeros(n)
         self.e = np.zeros(n)
+        self.e_true = np.zeros(n)
         self.de = np.zeros(n)
         self.s = self.world.sensors()
         everyone = np.ones(n, dtype=bool)
@@ -171,9 +181,15 @@ class Fleet:
         (the others keep theirs); ``fresh`` marks boats whose episode starts now (their de is
         0, as the fuzzy rudder's first de)."""
         s = self.s
+        seen = read_sensors(s, self.readings)
         # element-wise and, for a given boat, idempotent (its tack state settles in one call)
-        desired = self.nav.desired_heading(s.waypoint_bearing_deg, s.wind_dir_deg)
-        e = heading_error(desired, s.heading_deg)
+        desired = self.nav.desired_heading(seen.bearing_deg, seen.wind_dir_deg)
+        e = heading_error(desired, seen.heading_deg)
+        if self.readings == "exact":
+            e_true = e
+        else:  # the metric: the true heading error on the tack the navigator chose
+            e_true = heading_error(self.nav.heading_for(s.waypoint_bearing_deg, s.wind_dir_deg),
+                                   s.heading_deg)
         prev = np.where(fresh, np.nan, self.prev_e)
         # exactly FuzzyRudder's de: 0 at the first step, then e − e_prev; a non-finite e keeps
         # the previous one
@@ -183,6 +199,7 @@ class Fleet:
         de = np.where(first, 0.0, e0 - np.where(first, 0.0, prev))
         self.desired = np.where(update, desired, self.desired)
         self.e = np.where(update, e, self.e)
+        self.e_true = np.where(update, e_true, self.e_true)
         self.de = np.where(update, np.where(ok, de, 0.0), self.de)
         self.prev_e = np.where(update, np.where(ok, e, prev), self.prev_e)
 
@@ -202,12 +219,12 @@ class Fleet:
         rudder = np.where(live, np.clip(self.rudder + d, -RUDDER_LIMIT_DEG, RUDDER_LIMIT_DEG),
                           self.rudder)
         if sheet is None:
-            sh = sail_trim(s.wind_angle_deg)
+            sh = sail_trim(read_sensors(s, self.readings).wind_angle_deg)
         else:
             sh = np.asarray(sheet, dtype=np.float64).reshape(n)
             sh = np.where(np.isfinite(sh), np.clip(sh, 0.0, SHEET_MAX_DEG), 0.0)
         sh = np.where(live, sh, self.sheet)
-        e = self.e
+        e = self.e_true
         # like simulate(), count only boats the World still sails (a zero time limit makes a
         # boat DNF before its first step)
         act = live & s.active
@@ -225,7 +242,7 @@ class Fleet:
                 raise FloatsError("step: every boat whose episode is running must act")
         # one call of k ticks is bit-identical to k calls (the World's promise); frozen boats
         # (finished or out of time) ignore their commands
-        world.step(rudder, sh, ticks=self.k)
+        world.step(*commands_sent(rudder, sh, self.readings), ticks=self.k)
         s_next = world.sensors()
         just = live & s_next.finished & ~s.finished
         # a finished boat's clock stops at its finish time
@@ -235,7 +252,7 @@ class Fleet:
         terminated = live & s_next.finished
         truncated = live & ~s_next.finished & ~s_next.active
         self.over = self.over | terminated | truncated
-        e_next = np.where(np.isfinite(self.e), self.e, 0.0)
+        e_next = np.where(np.isfinite(self.e_true), self.e_true, 0.0)
         reward = -(e_next / 180.0) ** 2
         reward = np.where(terminated, self.finish_bonus, reward)
         reward = np.where(truncated, reward - self.dnf_penalty, reward)
@@ -261,7 +278,7 @@ class Fleet:
         if all(isinstance(x, int) for x in seeds):
             seeds = seeds.astype(np.int64)
         return {
-            "e_deg": self.e.copy(), "de_deg": self.de.copy(),
+            "e_deg": self.e.copy(), "de_deg": self.de.copy(), "true_e_deg": self.e_true.copy(),
             "desired_heading_deg": self.desired.copy(), "heading_deg": s.heading_deg,
             "time_s": s.time_s, "x_m": s.x_m, "y_m": s.y_m,
             "waypoint_index": s.waypoint_index.astype(np.int64),

@@ -97,7 +97,10 @@ class SailingEnv(gym.Env):
     ``dynamic``), ``rate_hz`` (control steps per second, default 1), ``dt_s`` (simulator tick,
     default 0.1), ``time_limit_s`` (default 600), ``model_options`` (passed to the World),
     ``sail_action`` (add the sheet to the action), ``max_rudder_change_deg`` (action bound M,
-    default 90), ``finish_bonus``, ``dnf_penalty``, ``render_mode`` (``rgb_array``/``human``).
+    default 90), ``finish_bonus``, ``dnf_penalty``, ``render_mode`` (``rgb_array``/``human``),
+    ``readings`` (``exact``, or ``tracksail``: the observation as Tracksail's protocol gives it,
+    whole-degree compass, bearing and wind angle, and integer rudder and sheet sent to the boat;
+    the reward and metrics use the true heading error, ``info["true_e_deg"]``).
 
     ``reset(seed=..., options=...)``: options ``course``, ``wind``, ``model``, ``model_options``
     (this episode only; later resets go back to the constructor's) and ``wind_seed`` (an int or
@@ -111,7 +114,8 @@ class SailingEnv(gym.Env):
                  model: str = "tracksail", rate_hz: float = 1.0, dt_s: float = 0.1,
                  time_limit_s: float = 600.0, model_options: dict | None = None,
                  sail_action: bool = False, max_rudder_change_deg: float = 90.0,
-                 finish_bonus: float = 10.0, dnf_penalty: float = 10.0):
+                 finish_bonus: float = 10.0, dnf_penalty: float = 10.0,
+                 readings: str = "exact"):
         if render_mode is not None and render_mode not in RENDER_MODES:
             raise FloatsError(f"render_mode: expected one of {', '.join(RENDER_MODES)} or None, "
                               f"got {render_mode!r}")
@@ -121,7 +125,8 @@ class SailingEnv(gym.Env):
         self.fleet = Fleet(model=model, rate_hz=rate_hz, dt_s=dt_s, time_limit_s=time_limit_s,
                            model_options=model_options, sail_action=sail_action,
                            max_rudder_change_deg=max_rudder_change_deg,
-                           finish_bonus=finish_bonus, dnf_penalty=dnf_penalty)
+                           finish_bonus=finish_bonus, dnf_penalty=dnf_penalty,
+                           readings=readings)
         self.observation_space = observation_space()
         self.action_space = action_space_for(max_rudder_change_deg, sail_action)
         self._started = False

@@ -66,7 +66,8 @@ class SailingVectorEnv(VectorEnv):
                  model: str = "tracksail", rate_hz: float = 1.0, dt_s: float = 0.1,
                  time_limit_s: float = 600.0, model_options: dict | None = None,
                  sail_action: bool = False, max_rudder_change_deg: float = 90.0,
-                 finish_bonus: float = 10.0, dnf_penalty: float = 10.0):
+                 finish_bonus: float = 10.0, dnf_penalty: float = 10.0,
+                 readings: str = "exact"):
         if isinstance(num_envs, bool) or not isinstance(num_envs, int | np.integer) \
                 or num_envs < 1:
             raise FloatsError(f"num_envs: expected an integer >= 1, got {num_envs!r}")
@@ -83,7 +84,8 @@ class SailingVectorEnv(VectorEnv):
         self.fleet = Fleet(model=model, rate_hz=rate_hz, dt_s=dt_s, time_limit_s=time_limit_s,
                            model_options=model_options, sail_action=sail_action,
                            max_rudder_change_deg=max_rudder_change_deg,
-                           finish_bonus=finish_bonus, dnf_penalty=dnf_penalty)
+                           finish_bonus=finish_bonus, dnf_penalty=dnf_penalty,
+                           readings=readings)
         self.single_observation_space = observation_space()
         self.single_action_space = action_space_for(max_rudder_change_deg, sail_action)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)

@@ -365,9 +365,9 @@ def _check_controller(entry: ControllerEntry, where: str) -> None:
     try:
         spec = entry.to_controller_spec()
         if entry.system is not None and entry.kind in ("t1", "it2"):
-            from floats.control import fuzzy_system_for
+            from floats.fuzzy import load_system
 
-            if fuzzy_system_for(dataclasses.replace(spec, fou=0.0)).is_type2:
+            if load_system(entry.system).is_type2:
                 raise FloatsError(f"system: {entry.system!r} is type-2; kind {entry.kind!r} "
                                   "needs a type-1 system (use kind = 'file' for a type-2 one)")
         make_rudder(spec)
@@ -491,6 +491,9 @@ def _variant_values(item: dict, kind: str, where: str, axes: dict, base_dir: Pat
         if not p.is_absolute() and base_dir is not None:
             p = base_dir / p
         p = p.resolve()
+        if not p.exists():
+            raise FloatsError(f"{w}: unknown design {d!r} (shipped: {', '.join(DESIGNS)}; or "
+                              "a path to a type-1 rudder system TOML file)")
         resolved_designs.append((str(p), _sha256_file(p, w)))
     resolved_gains = []
     for j, g in enumerate(gains):

@@ -1,0 +1,34 @@
+"""The report of an experiment with several T1 design variants: the verdict per design side by
+side, why they differ, heatmaps over gain x FOU, the weaving trajectory figure, the wind table,
+and a full page per design."""
+
+from floats.cli import main
+
+from .reportcheck import check_figure, check_page_refs
+
+
+def test_report_gives_the_verdict_per_design(tmp_path, capsys):
+    cfg = tmp_path / "g.toml"
+    cfg.write_text(
+        'name = "g"\nreplicates = 3\ncourses = ["single-25"]\nwinds = ["A", "D"]\n'
+        'designs = ["tuned", "weaving"]\ngains = [0.5, 1]\nreadings = "tracksail"\n'
+        '[[controllers]]\nkind = "t1"\n[[controllers]]\nkind = "it2"\nfou = [0, 10, 20]\n')
+    out = tmp_path / "exp"
+    assert main(["run", str(cfg), "--out", str(out), "--workers", "1", "--quiet"]) == 0
+    assert main(["report", str(out)]) == 0
+    index = out / "report" / "index.html"
+    text = index.read_text()
+    assert "Design tuned, tracksail readings: IT2 was significantly" in text
+    assert "Design weaving, tracksail readings: IT2 was significantly" in text
+    assert "Why the verdicts differ" in text and "gain near e = 0" in text
+    assert "Wind configurations" in text
+    check_page_refs(index)
+    figs = out / "report" / "figures"
+    for name in ("heatmap_tuned-error-tracksail-single-25", "heatmap_weaving-error-tracksail-"
+                 "single-25", "trajectory_weaving_single-25"):
+        check_figure(figs / f"{name}.png", figs / f"{name}.svg")
+    # a full page per design at gain 1 (the gain sweep is in the heatmaps)
+    subs = sorted(p.name for p in (out / "report" / "variants").iterdir())
+    assert subs == ["tuned-g1-de-error-tracksail", "weaving-g1-de-error-tracksail"]
+    for s in subs:
+        check_page_refs(out / "report" / "variants" / s / "index.html")
