@@ -65,8 +65,8 @@ def _cmd_control(args) -> int:
     if args.json:
         print(json.dumps(result.metrics()))
     else:
-        fou = f" FOU {spec.fou:g} ({spec.type_reduction})" if spec.kind == "it2" else ""
-        print(f"controller {spec.kind}{fou} on {args.host}:{args.port}, {args.rate_hz:g} Hz, "
+        tr = f" ({spec.type_reduction})" if spec.kind == "it2" else ""
+        print(f"controller {spec.label}{tr} on {args.host}:{args.port}, {args.rate_hz:g} Hz, "
               f"{result.clock} clock, bearing from {args.bearing}")
         print(f"RMSE of heading error: {result.rmse_deg:.4f} deg over {result.n_steps} steps")
         if result.finished:

@@ -357,8 +357,10 @@ def run_control(config: ControlConfig, *, on_step: Callable[[dict], None] | None
     rudder.reset(1)
     nav = Navigator(no_go_deg=config.no_go_deg)
     nav.reset(1)
-    params = {"controller": spec.kind, "fou": spec.fou, "type_reduction": spec.type_reduction,
-              "rate_hz": config.rate_hz, "bearing": config.bearing, "host": config.host,
+    params = {"controller": spec.kind,
+              "fou": dict(spec.fou) if isinstance(spec.fou, tuple) else spec.fou,
+              "type_reduction": spec.type_reduction, "design": spec.design, "gain": spec.gain,
+              "de": spec.de, "rate_hz": config.rate_hz, "bearing": config.bearing, "host": config.host,
               "port": config.port, "transport": "tcp"}
     if spec.system_path:
         params["system_path"] = spec.system_path
