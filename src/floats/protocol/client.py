@@ -360,8 +360,8 @@ def run_control(config: ControlConfig, *, on_step: Callable[[dict], None] | None
     params = {"controller": spec.kind,
               "fou": dict(spec.fou) if isinstance(spec.fou, tuple) else spec.fou,
               "type_reduction": spec.type_reduction, "design": spec.design, "gain": spec.gain,
-              "de": spec.de, "rate_hz": config.rate_hz, "bearing": config.bearing, "host": config.host,
-              "port": config.port, "transport": "tcp"}
+              "de": spec.de, "rate_hz": config.rate_hz, "bearing": config.bearing,
+              "host": config.host, "port": config.port, "transport": "tcp"}
     if spec.system_path:
         params["system_path"] = spec.system_path
 
