@@ -37,7 +37,7 @@ def controller_spec_from_args(args):
     from pathlib import Path
 
     from floats.control import ControllerSpec
-    from floats.control.episode import fou_is_zero
+    from floats.control.episode import fou_is_zero, fuzzy_system_for
 
     name = args.controller
     if name in ("t1", "it2", "pid"):
@@ -55,11 +55,20 @@ def controller_spec_from_args(args):
         raise FloatsError(f"--design: controller {kind!r} takes no design (t1 and it2 do)")
     if kind == "pid" and args.gain is not None:
         raise FloatsError("--gain: controller 'pid' takes no gain (t1, it2 and files do)")
+    if args.design is not None:
+        from floats.control.designs import design_path
+
+        try:
+            design_path(args.design)  # a missing file is a usage error of --design, here
+        except FloatsError as exc:
+            raise FloatsError(f"--{exc}") from None
     try:
-        return ControllerSpec(kind=kind, fou=0.0 if fou is None or kind in ("t1", "pid")
+        spec = ControllerSpec(kind=kind, fou=0.0 if fou is None or kind in ("t1", "pid")
                               else fou, type_reduction=args.type_reduction, system_path=path,
                               design=args.design or "tuned",
                               gain=1.0 if args.gain is None else args.gain, de=args.de)
+        fuzzy_system_for(spec)  # e.g. --fou q=20 for a system without input q: a usage error
+        return spec
     except FloatsError as exc:
         field = str(exc).split(":", 1)[0]
         raise FloatsError(f"--{field.replace('_', '-')}: {str(exc).split(':', 1)[1].strip()}"
