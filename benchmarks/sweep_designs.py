@@ -9,7 +9,8 @@ The family: the shipped 5 x 5 PD rule table (``du = clip(e + de)`` in label inde
     input sets   "tuned": half-width 30 in e and in de (de universe +-90), the shipped sets
                  "wide":  half-width 60 in e and 120 in de (de universe +-180)
     output sets  five triangles of half-width h centred at -2h, -h, 0, h, 2h on [-3h, 3h]
-                 (h = 20 g for the tuned design at gain g; h = 220 g for the weaving one)
+                 (h = 20 g is the tuned design at gain g, h = 220 g the weaving one at g:
+                 the same runs, bit for bit, as ``ControllerSpec(design=..., gain=g)``)
 
 Each design sails T1 on the six study courses with turns x winds A, E, I x seeds 0-4 (90 runs,
 Tracksail boat, 1 Hz), with exact readings and with Tracksail's integer readings. Per design and
@@ -217,13 +218,22 @@ def main() -> int:
     print(f"T1 only; {len(RUNS)} runs per cell: courses {', '.join(COURSES)} x winds "
           f"{', '.join(WINDS)} x seeds 0-4, Tracksail boat, 1 Hz")
     rows = sweep()
-    print("| inputs | h | slope | " + " | ".join(
+    base_h = {}
+    for design in ("tuned", "weaving"):
+        member = shipped_member(design)
+        if member is not None:
+            base_h[member[0]] = (design, member[1])
+    print("g: the row as the gain of the shipped design with the same input sets "
+          "(h / that design's h)")
+    print("| inputs | h | g | slope | " + " | ".join(
         f"{rd}: rmse / dnf / effort / rev / p2p / A:p2p" for rd in READINGS) + " | T1 |")
-    print("|---|---|---|" + "---|" * len(READINGS) + "---|")
+    print("|---|---|---|---|" + "---|" * len(READINGS) + "---|")
     for row in rows:
         cells = [f"{m['rmse']:.2f} / {m['dnf']} / {m['effort']:.2f} / {m['rev']:.0f} / "
                  f"{m['p2p']:.1f} / {m['a_p2p']:.1f}" for m in (row[rd] for rd in READINGS)]
-        print(f"| {row['sets']} | {row['h']:g} | {row['slope']:.2f} | " + " | ".join(cells)
+        design, h0 = base_h.get(row["sets"], (None, None))
+        g = f"{design} × {row['h'] / h0:.3g}" if design else "-"
+        print(f"| {row['sets']} | {row['h']:g} | {g} | {row['slope']:.2f} | " + " | ".join(cells)
               + f" | {row['class']} |")
     tuned, weaving = choose(rows)
     ok = True
