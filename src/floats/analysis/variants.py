@@ -315,31 +315,40 @@ def heatmap_figure(group: list[tuple[Variant, Analysis]], course: str, out_dir, 
                 -1 if c["significant_worse"][j] else 0)
     if not np.isfinite(vals).any():
         return None
-    lim = float(np.nanmax(np.abs(vals))) or 1.0
+    # a robust colour range: one extreme cell (a near-DNF arm) must not wash out the others
+    mags = np.abs(vals[np.isfinite(vals)])
+    lim = float(np.percentile(mags, 95)) if mags.size else 1.0
+    lim = lim if lim > 0 else (float(mags.max()) if mags.size and mags.max() > 0 else 1.0)
     norm = TwoSlopeNorm(vcenter=0.0, vmin=-lim, vmax=lim)
-    fig = _new_figure(2.2 + 2.6 * len(winds), 0.9 + 0.42 * len(gains))
+    fig = _new_figure(2.2 + 3.0 * len(winds), 1.0 + 0.45 * len(gains))
     axes = fig.subplots(1, len(winds), squeeze=False, sharey=True)[0]
     im = None
     for wi, (ax, wind) in enumerate(zip(axes, winds)):
         im = ax.imshow(vals[wi], cmap="RdBu_r", norm=norm, aspect="auto", origin="lower")
         for gi in range(len(gains)):
             for fi in range(len(fous)):
+                v = vals[wi, gi, fi]
+                if np.isfinite(v):
+                    ax.text(fi + 0.3, gi - 0.28, f"{v:+.1f}", ha="right", va="bottom",
+                            fontsize=6, color="k" if abs(v) < 0.6 * lim else "w")
                 if sig[wi, gi, fi] == 1:
-                    ax.plot(fi, gi, "o", mfc="none", mec="k", ms=7, mew=1.2)
+                    ax.plot(fi - 0.2, gi + 0.1, "o", mfc="none", mec="k", ms=6, mew=1.1)
                 elif sig[wi, gi, fi] == -1:
-                    ax.plot(fi, gi, "x", color="k", ms=6, mew=1.2)
+                    ax.plot(fi - 0.2, gi + 0.1, "x", color="k", ms=5, mew=1.1)
         ax.set_xticks(range(len(fous)), [fmt_fou(f) for f in fous])
         ax.set_yticks(range(len(gains)), [f"{g:g}" for g in gains])
         ax.set_xlabel("FOU size")
         ax.set_title(f"wind {wind}", fontsize=10)
     axes[0].set_ylabel("T1 gain")
-    fig.colorbar(im, ax=list(axes), label="IT2 − T1 (°)", shrink=0.9)
+    fig.colorbar(im, ax=list(axes), label="IT2 − T1 (°)", shrink=0.9, extend="both")
     v0 = group[0][0]
     title = f"Design sensitivity on {course}: {v0.design_name}, de = {v0.de}, {v0.readings}"
     fig.suptitle(title, fontsize=10)
     caption = ("Median RMSE of IT2 minus T1 (degrees) for each T1 gain (rows) and FOU size "
-               "(columns), one panel per wind configuration; blue = IT2 lower (better), red = "
-               "IT2 higher; circle = IT2 significantly better, cross = significantly worse "
+               "(columns), one panel per wind configuration, the value in each cell; blue = IT2 "
+               "lower (better), red = IT2 higher (the colour range is the 95th percentile of "
+               "|difference|: larger values saturate); circle = IT2 significantly better, cross "
+               "= significantly worse "
                f"({TEST_NAMES[group[0][1].config.test]}, p < {group[0][1].config.alpha:g}).")
     return _save(fig, out_dir, name, title, caption)
 
