@@ -9,6 +9,12 @@ Each control step (1 Hz by default; any rate whose period is a whole number of s
     sheet   = sail_trim(wind angle to the bow)             same for every controller
     world.step(rudder, sheet) × ticks_per_step
 
+``readings="tracksail"`` runs the same loop on what Tracksail's protocol would report: the
+heading, waypoint bearing and wind angle to the bow rounded to whole degrees (half up, 0..359),
+the true wind reckoned as compass + wind angle; the rudder sent truncated towards zero and the
+sheet rounded to whole degrees, as ``floats control`` sends them. The metrics always use the
+true heading error (``observed_rmse_deg``: the RMSE of the error the controller saw).
+
 Metrics per run, sampled at every control step from the start until the boat finishes (or the
 time limit, a DNF):
     rmse_deg            sqrt(mean e²), the study's metric
