@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 
 from floats.control import ControllerSpec, Navigator, RunSetup, sail_trim, simulate
 from floats.control.designs import design_path, load_design, scale_output
-from floats.control.episode import make_rudder
+from floats.control.episode import DYNAMIC_NO_GO_DEG, make_rudder
 from floats.control.navigation import wrap_180
 from floats.fuzzy import fou_shift, save_system
 from floats.protocol.commands import (
@@ -43,9 +43,10 @@ class WorldLink:
     """The BoatLink of one boat of a floats.sim.World: what ``floats serve`` answers from, minus
     the threads and the wall clock (the client and the simulator take turns)."""
 
-    def __init__(self, course, wind, seed):
+    def __init__(self, course, wind, seed, model="tracksail"):
         self.course = get_course(course)
-        self.world = World([self.course], [get_wind(wind)], [seed], time_limit_s=600.0)
+        self.world = World([self.course], [get_wind(wind)], [seed], model=model,
+                           time_limit_s=600.0)
         self.rudder = 0.0
         self.sheet = 0.0
 
@@ -72,14 +73,14 @@ class WorldLink:
         self.world.skip_waypoint(True)
 
 
-def lockstep_client(spec: ControllerSpec, run: RunSetup):
+def lockstep_client(spec: ControllerSpec, run: RunSetup, model="tracksail"):
     """Sail one run as ``floats control`` does against ``floats serve``, in lock step: every
     reading through the protocol's ``respond`` (integers), the rudder and sail sent as Tracksail
     commands. Returns (headings, rudders sent, sheets sent, true e, seen e) per control step."""
-    link = WorldLink(run.course, run.wind, run.seed)
+    link = WorldLink(run.course, run.wind, run.seed, model)
     rudder = make_rudder(spec)
     rudder.reset(1)
-    nav = Navigator()
+    nav = Navigator(no_go_deg=DYNAMIC_NO_GO_DEG if model == "dynamic" else 0.0)
     nav.reset(1)
     rows = []
     while link.world.sensors().active[0]:
@@ -94,7 +95,8 @@ def lockstep_client(spec: ControllerSpec, run: RunSetup):
         assert respond(f"set rudder {rudder_deg_to_robot(r)}", link) == "OK"
         assert respond(f"set sail {sheet_deg_to_robot(sheet, float(wind_angle))}", link) == "OK"
         s = link.world.sensors()
-        e_true = float(wrap_180(s.waypoint_bearing_deg[0] - s.heading_deg[0]))
+        e_true = float(wrap_180(nav.heading_for(s.waypoint_bearing_deg, s.wind_dir_deg)[0]
+                                - s.heading_deg[0]))
         rows.append((float(s.heading_deg[0]), link.rudder, link.sheet, e_true, e_seen))
         link.world.step(link.rudder, link.sheet, ticks=10)
     return np.array(rows)
@@ -121,6 +123,20 @@ def test_tracksail_readings_are_the_protocols(spec, run):
     # the rudder and sheet the boat got are whole degrees, as the protocol carries them
     assert np.array_equal(tr["rudder_deg"], np.trunc(tr["rudder_deg"]))
     assert np.array_equal(tr["sail_deg"], np.round(tr["sail_deg"]))
+
+
+def test_tracksail_readings_are_the_protocols_on_the_dynamic_boat():
+    # the dynamic boat's heading is not a whole degree: here the compass is rounded too
+    spec, run = ControllerSpec("it2", fou=10), RunSetup("double-25", "D", 1)
+    rows = lockstep_client(spec, run, model="dynamic")
+    (res,) = simulate(spec, [run], model="dynamic", readings="tracksail", keep_trace=True)
+    tr = res.trace
+    assert np.any(tr["heading_deg"] != np.round(tr["heading_deg"]))
+    assert res.n_steps == len(rows)
+    for k, f in enumerate(("heading_deg", "rudder_deg", "sail_deg", "e_deg")):
+        assert np.array_equal(tr[f], rows[:, k]), f
+    assert res.observed_rmse_deg == pytest.approx(math.sqrt(np.mean(rows[:, 4] ** 2)),
+                                                  rel=1e-12)
 
 
 def test_tracksail_conversions_by_hand():
