@@ -320,7 +320,7 @@ def test_cli_bad_design_options_are_one_line_exit_2(args, field, capsys):
     assert code == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1, err
-    assert err.startswith("floats sail: error:") or "usage" not in err, err
+    assert err.startswith("floats sail: error:"), err
     assert field in err, err
     assert "Traceback" not in err
 
