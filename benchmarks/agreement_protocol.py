@@ -1,8 +1,8 @@
 """`floats control` against `floats serve`, compared with `floats sail --readings tracksail`.
 
 For each case (controller x wind x course, seed 0) this starts `floats serve` on loopback,
-steers it with `floats control` (which paces itself by the server's `get time`), and sails the same run in-process with `floats sail
---readings tracksail`. It prints, per case:
+steers it with `floats control` (which paces itself by the server's `get time`), and sails the
+same run in-process with `floats sail --readings tracksail`. It prints, per case:
 
     sail_true      floats sail's RMSE of the true heading error
     sail_seen      floats sail's RMSE of the heading error the controller saw (integer readings)

@@ -65,7 +65,7 @@ def test_default_variant_keeps_the_run_keys():
 def test_per_input_fou_in_a_grid():
     spec = _spec(controllers=[{"kind": "it2", "fou": [5, {"e": 20, "de": 10}]}])
     assert [c.fou for c in spec.controllers] == [5.0, (("de", 10.0), ("e", 20.0))]
-    assert spec.controllers[1].label == "it2-foude=10,e=20"
+    assert spec.controllers[1].label == "it2-fou(de=10,e=20)"
     again = spec_from_canonical(spec.canonical())
     assert again.controllers == spec.controllers
 

@@ -112,6 +112,11 @@ def fou_text(fou) -> str:
     return f"{fou:g}"
 
 
+def fou_label(fou) -> str:
+    """A FOU size for labels: ``10`` or ``(de=10,e=20)``."""
+    return f"({fou_text(fou)})" if isinstance(fou, tuple) else fou_text(fou)
+
+
 def fou_is_zero(fou) -> bool:
     """True for FOU 0 (one number, or every per-input size 0)."""
     return all(v == 0.0 for _, v in fou) if isinstance(fou, tuple) else fou == 0.0
@@ -175,7 +180,7 @@ class ControllerSpec:
         """Short name: ``t1``, ``it2-fou10``, ``pid``, ``file:NAME``, with the non-default
         design, gain and de in brackets (``it2-fou10[weaving,g2,de=heading]``)."""
         if self.kind == "it2":
-            base = f"it2-fou{fou_text(self.fou)}"
+            base = f"it2-fou{fou_label(self.fou)}"
         elif self.kind == "file":
             base = f"file:{self.system_path}"
         else:

@@ -130,11 +130,11 @@ class ControllerEntry:
     def label(self) -> str:
         """Short human name: ``t1``, ``it2-fou10``, ``pid``, ``file:rudder.toml``, with the
         non-default design, gain, de and readings in brackets (``t1[weaving,g2,tracksail]``)."""
-        from floats.control.episode import fou_text, variant_suffix
+        from floats.control.episode import fou_label, variant_suffix
 
         base = self.kind
         if self.kind == "it2" or (self.kind == "file" and self.fou):
-            base = f"{self.kind}-fou{fou_text(self.fou)}"
+            base = f"{self.kind}-fou{fou_label(self.fou)}"
         if self.system is not None:
             base += f"[{Path(self.system).name}]"
         if self.kind == "it2" and self.type_reduction != "exact":
