@@ -189,6 +189,13 @@ def main(argv=None) -> int:
     cases = [("floats T1 centroid", t1, None), ("floats T1 centre of sets", t1, "centre_of_sets")]
     cases += [(f"floats IT2 {a}", it2, a) for a in ALGS]
     cases += [("floats IT2 centre of sets exact", it2, "centre_of_sets:exact")]
+    # issue 14: IT2 consequents (output sets moved by FOU too), against the rows above
+    it2c = fou_shift(t1, FOU, consequents=True)
+    for alg in ("exact", "km", "centre_of_sets:exact"):
+        it2c.evaluate(xs[:4], alg)
+    cases += [("floats IT2+IT2-cons exact", it2c, "exact"),
+              ("floats IT2+IT2-cons km", it2c, "km"),
+              ("floats IT2+IT2-cons centre of sets exact", it2c, "centre_of_sets:exact")]
     for name, system, tr in cases:
         res[(name, "1 row/call")] = single(system, tr)
         for n in batches:
@@ -284,6 +291,17 @@ def main(argv=None) -> int:
         if r:
             print(f"  pyit2fls / floats IT2 exact ({mode}): {r:.0f}x  "
                   f"{'ok' if r >= 100 else 'BELOW 100x'}")
+    print()
+    print("floors (issue 14): IT2 consequents <= 1.5x the same IT2 inference with T1 "
+          "consequents")
+    for new, old in (("floats IT2+IT2-cons exact", "floats IT2 exact"),
+                     ("floats IT2+IT2-cons km", "floats IT2 km"),
+                     ("floats IT2+IT2-cons centre of sets exact",
+                      "floats IT2 centre of sets exact")):
+        for mode in modes:
+            r = ratio(new, mode, old, mode)
+            print(f"  {new[7:]} / {old[7:]} ({mode}): {r:.2f}x  "
+                  f"{'ok' if r <= 1.5 else 'ABOVE FLOOR'}")
     print()
     print("agreement with floats on the peers' rows (max |difference| of y):")
     for k, v in agree.items():

@@ -9,6 +9,8 @@ from hypothesis import strategies as st
 
 from floats.fuzzy import (
     FuzzySystem,
+    Bell,
+    Gauss2,
     Gaussian,
     IntervalSet,
     LagSet,
@@ -32,7 +34,8 @@ height = st.sampled_from([1.0, 1.0, 0.75, 0.5])
 
 @st.composite
 def t1_mf(draw, lo=-100.0, hi=100.0):
-    kind = draw(st.sampled_from(["triangle", "trapezoid", "gaussian", "piecewise", "shoulder"]))
+    kind = draw(st.sampled_from(["triangle", "trapezoid", "gaussian", "piecewise", "shoulder",
+                                 "gauss2", "bell"]))
     span = hi - lo
     pts = sorted(draw(st.lists(st.floats(lo - 0.2 * span, hi + 0.2 * span).map(_r),
                                min_size=4, max_size=4)))
@@ -48,6 +51,14 @@ def t1_mf(draw, lo=-100.0, hi=100.0):
     if kind == "gaussian":
         sigma = draw(st.floats(0.02 * span, 0.5 * span))
         return Gaussian(pts[1], sigma, height=h)
+    if kind == "gauss2":
+        s1 = draw(st.floats(0.02 * span, 0.4 * span))
+        s2 = draw(st.floats(0.02 * span, 0.4 * span))
+        c1, c2 = (pts[1], pts[2]) if draw(st.booleans()) else (pts[2], pts[1])
+        return Gauss2(s1, c1, s2, c2, height=h)
+    if kind == "bell":
+        a = draw(st.floats(0.02 * span, 0.4 * span))
+        return Bell(a, draw(st.sampled_from([0.5, 1.0, 2.0, 4.0])), pts[1], height=h)
     ys = draw(st.lists(st.sampled_from([0.0, 0.25, 0.5, 1.0]), min_size=4, max_size=4))
     if max(ys) == 0:
         ys[1] = 1.0
@@ -82,14 +93,14 @@ def it2_set(draw, lo=-100.0, hi=100.0):
 
 
 @st.composite
-def variable(draw, name, type2=True, output=False):
+def variable(draw, name, type2=True, output=False, cons_type2=False):
     lo = float(draw(st.integers(-100, 50)))
     hi = lo + float(draw(st.integers(5, 150)))
     n = draw(st.integers(2, 4))
     terms = []
     for i in range(n):
         if output:
-            mf = draw(t1_mf(lo, hi))
+            mf = draw(it2_set(lo, hi) if cons_type2 else t1_mf(lo, hi))
             # an output set must be non-zero somewhere inside the universe
             if not _nonzero_inside(mf, lo, hi):
                 mf = Triangle(lo, 0.5 * (lo + hi), hi)
@@ -107,10 +118,10 @@ def _nonzero_inside(mf, lo, hi) -> bool:
 
 
 @st.composite
-def system(draw, type2=True, n_points=None):
+def system(draw, type2=True, n_points=None, cons_type2=False):
     n_in = draw(st.integers(1, 3))
     inputs = tuple(draw(variable(f"x{j}", type2)) for j in range(n_in))
-    output = draw(variable("y", output=True))
+    output = draw(variable("y", output=True, cons_type2=cons_type2))
     n_rules = draw(st.integers(1, 8))
     rules = []
     for _ in range(n_rules):

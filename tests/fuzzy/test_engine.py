@@ -166,10 +166,10 @@ def test_system_validation_names_the_field():
         s.evaluate([1.0], "kmm")
     with pytest.raises(FloatsError, match="x: expected shape"):
         s.evaluate(np.zeros((3, 2)))
-    with pytest.raises(FloatsError, match="output sets must be type-1"):
-        replace(s, output=replace(s.output, terms=(Term("a", ShiftedSet(Triangle(0, 0, 1), 0.1)),
-                                                   Term("b", Triangle(0, 1, 1)))))
-    with pytest.raises(FloatsError, match="fou: unknown input"):
+    # IT2 output sets are allowed (IT2 consequents)
+    assert replace(s, output=replace(s.output, terms=(
+        Term("a", ShiftedSet(Triangle(0, 0, 1), 0.1)), Term("b", Triangle(0, 1, 1))))).is_type2
+    with pytest.raises(FloatsError, match="fou: unknown variable"):
         fou_shift(s, {"e": 5})
 
 

@@ -109,7 +109,7 @@ def test_minimal_file_loads():
      r"inputs\[0\]\(e\)\.sets\[0\]\(N\)\.params: triangle needs 3 numbers"),
     (lambda t: t.replace("params = [-1, -1, 0] }", "params = [0, -1, -1] }", 1),
      r"sets\[0\]\(N\): params: triangle needs a <= b <= c"),
-    (lambda t: t.replace('kind = "triangle"', 'kind = "bell"', 1), r"kind: expected one of"),
+    (lambda t: t.replace('kind = "triangle"', 'kind = "blob"', 1), r"kind: expected one of"),
     (lambda t: t + "\nfoo = 1\n", r"unknown key 'foo'"),
     (lambda t: t.replace("then =", "thn ="), r"rules\[0\]: unknown key 'thn'"),
     (lambda t: 'and = "max"\n' + t, r"and: unknown operator 'max'"),

@@ -2,10 +2,11 @@
 
 Public API::
 
-    Triangle, Trapezoid, Gaussian, PiecewiseLinear     type-1 membership functions
+    Triangle, Trapezoid, Gaussian, Gauss2, Bell,
+    PiecewiseLinear                                    type-1 membership functions
     IntervalSet, ShiftedSet, LagSet                    interval type-2 sets
     Term, Variable, Rule, rule_table, FuzzySystem      building systems
-    fou_shift(system, fou)                             IT2 by moving every input set sideways
+    fou_shift(system, fou, consequents=False)          IT2 by moving sets sideways
     system.evaluate(x, type_reduction=None) -> Inference(y, yl, yr)
     load_system(path), save_system(system, path)       TOML (docs/fuzzy-toml.md)
     centroid_interval(x, lower, upper, algorithm)      type-reduce one IT2 set on points x
@@ -15,6 +16,8 @@ The numba kernels are compiled on first use (and cached on disk), not at import.
 
 from floats.fuzzy.io import dumps_system, load_system, loads_system, save_system
 from floats.fuzzy.sets import (
+    Bell,
+    Gauss2,
     Gaussian,
     IntervalSet,
     LagSet,
@@ -41,8 +44,10 @@ from floats.fuzzy.typereduce import centroid_interval
 
 __all__ = [
     "ALGORITHMS",
+    "Bell",
     "FORMS",
     "FuzzySystem",
+    "Gauss2",
     "Gaussian",
     "Inference",
     "IntervalSet",

@@ -17,7 +17,7 @@ class CompiledSystem:
     def __init__(self, system):
         self.system = system
         self.n_inputs = len(system.inputs)
-        self.is_t1 = not system.is_type2
+        self.is_t1 = not any(v.is_type2 for v in system.inputs)  # lower firing == upper
         points: list = []
         set_var, cu, mu, pu, cl, ml, pl = [], [], [], [], [], [], []
         index = {}
@@ -57,12 +57,16 @@ class CompiledSystem:
         self.grid = np.linspace(lo, hi, system.n_points)
         fine = np.linspace(lo, hi, system.set_centroid_points)
         k = len(out_labels)
+        self.cons_t2 = system.output.is_type2
         self.cgrid = np.empty((k, system.n_points))
+        self.cgrid_l = np.empty((k, system.n_points)) if self.cons_t2 else np.empty((0, 0))
         self.slo = np.zeros(k, dtype=np.int64)
         self.shi = np.zeros(k, dtype=np.int64)
         self.ccent = np.empty(k)
+        self.ccent_r = np.empty(k) if self.cons_t2 else np.empty(0)
+        res = np.empty(3)
         for i, t in enumerate(system.output.terms):
-            (code, mod, par), _ = encode_term(t.mf, plist := [])
+            (code, mod, par), (code_l, mod_l, par_l) = encode_term(t.mf, plist := [])
             px = np.array([p[0] for p in plist] or [0.0])
             py = np.array([p[1] for p in plist] or [0.0])
             par = np.array(par)
@@ -77,8 +81,23 @@ class CompiledSystem:
                 raise FloatsError(
                     f"output.sets.{t.label}: the set is zero over the whole output universe"
                 )
-            self.ccent[i] = _kernels.centroid(fine, fv, 0, fine.shape[0])
+            if not self.cons_t2:
+                self.ccent[i] = _kernels.centroid(fine, fv, 0, fine.shape[0])
+                continue
+            # IT2 consequents: the lower MF (capped by the upper, as for inputs) on the grid,
+            # and the set's centroid interval (exact) on the fine grid for centre of sets
+            par_l = np.array(par_l)
+            self.cgrid_l[i] = np.minimum(
+                _kernels.mf_values(code_l, mod_l, par_l, px, py, self.grid), vals)
+            fl = np.minimum(_kernels.mf_values(code_l, mod_l, par_l, px, py, fine), fv)
+            nzf = np.nonzero(fv > 0.0)[0]
+            _kernels.reduce_interval(fine, fl, fv, int(nzf[0]), int(nzf[-1]) + 1,
+                                     _kernels.ALG_EXACT, res)
+            self.ccent[i] = res[1]
+            self.ccent_r[i] = res[2]
         self.corder = np.argsort(self.ccent, kind="stable").astype(np.int64)
+        self.corder_r = (np.argsort(self.ccent_r, kind="stable").astype(np.int64)
+                         if self.cons_t2 else np.empty(0, dtype=np.int64))
         self.and_prod = system.and_op == "prod"
         self.imp_prod = system.implication == "prod"
         self.no_fire = float(system.no_fire_value)
@@ -117,6 +136,7 @@ class CompiledSystem:
             self.grid, self.cgrid, self.slo, self.shi, self.ccent, self.corder,
             self.is_t1, self.and_prod, self.imp_prod, form, alg, self.no_fire,
             y, yl, yr,
+            self.cons_t2, self.cgrid_l, self.ccent_r, self.corder_r,
         )
         return Inference(y, yl, yr)
 

@@ -17,6 +17,12 @@ Encodings (built by :mod:`floats.fuzzy._compiled`):
   - piecewise linear: offset, count into the flat point arrays ``plx``/``ply``, -, -, height;
   - par[5] = s for mods 1 and 2; par[5..7] = scale, lag_left, lag_right and par[8..9] = the
     core [lo, hi] of the plain MF (where it reaches its height) for mod 3.
+* consequents: ``cgrid`` holds each output set's (upper) MF on the output grid; with IT2
+  consequents (``cons_t2``) ``cgrid_l`` holds the lower MFs, the upper aggregated set is made
+  from (upper firing, upper MF) and the lower one from (lower firing, lower MF); for centre of
+  sets ``ccent`` / ``ccent_r`` are the ends of each consequent's centroid interval (equal for
+  type-1 consequents). Codes 3 (two-sided Gaussian: s1, c1, s2, c2, height) and 4 (generalised
+  bell: a, b, c, -, height) are the MATLAB gauss2mf / gbellmf shapes.
 * type-reduction algorithm codes: 0 exact, 1 KM, 2 EKM, 3 EIASC, 4 Nie-Tan, 5 Wu-Mendel,
   6 Begian-Melek-Mendel; form codes: 0 centroid, 1 centre of sets.
 """
@@ -51,6 +57,18 @@ def _plain(code, par, m, plx, ply, x):
     if code == 1:
         z = (x - par[m, 0]) / par[m, 1]
         return h * np.exp(-0.5 * z * z)
+    if code == 3:  # two-sided Gaussian (MATLAB gauss2mf): left (s1, c1), right (s2, c2)
+        v = h
+        if x < par[m, 1]:
+            z = (x - par[m, 1]) / par[m, 0]
+            v = v * np.exp(-0.5 * z * z)
+        if x > par[m, 3]:
+            z = (x - par[m, 3]) / par[m, 2]
+            v = v * np.exp(-0.5 * z * z)
+        return v
+    if code == 4:  # generalised bell (MATLAB gbellmf): 1 / (1 + |(x - c) / a|^(2b))
+        z = abs((x - par[m, 2]) / par[m, 0])
+        return h / (1.0 + z ** (2.0 * par[m, 1]))
     off = int(par[m, 0])
     cnt = int(par[m, 1])
     if x <= plx[off]:
@@ -78,6 +96,19 @@ def _sweep(code, par, m, plx, ply, x, s, union):
                 v = par[m, 4]
         elif code == 1:
             if lo <= par[m, 0] <= hi:
+                v = par[m, 4]
+        elif code == 3:  # unimodal: the core [c1, c2] (or the peak between) in the window
+            if lo <= max(par[m, 1], par[m, 3]) and hi >= min(par[m, 1], par[m, 3]):
+                v = max(v, _plain(code, par, m, plx, ply, min(max(par[m, 1], lo), hi)))
+                v = max(v, _plain(code, par, m, plx, ply, min(max(par[m, 3], lo), hi)))
+                if par[m, 1] <= par[m, 3]:
+                    v = par[m, 4]
+                else:
+                    pk = ((par[m, 1] * par[m, 2] ** 2 + par[m, 3] * par[m, 0] ** 2)
+                          / (par[m, 0] ** 2 + par[m, 2] ** 2))
+                    v = max(v, _plain(code, par, m, plx, ply, min(max(pk, lo), hi)))
+        elif code == 4:
+            if lo <= par[m, 2] <= hi:
                 v = par[m, 4]
         else:
             off = int(par[m, 0])
@@ -397,16 +428,18 @@ def _wu_mendel(x, l, u, lo, hi, cu, sxl, sl):
         ub += u[i] * (xm - x[i])
         ua += u[i] * (x[i] - x1)
         lb += l[i] * (xm - x[i])
-    factor = spread / (su * sl)
-    tl = 0.0
+    # spread / (su sl) * la ub / (la + ub), as products of O(1) ratios: the plain products
+    # underflow when every firing is tiny (the bounds are invariant to scaling the weights)
+    f = spread / su
+    dl = 0.0
     if la + ub > 0.0:
-        tl = la * ub / (la + ub)
-    tr = 0.0
+        dl = f * (la / sl) * (ub / (la + ub))
+    dr = 0.0
     if ua + lb > 0.0:
-        tr = ua * lb / (ua + lb)
+        dr = f * (lb / sl) * (ua / (ua + lb))
     # the true yl, yr lie in [x1, xm]: clipping the outer bounds there keeps them bounds
-    yl_in = max(yl_out - factor * tl, x1)
-    yr_out = min(yr_in + factor * tr, xm)
+    yl_in = max(yl_out - dl, x1)
+    yr_out = min(yr_in + dr, xm)
     return 0.5 * (yl_out + yl_in), 0.5 * (yr_in + yr_out)
 
 
@@ -504,12 +537,16 @@ def infer(
     weight,  # (R,)
     cons,  # (R,) consequent index
     grid,  # (N,) output points
-    cgrid,  # (K, N) consequent MFs on the grid
-    slo, shi,  # (K,) support [slo, shi) of each consequent on the grid
-    ccent,  # (K,) consequent centroids (centre of sets)
-    corder,  # (K,) consequents sorted by centroid
+    cgrid,  # (K, N) consequent (upper) MFs on the grid
+    slo, shi,  # (K,) support [slo, shi) of each consequent's upper MF on the grid
+    ccent,  # (K,) consequent centroids (centre of sets; the left ends for IT2 consequents)
+    corder,  # (K,) consequents sorted by ccent
     is_t1, and_prod, imp_prod, form, alg, no_fire,
     out_y, out_yl, out_yr,
+    cons_t2,  # IT2 consequents: the three arrays below are used (else cgrid, ccent, corder)
+    cgrid_l,  # (K, N) lower consequent MFs on the grid
+    ccent_r,  # (K,) right ends of the consequents' centroid intervals
+    corder_r,  # (K,) consequents sorted by ccent_r
 ):
     n = xin.shape[0]
     n_in = xin.shape[1]
@@ -524,6 +561,10 @@ def infer(
     agg_u = np.zeros(n_grid)
     agg_l = np.zeros(n_grid)
     pts = np.empty(k_cons)
+    pts_r = np.empty(k_cons)
+    wl_r = np.empty(k_cons)
+    wu_r = np.empty(k_cons)
+    res_r = np.empty(3)
     wl = np.empty(k_cons)
     wu = np.empty(k_cons)
     res = np.empty(3)
@@ -601,6 +642,37 @@ def infer(
                 out_yl[row] = no_fire
                 out_yr[row] = no_fire
                 continue
+            if cons_t2:
+                # consequent centroid intervals [c_l, c_r]: yl from the points c_l, yr from
+                # the points c_r (each sorted); point methods use the midpoints
+                cnt = 0
+                for q in range(k_cons):
+                    k = corder_r[q]
+                    if fu[k] > 0.0:
+                        pts_r[cnt] = ccent_r[k]
+                        wu_r[cnt] = fu[k]
+                        wl_r[cnt] = fl[k]
+                        cnt += 1
+                if alg == ALG_NT or alg == ALG_BMM:
+                    cnt = 0
+                    for q in range(k_cons):
+                        k = corder[q]
+                        if fu[k] > 0.0:
+                            pts[cnt] = 0.5 * (ccent[k] + ccent_r[k])
+                            cnt += 1
+                    reduce_interval(pts, wl, wu, 0, cnt, alg, res)
+                    out_y[row] = res[0]
+                    out_yl[row] = res[1]
+                    out_yr[row] = res[2]
+                    continue
+                reduce_interval(pts, wl, wu, 0, cnt, alg, res)
+                reduce_interval(pts_r, wl_r, wu_r, 0, cnt, alg, res_r)
+                yl = res[1]
+                yr = res_r[2]
+                out_y[row] = 0.5 * (yl + yr)
+                out_yl[row] = yl
+                out_yr[row] = yr
+                continue
             if is_t1:
                 y = centroid(pts, wu, 0, cnt)
                 out_y[row] = y
@@ -646,11 +718,13 @@ def infer(
                     g = agg_u[i]
                     v = c if c < f_u else f_u
                     agg_u[i] = v if v > g else g
-            if is_t1:
+            if is_t1 and not cons_t2:
                 continue
             f_l = fl[k]
             if f_l <= 0.0:
                 continue
+            if cons_t2:
+                ck = cgrid_l[k]
             if imp_prod:
                 for i in range(a, b):
                     v = f_l * ck[i]
@@ -672,7 +746,7 @@ def infer(
             out_yl[row] = no_fire
             out_yr[row] = no_fire
             continue
-        if is_t1:
+        if is_t1 and not cons_t2:
             y = centroid(grid, agg_u, lo, hi)
             out_y[row] = y
             out_yl[row] = y

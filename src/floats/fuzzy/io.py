@@ -36,7 +36,7 @@ _SET_KEYS = {"label", "kind", "params", "points", "height", "fou", "lower", "low
 _MF_KEYS = {"kind", "params", "points", "height"}
 _RULE_KEYS = {"if", "then", "weight"}
 _TABLE_KEYS = {"rows", "cols", "row_labels", "col_labels", "cells", "weight"}
-_NPARAMS = {"triangle": 3, "trapezoid": 4, "gaussian": 2}
+_NPARAMS = {"triangle": 3, "trapezoid": 4, "gaussian": 2, "gauss2": 4, "bell": 3}
 
 
 class _Where:

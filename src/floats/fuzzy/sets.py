@@ -9,6 +9,9 @@ Type-1 shapes (frozen dataclasses, all parameters in the variable's own units):
   ``Trapezoid(a, b, inf, inf)`` a right shoulder. An infinite foot needs the matching shoulder
   infinite too.
 * :class:`Gaussian` ``(mean, sigma)``: ``height * exp(-(x - mean)^2 / (2 sigma^2))``.
+* :class:`Gauss2` ``(sigma1, c1, sigma2, c2)``: MATLAB's gauss2mf (left Gaussian side for
+  x < c1, right side for x > c2, flat top between when c1 <= c2).
+* :class:`Bell` ``(a, b, c)``: MATLAB's gbellmf ``1 / (1 + |(x - c) / a|^(2 b))``.
 * :class:`PiecewiseLinear` ``(points)``: straight lines between (x, y) points with
   non-decreasing x; constant (first / last y) outside the points. Equal x give a vertical jump.
 
@@ -47,6 +50,8 @@ __all__ = [
     "Triangle",
     "Trapezoid",
     "Gaussian",
+    "Gauss2",
+    "Bell",
     "PiecewiseLinear",
     "IntervalSet",
     "ShiftedSet",
@@ -177,6 +182,80 @@ class Gaussian:
 
 
 @dataclass(frozen=True)
+class Gauss2:
+    """Two-sided Gaussian (MATLAB ``gauss2mf``): the left side is the Gaussian (sigma1, c1) for
+    x < c1, the right side the Gaussian (sigma2, c2) for x > c2, multiplied; 1 (times height)
+    between c1 and c2 when c1 <= c2."""
+
+    sigma1: float
+    c1: float
+    sigma2: float
+    c2: float
+    height: float = 1.0
+    kind: ClassVar[str] = "gauss2"
+
+    def __post_init__(self):
+        for k in ("sigma1", "c1", "sigma2", "c2"):
+            v = _num(k, getattr(self, k))
+            if not math.isfinite(v):
+                raise FloatsError(f"params: gauss2 {k} must be finite, got {v}")
+            if k.startswith("sigma") and not v > 0:
+                raise FloatsError(f"params: gauss2 {k} must be > 0, got {v}")
+            object.__setattr__(self, k, v)
+        object.__setattr__(self, "height", _height(self.height))
+
+    @property
+    def params(self) -> tuple[float, ...]:
+        return (self.sigma1, self.c1, self.sigma2, self.c2)
+
+    @property
+    def core(self) -> tuple[float, float]:
+        if self.c1 <= self.c2:
+            return (self.c1, self.c2)
+        s1, s2 = self.sigma1 ** 2, self.sigma2 ** 2
+        pk = (self.c1 * s2 + self.c2 * s1) / (s1 + s2)
+        return (pk, pk)
+
+    def _encode(self, points: list) -> tuple[int, list[float]]:
+        return 3, [self.sigma1, self.c1, self.sigma2, self.c2, self.height]
+
+
+@dataclass(frozen=True)
+class Bell:
+    """Generalised bell (MATLAB ``gbellmf``): ``height / (1 + |(x - c) / a|^(2 b))``, a != 0,
+    b > 0."""
+
+    a: float
+    b: float
+    c: float
+    height: float = 1.0
+    kind: ClassVar[str] = "bell"
+
+    def __post_init__(self):
+        for k in ("a", "b", "c"):
+            v = _num(k, getattr(self, k))
+            if not math.isfinite(v):
+                raise FloatsError(f"params: bell {k} must be finite, got {v}")
+            object.__setattr__(self, k, v)
+        if self.a == 0.0:
+            raise FloatsError("params: bell width a must be non-zero")
+        if not self.b > 0.0:
+            raise FloatsError(f"params: bell slope b must be > 0, got {self.b}")
+        object.__setattr__(self, "height", _height(self.height))
+
+    @property
+    def params(self) -> tuple[float, ...]:
+        return (self.a, self.b, self.c)
+
+    @property
+    def core(self) -> tuple[float, float]:
+        return (self.c, self.c)
+
+    def _encode(self, points: list) -> tuple[int, list[float]]:
+        return 4, [self.a, self.b, self.c, 0.0, self.height]
+
+
+@dataclass(frozen=True)
 class PiecewiseLinear:
     points: tuple[tuple[float, float], ...]
     kind: ClassVar[str] = "piecewise"
@@ -222,12 +301,12 @@ class PiecewiseLinear:
 
 
 T1_KINDS = {"triangle": Triangle, "trapezoid": Trapezoid, "gaussian": Gaussian,
-            "piecewise": PiecewiseLinear}
-T1MF = Triangle | Trapezoid | Gaussian | PiecewiseLinear
+            "gauss2": Gauss2, "bell": Bell, "piecewise": PiecewiseLinear}
+T1MF = Triangle | Trapezoid | Gaussian | Gauss2 | Bell | PiecewiseLinear
 
 
 def is_type1_mf(mf) -> bool:
-    return isinstance(mf, (Triangle, Trapezoid, Gaussian, PiecewiseLinear))
+    return isinstance(mf, (Triangle, Trapezoid, Gaussian, Gauss2, Bell, PiecewiseLinear))
 
 
 def _check_t1(name: str, mf) -> None:
@@ -401,6 +480,10 @@ def breakpoints(mf) -> list[float]:
         return [v for v in mf.params if math.isfinite(v)]
     if isinstance(mf, Gaussian):
         return [mf.mean]
+    if isinstance(mf, Gauss2):
+        return [mf.c1, mf.c2, *mf.core]
+    if isinstance(mf, Bell):
+        return [mf.c, mf.c - abs(mf.a), mf.c + abs(mf.a)]
     if isinstance(mf, PiecewiseLinear):
         return [p[0] for p in mf.points]
     if isinstance(mf, IntervalSet):

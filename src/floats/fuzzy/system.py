@@ -13,6 +13,9 @@ of input rows through compiled kernels. Semantics, all documented in ``docs/fuzz
 * IT2 type-reduction of the same two forms with the algorithms exact, km, ekm, eiasc, nie_tan,
   wu_mendel, bmm (see :data:`ALGORITHMS`); y = (yl + yr) / 2 for the interval methods,
   yl = yr = NaN for the point methods nie_tan and bmm;
+* output sets may be IT2 too: the upper aggregated set comes from (upper firing, upper
+  consequent MF), the lower one from (lower firing, lower consequent MF); centre of sets uses
+  each consequent's centroid interval [c_l, c_r] (yl from the points c_l, yr from c_r);
 * when no rule fires the output is ``no_fire`` (default: the output universe's midpoint) for y,
   yl and yr.
 """
@@ -275,12 +278,6 @@ class FuzzySystem:
             raise FloatsError(f"inputs: duplicate input names {names}")
         if self.output.name in names:
             raise FloatsError(f"output: name {self.output.name!r} is also an input name")
-        for t in self.output.terms:
-            if not is_type1_mf(t.mf):
-                raise FloatsError(
-                    f"output.sets.{t.label}: output sets must be type-1 (IT2 consequents are "
-                    f"not supported)"
-                )
         for key, allowed in (("and", AND_OPS), ("implication", IMPLICATIONS),
                              ("aggregation", AGGREGATIONS)):
             attr = "and_op" if key == "and" else key
@@ -345,7 +342,8 @@ class FuzzySystem:
 
     @property
     def is_type2(self) -> bool:
-        return any(v.is_type2 for v in self.inputs)
+        """True if any input set or any output set is interval (or general) type-2."""
+        return self.output.is_type2 or any(v.is_type2 for v in self.inputs)
 
     @property
     def input_names(self) -> tuple[str, ...]:
@@ -379,66 +377,98 @@ class FuzzySystem:
         return self.evaluate(x, type_reduction).y
 
 
-def fou_shift(system: FuzzySystem, fou: float | Mapping[str, float]) -> FuzzySystem:
+def _shift_size(name: str, s) -> float:
+    if isinstance(s, bool):
+        raise FloatsError(f"fou: expected a number for {name!r}, got {s!r}")
+    try:
+        s = float(s)
+    except (TypeError, ValueError):
+        raise FloatsError(f"fou: expected a number for {name!r}, got {s!r}") from None
+    if not (math.isfinite(s) and s >= 0):
+        raise FloatsError(f"fou: size for {name!r} must be finite and >= 0, got {s}")
+    return s
+
+
+def _shift_var(var: Variable, s: float, what: str) -> Variable:
+    terms = []
+    for t in var.terms:
+        if is_type1_mf(t.mf):
+            base = t.mf
+        elif isinstance(t.mf, ShiftedSet):
+            base = t.mf.base
+        else:
+            raise FloatsError(
+                f"fou: {what} {var.name!r} set {t.label!r} is already interval type-2 "
+                f"({type(t.mf).__name__}); fou_shift needs type-1 sets"
+            )
+        terms.append(Term(t.label, ShiftedSet(base, s)))
+    return replace(var, terms=tuple(terms))
+
+
+def fou_shift(system: FuzzySystem, fou: float | Mapping[str, float],
+              consequents: bool | float = False) -> FuzzySystem:
     """The IT2 system whose every antecedent set has its position uncertain by ``fou`` units
     either way (upper MF = union of the moved sets, lower MF = their intersection).
 
-    ``fou`` is one number for every input or a mapping input name -> size (inputs not named
-    keep their sets). Sets must be type-1 or already made by a shift (which is then replaced).
-    Consequents are unchanged. ``fou_shift(s, 0)`` evaluates bit for bit like ``s``."""
+    ``fou`` is one number for every input or a mapping variable name -> size (variables not
+    named keep their sets; the output variable's name may be a key too, which shifts the
+    consequent sets). ``consequents``: False (default) leaves the output sets alone, True moves
+    them by the same ``fou`` (a number) and a number moves them by that size. Sets must be
+    type-1 or already made by a shift (which is then replaced). ``fou_shift(s, 0)`` evaluates
+    bit for bit like ``s`` (also with ``consequents=True``)."""
     names = system.input_names
+    out_name = system.output.name
     if isinstance(fou, Mapping):
         sizes = dict(fou)
         for k in sizes:
-            if k not in names:
-                raise FloatsError(f"fou: unknown input {k!r} (known: {', '.join(names)})")
+            if k not in names and k != out_name:
+                raise FloatsError(f"fou: unknown variable {k!r} (known: {', '.join(names)}, "
+                                  f"{out_name})")
+        if consequents is True:
+            raise FloatsError("consequents: with a per-variable fou, give the output's size "
+                              f"as fou[{out_name!r}] or consequents=SIZE")
     else:
         sizes = {n: fou for n in names}
+        if consequents is True:
+            sizes[out_name] = fou
+    if consequents is not False and consequents is not True:
+        if out_name in sizes:
+            raise FloatsError(f"consequents: output size given twice (fou[{out_name!r}] and "
+                              f"consequents)")
+        sizes[out_name] = consequents
     new_inputs = []
     for var in system.inputs:
         if var.name not in sizes:
             new_inputs.append(var)
             continue
-        s = sizes[var.name]
-        if isinstance(s, bool):
-            raise FloatsError(f"fou: expected a number for {var.name!r}, got {s!r}")
-        try:
-            s = float(s)
-        except (TypeError, ValueError):
-            raise FloatsError(f"fou: expected a number for {var.name!r}, got {s!r}") from None
-        if not (math.isfinite(s) and s >= 0):
-            raise FloatsError(f"fou: size for {var.name!r} must be finite and >= 0, got {s}")
-        terms = []
-        for t in var.terms:
-            if is_type1_mf(t.mf):
-                base = t.mf
-            elif isinstance(t.mf, ShiftedSet):
-                base = t.mf.base
-            else:
-                raise FloatsError(
-                    f"fou: input {var.name!r} set {t.label!r} is already interval type-2 "
-                    f"({type(t.mf).__name__}); fou_shift needs type-1 sets"
-                )
-            terms.append(Term(t.label, ShiftedSet(base, s)))
-        new_inputs.append(replace(var, terms=tuple(terms)))
-    return replace(system, inputs=tuple(new_inputs))
+        new_inputs.append(_shift_var(var, _shift_size(var.name, sizes[var.name]), "input"))
+    output = system.output
+    if out_name in sizes:
+        output = _shift_var(output, _shift_size(out_name, sizes[out_name]), "output")
+    return replace(system, inputs=tuple(new_inputs), output=output)
+
+
+def _type1_var(var: Variable, what: str) -> Variable:
+    terms = []
+    for t in var.terms:
+        if isinstance(t.mf, ShiftedSet):
+            terms.append(Term(t.label, t.mf.base))
+        elif isinstance(t.mf, LagSet):
+            terms.append(Term(t.label, t.mf.upper))
+        elif isinstance(t.mf, IT2_TYPES):
+            raise FloatsError(f"{what} {var.name!r} set {t.label!r}: explicit IT2 set has "
+                              f"no type-1 counterpart")
+        elif not is_type1_mf(t.mf):
+            raise FloatsError(f"{what} {var.name!r} set {t.label!r}: a "
+                              f"{type(t.mf).__name__} has no single type-1 counterpart")
+        else:
+            terms.append(t)
+    return replace(var, terms=tuple(terms))
 
 
 def type1_of(system: FuzzySystem) -> FuzzySystem:
-    """The type-1 system behind an IT2 one made by shifts or lags (their base / upper MF);
-    explicit interval sets have no type-1 counterpart and raise FloatsError."""
-    new_inputs = []
-    for var in system.inputs:
-        terms = []
-        for t in var.terms:
-            if isinstance(t.mf, ShiftedSet):
-                terms.append(Term(t.label, t.mf.base))
-            elif isinstance(t.mf, LagSet):
-                terms.append(Term(t.label, t.mf.upper))
-            elif isinstance(t.mf, IT2_TYPES):
-                raise FloatsError(f"input {var.name!r} set {t.label!r}: explicit IT2 set has "
-                                  f"no type-1 counterpart")
-            else:
-                terms.append(t)
-        new_inputs.append(replace(var, terms=tuple(terms)))
-    return replace(system, inputs=tuple(new_inputs))
+    """The type-1 system behind an IT2 one made by shifts or lags (their base / upper MF), for
+    input and output sets; explicit interval sets have no type-1 counterpart and raise
+    FloatsError."""
+    new_inputs = tuple(_type1_var(v, "input") for v in system.inputs)
+    return replace(system, inputs=new_inputs, output=_type1_var(system.output, "output"))
