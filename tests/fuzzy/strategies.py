@@ -8,8 +8,8 @@ import numpy as np
 from hypothesis import strategies as st
 
 from floats.fuzzy import (
-    FuzzySystem,
     Bell,
+    FuzzySystem,
     Gauss2,
     Gaussian,
     IntervalSet,
