@@ -262,3 +262,17 @@ def test_t1_inputs_it2_consequents_and_no_fire():
     assert c.y[1] == -1.0
     y, yl, yr = reference(sys, [0.0], "centre_of_sets")
     assert abs(c.yl[0] - yl) < 1e-9 and abs(c.yr[0] - yr) < 1e-9
+
+
+def test_cli_consequent_fou(tmp_path, capsys):
+    from floats.cli import main
+
+    ref = "tests/fuzzy/data/reference_pd.toml"
+    assert main(["fis", "eval", ref, "--input", "e=10,de=-2", "--fou", "10",
+                 "--consequent-fou", "3"]) == 0
+    out = capsys.readouterr().out
+    vals = dict(line.split(" = ") for line in out.strip().splitlines())
+    from floats.fuzzy import load_system
+
+    r = fou_shift(load_system(ref), 10, consequents=3).evaluate([[10.0, -2.0]])
+    assert float(vals["y"]) == r.y[0] and float(vals["yl"]) == r.yl[0]

@@ -21,6 +21,8 @@ def register(sub) -> None:
         p.add_argument("system", metavar="SYSTEM.toml", help="the fuzzy system")
         p.add_argument("--fou", type=float, default=None, metavar="S",
                        help="make it IT2 first: move every input set by up to S units each way")
+        p.add_argument("--consequent-fou", type=float, default=None, metavar="C",
+                       help="IT2 consequents: move every output set by up to C units each way")
         p.add_argument("--type-reduction", default=None, metavar="NAME",
                        help="ALG, FORM or FORM:ALG; ALG in exact, km, ekm, eiasc, nie_tan, "
                             "wu_mendel, bmm; FORM in centroid, centre_of_sets "
@@ -48,8 +50,12 @@ def _fis_load(args):
     from floats.fuzzy import fou_shift, load_system, parse_type_reduction
 
     system = load_system(args.system)
-    if args.fou is not None:
-        system = fou_shift(system, args.fou)
+    if args.fou is not None or args.consequent_fou is not None:
+        cons = False if args.consequent_fou is None else args.consequent_fou
+        if args.fou is None:
+            system = fou_shift(system, {system.output.name: args.consequent_fou})
+        else:
+            system = fou_shift(system, args.fou, consequents=cons)
     if args.type_reduction is not None:
         parse_type_reduction(args.type_reduction)  # fail early, one line
     return system
