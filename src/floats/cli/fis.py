@@ -1,4 +1,4 @@
-"""``floats fis eval`` and ``floats fis plot``: fuzzy systems as TOML files."""
+"""``floats fis eval | plot | import | export``: fuzzy systems as TOML (or MATLAB .fis) files."""
 
 from __future__ import annotations
 
@@ -37,6 +37,20 @@ def register(sub) -> None:
     src.add_argument("--csv", metavar="IN.csv", help="a CSV with a column per input")
     ev.add_argument("--out", metavar="OUT.csv", help="where --csv output goes (default stdout)")
     ev.set_defaults(func=_fis_eval)
+
+    im = fsub.add_parser("import", help="convert a MATLAB .fis file to a floats TOML system",
+                         description="Read a MATLAB Fuzzy Logic Toolbox .fis file (Mamdani "
+                                     "type-1 or mamdanitype2) and write the floats TOML "
+                                     "system (docs/fuzzy-fis.md).")
+    im.add_argument("fis_file", metavar="FILE.fis", help="the MATLAB file")
+    im.add_argument("--out", required=True, metavar="SYSTEM.toml", help="where to write")
+    im.set_defaults(func=_fis_import)
+    ex = fsub.add_parser("export", help="convert a floats system to a MATLAB .fis file",
+                         description="Write a floats system (TOML or .fis) as a MATLAB .fis "
+                                     "file (docs/fuzzy-fis.md).")
+    ex.add_argument("system", metavar="SYSTEM.toml", help="the fuzzy system")
+    ex.add_argument("--out", required=True, metavar="FILE.fis", help="where to write")
+    ex.set_defaults(func=_fis_export)
 
     pl = fsub.add_parser("plot", help="PNG plots of the sets and the control surface",
                          description="Write sets_<variable>.png for every variable (IT2 "
@@ -156,4 +170,34 @@ def _fis_plot(args) -> int:
     system = _fis_load(args)
     for p in plot_system(system, args.out, type_reduction=args.type_reduction):
         print(p)
+    return 0
+
+
+def _fis_import(args) -> int:
+    from floats.fuzzy import save_system
+    from floats.fuzzy.fis import load_fis
+
+    system = load_fis(args.fis_file)
+    try:
+        save_system(system, args.out)
+    except OSError as exc:
+        raise FloatsError(f"--out: cannot write {args.out} ({exc})") from None
+    kind = "IT2" if system.is_type2 else "T1"
+    print(f"wrote {args.out}: {kind}, {len(system.inputs)} inputs, {len(system.rules)} rules",
+          file=sys.stderr)
+    return 0
+
+
+def _fis_export(args) -> int:
+    from floats.fuzzy import load_system
+    from floats.fuzzy.fis import dumps_fis
+
+    system = load_system(args.system)
+    text = dumps_fis(system)  # every problem is raised before anything is written
+    try:
+        with open(args.out, "w", encoding="utf-8") as fh:
+            fh.write(text)
+    except OSError as exc:
+        raise FloatsError(f"--out: cannot write {args.out} ({exc})") from None
+    print(f"wrote {args.out}", file=sys.stderr)
     return 0

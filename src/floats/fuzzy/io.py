@@ -203,9 +203,21 @@ def loads_system(text: str, source: str = "<string>") -> FuzzySystem:
         raise FloatsError(f"{source}: {exc}") from None
 
 
+def _load_other_format(p: Path) -> FuzzySystem | None:
+    """A system from a non-TOML file recognised by its suffix (MATLAB ``.fis``), else None."""
+    if p.suffix.lower() == ".fis":
+        from floats.fuzzy.fis import load_fis
+
+        return load_fis(p)
+    return None
+
+
 def load_system(path) -> FuzzySystem:
-    """Read a system from a TOML file."""
+    """Read a system from a TOML file (or a MATLAB ``.fis`` file, by its suffix)."""
     p = Path(path)
+    other = _load_other_format(p)
+    if other is not None:
+        return other
     try:
         text = p.read_text(encoding="utf-8")
     except FileNotFoundError:
