@@ -5,9 +5,14 @@ The test case is the reference PD controller of tests/data/fuzzy_engine_vectors.
 FOU 10. floats is timed one row per call and batched (10^4 and 10^5 rows) for T1 and for IT2
 with every type-reduction algorithm; the peers one row per call (pyit2fls IT2 with KM; simpful
 and scikit-fuzzy T1) and scikit-fuzzy also batched (its control API takes arrays). Every number
-is the best of several repeats of wall-clock time per inference, on one pinned core with
+is the best of several repeats (taken round-robin over the cases) of wall-clock time per
+inference, on one pinned core with
 single-threaded numeric libraries. The agreement of each peer with floats on the rows it ran is
 printed too (a peer that discretises differently differs by its discretisation error).
+
+Issue 14 rows: IT2 consequents (the output sets moved by FOU 10 too) against the same IT2
+inference with type-1 consequents, and general type-2 zSlices systems (K = 1 and K = 4 slices of
+the FOU-10 shift, triangular secondary MF) against one IT2 inference.
 
 Run:  .venv/bin/python benchmarks/bench_fuzzy.py [--quick] [--repeats N]
 (needs the ``bench`` extra: pyit2fls, scikit-fuzzy + networkx, simpful; a missing peer is
@@ -44,6 +49,12 @@ ALGS = ["exact", "km", "ekm", "eiasc", "nie_tan", "wu_mendel", "bmm"]
 
 def _table_cell(i: int, j: int) -> str:
     return LABELS[min(max(i + j - 4, -2), 2) + 2]
+
+
+def _shifted_upper(tri):
+    """The upper MF (a trapezoid) of a triangle moved by up to FOU each way."""
+    a, b, c = tri.params
+    return (a - FOU, b - FOU, b + FOU, c + FOU)
 
 
 def _best(fn, repeats: int) -> float:
@@ -174,17 +185,17 @@ def main(argv=None) -> int:
 
     res: dict[tuple[str, str], float] = {}
 
-    def single(system, tr):
+    def single(system, tr, repeats):
         rows = xs[:n_single]
 
         def go():
             for r in rows:
                 system.evaluate(r, tr)
-        return _best(go, reps) / n_single
+        return _best(go, repeats) / n_single
 
-    def batched(system, tr, n):
+    def batched(system, tr, n, repeats):
         x = xs[:n]
-        return _best(lambda: system.evaluate(x, tr), reps) / n
+        return _best(lambda: system.evaluate(x, tr), repeats) / n
 
     cases = [("floats T1 centroid", t1, None), ("floats T1 centre of sets", t1, "centre_of_sets")]
     cases += [(f"floats IT2 {a}", it2, a) for a in ALGS]
@@ -193,13 +204,37 @@ def main(argv=None) -> int:
     it2c = fou_shift(t1, FOU, consequents=True)
     for alg in ("exact", "km", "centre_of_sets:exact"):
         it2c.evaluate(xs[:4], alg)
+    # the same IT2 inference with type-1 consequents as wide as the IT2 ones' upper MFs: the
+    # aggregated sets then span as many grid points, which is what the iterative methods cost
+    from dataclasses import replace
+
+    from floats.fuzzy import Term, Trapezoid
+
+    wide = tuple(Term(t.label, Trapezoid(*_shifted_upper(t.mf))) for t in t1.output.terms)
+    it2w = fou_shift(replace(t1, output=replace(t1.output, terms=wide)), FOU)
+    for alg in ("exact", "km"):
+        it2w.evaluate(xs[:4], alg)
+    cases += [("floats IT2 T1-cons as wide, exact", it2w, "exact"),
+              ("floats IT2 T1-cons as wide, km", it2w, "km")]
     cases += [("floats IT2+IT2-cons exact", it2c, "exact"),
               ("floats IT2+IT2-cons km", it2c, "km"),
               ("floats IT2+IT2-cons centre of sets exact", it2c, "centre_of_sets:exact")]
-    for name, system, tr in cases:
-        res[(name, "1 row/call")] = single(system, tr)
-        for n in batches:
-            res[(name, f"batch {n:.0e}")] = batched(system, tr, n)
+    # issue 14: general type-2 (zSlices, triangular secondary MF over the FOU-10 shift)
+    gt2 = {k: fou_shift(t1, FOU, zslices=k) for k in (1, 4)}
+    for g in gt2.values():
+        g.evaluate(xs[:4], "exact")
+        g.evaluate(xs[:4], "km")
+    cases += [("floats GT2 zSlices K=1 exact", gt2[1], "exact"),
+              ("floats GT2 zSlices K=4 exact", gt2[4], "exact"),
+              ("floats GT2 zSlices K=4 km", gt2[4], "km")]
+    # round-robin: every repeat times every case once, so a burst of load on the shared
+    # machine hits all cases alike; the best of the repeats is kept per case
+    for _ in range(reps):
+        for name, system, tr in cases:
+            timed = [("1 row/call", single(system, tr, 1))]
+            timed += [(f"batch {n:.0e}", batched(system, tr, n, 1)) for n in batches]
+            for key, v in timed:
+                res[(name, key)] = min(res.get((name, key), float("inf")), v)
 
     notes = []
     prow = xs[:peer_rows]
@@ -296,12 +331,22 @@ def main(argv=None) -> int:
           "consequents")
     for new, old in (("floats IT2+IT2-cons exact", "floats IT2 exact"),
                      ("floats IT2+IT2-cons km", "floats IT2 km"),
+                     ("floats IT2+IT2-cons km", "floats IT2 T1-cons as wide, km"),
                      ("floats IT2+IT2-cons centre of sets exact",
                       "floats IT2 centre of sets exact")):
         for mode in modes:
             r = ratio(new, mode, old, mode)
             print(f"  {new[7:]} / {old[7:]} ({mode}): {r:.2f}x  "
                   f"{'ok' if r <= 1.5 else 'ABOVE FLOOR'}")
+    print("floors (issue 14): a K = 4 zSlices inference <= 5x one IT2 inference")
+    for new, old in (("floats GT2 zSlices K=4 exact", "floats IT2 exact"),
+                     ("floats GT2 zSlices K=4 km", "floats IT2 km"),
+                     ("floats GT2 zSlices K=1 exact", "floats IT2 exact")):
+        for mode in modes:
+            r = ratio(new, mode, old, mode)
+            lim = 5.0 if "K=4" in new else 1.5
+            print(f"  {new[7:]} / {old[7:]} ({mode}): {r:.2f}x  "
+                  f"{'ok' if r <= lim else 'ABOVE FLOOR'}")
     print()
     print("agreement with floats on the peers' rows (max |difference| of y):")
     for k, v in agree.items():

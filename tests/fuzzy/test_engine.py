@@ -262,7 +262,7 @@ def test_fou_mapping_and_reshift(reference_system):
     assert again == fou_shift(reference_system, 10)
     exp = IntervalSet(Triangle(0, 1, 2), Triangle(0.5, 1, 1.5))
     v = replace(reference_system.inputs[0], terms=(Term("X", exp),))
-    with pytest.raises(FloatsError, match="already interval type-2"):
+    with pytest.raises(FloatsError, match="already interval (or general )?type-2"):
         fou_shift(replace(reference_system, inputs=(v, reference_system.inputs[1]),
                           rules=(Rule({"e": "X"}, "Z"),)), 3)
 

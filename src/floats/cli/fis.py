@@ -23,6 +23,9 @@ def register(sub) -> None:
                        help="make it IT2 first: move every input set by up to S units each way")
         p.add_argument("--consequent-fou", type=float, default=None, metavar="C",
                        help="IT2 consequents: move every output set by up to C units each way")
+        p.add_argument("--zslices", type=int, default=None, metavar="K",
+                       help="general type-2: the moved sets get K zSlices (triangular "
+                            "secondary MF; needs --fou or --consequent-fou)")
         p.add_argument("--type-reduction", default=None, metavar="NAME",
                        help="ALG, FORM or FORM:ALG; ALG in exact, km, ekm, eiasc, nie_tan, "
                             "wu_mendel, bmm; FORM in centroid, centre_of_sets "
@@ -64,12 +67,16 @@ def _fis_load(args):
     from floats.fuzzy import fou_shift, load_system, parse_type_reduction
 
     system = load_system(args.system)
+    if args.zslices is not None and args.fou is None and args.consequent_fou is None:
+        raise FloatsError("--zslices: needs --fou (or --consequent-fou): the slices are cuts "
+                          "of a FOU")
     if args.fou is not None or args.consequent_fou is not None:
         cons = False if args.consequent_fou is None else args.consequent_fou
         if args.fou is None:
-            system = fou_shift(system, {system.output.name: args.consequent_fou})
+            system = fou_shift(system, {system.output.name: args.consequent_fou},
+                               zslices=args.zslices)
         else:
-            system = fou_shift(system, args.fou, consequents=cons)
+            system = fou_shift(system, args.fou, consequents=cons, zslices=args.zslices)
     if args.type_reduction is not None:
         parse_type_reduction(args.type_reduction)  # fail early, one line
     return system

@@ -129,16 +129,21 @@ class CompiledSystem:
         y = np.empty(n)
         yl = np.empty(n)
         yr = np.empty(n)
+        self.run(x, form, alg, self.no_fire, y, yl, yr)
+        return Inference(y, yl, yr)
+
+    def run(self, x, form, alg, no_fire, y, yl, yr):
+        """The kernel call: rows ``x`` (C-contiguous, checked) into the given output arrays,
+        ``no_fire`` the answer for rows where no rule fires (general type-2 passes NaN)."""
         _kernels.infer(
             x, self.ulo, self.uhi, self.set_var,
             self.code_u, self.mod_u, self.par_u, self.code_l, self.mod_l, self.par_l,
             self.plx, self.ply, self.ante, self.weight, self.cons,
             self.grid, self.cgrid, self.slo, self.shi, self.ccent, self.corder,
-            self.is_t1, self.and_prod, self.imp_prod, form, alg, self.no_fire,
+            self.is_t1, self.and_prod, self.imp_prod, form, alg, no_fire,
             y, yl, yr,
             self.cons_t2, self.cgrid_l, self.ccent_r, self.corder_r,
         )
-        return Inference(y, yl, yr)
 
 
 def compile_system(system) -> CompiledSystem:

@@ -32,7 +32,8 @@ _TOP_KEYS = {"name", "and", "implication", "aggregation", "defuzzification", "ty
              "rule_tables"}
 _VAR_KEYS = {"name", "universe", "sets"}
 _SET_KEYS = {"label", "kind", "params", "points", "height", "fou", "lower", "lower_scale",
-             "lower_lag"}
+             "lower_lag", "zslices"}
+_SLICE_KEYS = _SET_KEYS - {"label", "zslices"}
 _MF_KEYS = {"kind", "params", "points", "height"}
 _RULE_KEYS = {"if", "then", "weight"}
 _TABLE_KEYS = {"rows", "cols", "row_labels", "col_labels", "cells", "weight"}
@@ -98,6 +99,8 @@ def _set_from(where: str, t: dict) -> Term:
     if not isinstance(label, str) or not label:
         raise FloatsError(f"{where}.label: expected a non-empty string, got {label!r}")
     where = f"{where}({label})"
+    if "zslices" in t:
+        return _zslices_set_from(where, t)
     base = _mf_from(where, {k: v for k, v in t.items() if k in _MF_KEYS}, _MF_KEYS)
     modes = [k for k in ("fou", "lower", "lower_scale") if k in t]
     if "lower_lag" in t and "lower_scale" not in t:
@@ -115,6 +118,57 @@ def _set_from(where: str, t: dict) -> Term:
         else:
             mf = base
         return Term(label, mf)
+
+
+def _zslices_set_from(where: str, t: dict) -> Term:
+    """A general type-2 set: ``fou = s, zslices = K`` (triangular secondary MF) or
+    ``zslices = [{slice}, ...]`` (explicit slices from z = 1/K up to z = 1; a slice without
+    ``kind`` takes the set's own kind / params / points / height)."""
+    from floats.fuzzy.sets import ZSlices
+
+    zs = t["zslices"]
+    label = t["label"]
+    own = {k: v for k, v in t.items() if k in _MF_KEYS}
+    if isinstance(zs, int) and not isinstance(zs, bool):
+        for k in ("lower", "lower_scale", "lower_lag"):
+            if k in t:
+                raise FloatsError(f"{where}: zslices = K goes with fou = s (the triangular "
+                                  f"construction), not with {k}; give explicit slices instead")
+        if "fou" not in t:
+            raise FloatsError(f"{where}.zslices: zslices = K needs fou = s (or give the slices "
+                              f"as an array of tables)")
+        base = _mf_from(where, own, _MF_KEYS)
+        with _Where(where):
+            return Term(label, ZSlices.from_fou(base, t["fou"], zs))
+    if not isinstance(zs, list) or not zs:
+        raise FloatsError(f"{where}.zslices: expected an integer K (with fou) or a non-empty "
+                          f"array of slice tables, got {zs!r}")
+    for k in ("fou", "lower", "lower_scale", "lower_lag"):
+        if k in t:
+            raise FloatsError(f"{where}: with explicit zslices, put {k} inside each slice")
+    slices = []
+    for i, sl in enumerate(zs):
+        w = f"{where}.zslices[{i}]"
+        sl = _table(w, sl)
+        _unknown(w, sl, _SLICE_KEYS)
+        spec = dict(sl) if "kind" in sl else {**own, **sl}
+        spec["label"] = label
+        slices.append(_set_from(w, spec).mf)
+    with _Where(where):
+        return Term(label, ZSlices(tuple(slices)))
+
+
+def _zslices_fields(mf) -> list[str]:
+    origin = mf.shift_origin()
+    if origin is not None:
+        base, fou = origin
+        return _mf_fields(base) + [f"fou = {_f(fou)}", f"zslices = {mf.n}"]
+    parts = []
+    for sl in mf.slices:
+        parts.append("{ " + ", ".join(_term_fields(Term("_", sl))[1:]) + " }")
+    first = mf.slices[0]
+    head = _mf_fields(first if is_type1_mf(first) else first.upper)
+    return head + ["zslices = [" + ", ".join(parts) + "]"]
 
 
 def _var_from(where: str, t) -> Variable:
@@ -269,6 +323,8 @@ def _term_fields(term: Term) -> list[str]:
         fields += _mf_fields(mf.upper)
         fields.append(f"lower_scale = {_f(mf.scale)}")
         fields.append(f"lower_lag = [{_f(mf.lag[0])}, {_f(mf.lag[1])}]")
+    else:  # general type-2 (zSlices)
+        fields += _zslices_fields(mf)
     return fields
 
 

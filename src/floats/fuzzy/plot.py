@@ -9,9 +9,9 @@ from pathlib import Path
 import numpy as np
 
 from floats.errors import FloatsError
-from floats.fuzzy.sets import upper_lower
+from floats.fuzzy.sets import ZSlices, upper_lower
 
-__all__ = ["plot_variable", "plot_surface", "plot_system"]
+__all__ = ["plot_variable", "plot_surface", "plot_system", "plot_zslices"]
 
 
 def _plt():
@@ -36,8 +36,13 @@ def plot_variable(var, ax=None, n: int = 1001, title: str | None = None):
     lo, hi = var.universe
     xs = np.linspace(lo, hi, n)
     colors = plt.rcParams["axes.prop_cycle"].by_key().get("color", ["C0"])
+    gt2 = False
     for i, t in enumerate(var.terms):
         c = colors[i % len(colors)]
+        if isinstance(t.mf, ZSlices):
+            gt2 = True
+            _draw_zslices(ax, t.mf, xs, c, t.label)
+            continue
         up, low = upper_lower(t.mf, xs)
         if t.is_type2:
             ax.fill_between(xs, low, up, color=c, alpha=0.25, linewidth=0)
@@ -49,9 +54,57 @@ def plot_variable(var, ax=None, n: int = 1001, title: str | None = None):
     ax.set_ylim(-0.02, 1.05)
     ax.set_xlabel(var.name)
     ax.set_ylabel("membership")
-    ax.set_title(title if title is not None else f"{var.name}: sets"
-                 + (" (IT2: footprints shaded, lower MF dashed)" if var.is_type2 else ""))
+    if title is None:
+        title = f"{var.name}: sets"
+        if gt2:
+            title += " (general T2: zSlice footprints stacked, darker = higher z)"
+        elif var.is_type2:
+            title += " (IT2: footprints shaded, lower MF dashed)"
+    ax.set_title(title)
     ax.legend(loc="center left", bbox_to_anchor=(1.0, 0.5), fontsize="small", frameon=False)
+    return ax
+
+
+def _draw_zslices(ax, mf, xs, color, label):
+    """Stacked footprints of a zSlices set: slice k (at z_k) shaded with opacity growing with
+    z_k, so the overlapping fills darken toward the z = 1 slice; its upper and lower MFs are
+    drawn as lines."""
+    for k, (sl, z) in enumerate(zip(mf.slices, mf.z)):
+        up, low = upper_lower(sl, xs)
+        ax.fill_between(xs, low, up, color=color, alpha=0.08 + 0.3 * z, linewidth=0)
+        if k == 0:
+            ax.plot(xs, up, color=color, linewidth=1.4, label=f"{label} (K={mf.n})")
+            ax.plot(xs, low, color=color, linewidth=0.8, linestyle="--")
+    up, low = upper_lower(mf.slices[-1], xs)
+    ax.plot(xs, up, color=color, linewidth=0.9, linestyle=":")
+    if np.any(low != up):
+        ax.plot(xs, low, color=color, linewidth=0.9, linestyle=":")
+
+
+def plot_zslices(mf, universe, ax=None, n: int = 1001, title: str | None = None):
+    """3-D view of one zSlices set: each slice's footprint as a band at height z_k over
+    (x, primary membership). Returns the axes."""
+    plt = _plt()
+    if not isinstance(mf, ZSlices):
+        raise FloatsError("plot_zslices: expected a zSlices (general type-2) set")
+    if ax is None:
+        fig = plt.figure(figsize=(7, 5))
+        ax = fig.add_subplot(projection="3d")
+    xs = np.linspace(universe[0], universe[1], n)
+    cmap = plt.get_cmap("viridis")
+    for sl, z in zip(mf.slices, mf.z):
+        up, low = upper_lower(sl, xs)
+        col = cmap(z)
+        ax.plot(xs, up, np.full_like(xs, z), color=col, linewidth=1.2)
+        ax.plot(xs, low, np.full_like(xs, z), color=col, linewidth=1.0, linestyle="--")
+        for i in range(0, n, max(1, n // 120)):
+            ax.plot([xs[i], xs[i]], [low[i], up[i]], [z, z], color=col, alpha=0.35,
+                    linewidth=0.8)
+    ax.set_xlabel("x")
+    ax.set_ylabel("primary membership u")
+    ax.set_zlabel("secondary grade z")
+    ax.set_zlim(0, 1.05)
+    ax.set_title(title or f"zSlices set, K = {mf.n}")
     return ax
 
 
@@ -76,7 +129,7 @@ def plot_surface(system, ax=None, n: int = 61, type_reduction: str | None = None
     ax.set_xlabel(system.inputs[0].name)
     ax.set_ylabel(system.inputs[1].name)
     ax.set_zlabel(system.output.name)
-    kind = "IT2" if system.is_type2 else "T1"
+    kind = ("general T2" if system.zslices else "IT2") if system.is_type2 else "T1"
     tr = type_reduction or (system.type_reduction if system.is_type2 else system.defuzzification)
     ax.set_title(f"control surface ({kind}, {tr})")
     return ax

@@ -32,6 +32,11 @@ Interval type-2 sets (an upper and a lower MF, lower <= upper everywhere):
   of its height) and peaks at ``scale`` times the upper's height. For triangles and trapezoids
   the lower MF is again a triangle / trapezoid.
 
+General type-2 sets (:class:`ZSlices`): a stack of K IT2 slices at secondary grades
+z = 1/K, 2/K, ..., 1 (Wagner & Hagras' zSlices); ``ZSlices.from_fou(base, s, K)`` is the set
+whose position is uncertain by s units with a triangular secondary MF (slice k has FOU
+s (1 - k/K)).
+
 Membership values are evaluated by the engine's compiled kernels, so what a plot or a test
 sees is exactly what inference uses: ``upper_lower(term, x)``.
 """
@@ -56,6 +61,7 @@ __all__ = [
     "IntervalSet",
     "ShiftedSet",
     "LagSet",
+    "ZSlices",
     "Term",
     "T1_KINDS",
     "is_type1_mf",
@@ -376,6 +382,68 @@ class LagSet:
 IT2_TYPES = (IntervalSet, ShiftedSet, LagSet)
 
 
+def zslice_fou(fou: float, k: int, n: int) -> float:
+    """FOU of slice k (0-based, at z = (k + 1) / n) of the triangular-secondary construction:
+    s * (1 - k / n), the cut of the secondary MF at the bottom z_k-1 = k / n of its band."""
+    return fou * (1.0 - k / n)
+
+
+@dataclass(frozen=True)
+class ZSlices:
+    """A general type-2 set as zSlices (Wagner & Hagras 2010): ``slices[k]`` is an IT2 (or
+    type-1) set raised to the secondary grade z_k = (k + 1) / K, k = 0..K-1, so the widest
+    slice sits at z = 1/K and the narrowest at z = 1. Slices should be nested (each inside the
+    one below). ``ZSlices.from_fou(base, s, K)`` is the set whose position is uncertain by s
+    units with a triangular secondary MF: slice k is ``ShiftedSet(base, s (1 - k / K))`` (see
+    docs/fuzzy-toml.md); K = 1 is the IT2 set ``ShiftedSet(base, s)``."""
+
+    slices: tuple
+
+    def __post_init__(self):
+        sl = self.slices
+        if isinstance(sl, (list, tuple)):
+            sl = tuple(sl)
+        else:
+            raise FloatsError("zslices: expected a list of slices")
+        if not sl:
+            raise FloatsError("zslices: at least one slice")
+        for i, m in enumerate(sl):
+            if isinstance(m, ZSlices) or not (is_type1_mf(m) or isinstance(m, IT2_TYPES)):
+                raise FloatsError(f"zslices[{i}]: expected a type-1 or IT2 set, got {m!r}")
+        object.__setattr__(self, "slices", sl)
+
+    @classmethod
+    def from_fou(cls, base, fou: float, n: int) -> ZSlices:
+        _check_t1("base", base)
+        if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
+            raise FloatsError(f"zslices: the number of slices must be an integer >= 1, got {n!r}")
+        s = _num("fou", fou)
+        if not (math.isfinite(s) and s >= 0):
+            raise FloatsError(f"fou: must be a finite number >= 0, got {s}")
+        return cls(tuple(ShiftedSet(base, zslice_fou(s, k, int(n))) for k in range(int(n))))
+
+    @property
+    def n(self) -> int:
+        return len(self.slices)
+
+    @property
+    def z(self) -> tuple[float, ...]:
+        return tuple((k + 1) / self.n for k in range(self.n))
+
+    def shift_origin(self) -> tuple[object, float] | None:
+        """(base, s) if this is exactly ``from_fou(base, s, K)``, else None."""
+        first = self.slices[0]
+        if not isinstance(first, ShiftedSet):
+            return None
+        if self != ZSlices.from_fou(first.base, first.fou, self.n):
+            return None
+        return first.base, first.fou
+
+    @property
+    def upper(self):
+        return self.slices[0].upper if not is_type1_mf(self.slices[0]) else self.slices[0]
+
+
 @dataclass(frozen=True)
 class Term:
     """A linguistic term: a label and its set (a type-1 MF or an IT2 set)."""
@@ -386,12 +454,12 @@ class Term:
     def __post_init__(self):
         if not isinstance(self.label, str) or not self.label.strip():
             raise FloatsError(f"label: expected a non-empty string, got {self.label!r}")
-        if not (is_type1_mf(self.mf) or isinstance(self.mf, IT2_TYPES)):
+        if not (is_type1_mf(self.mf) or isinstance(self.mf, IT2_TYPES + (ZSlices,))):
             raise FloatsError(f"sets.{self.label}: not a membership function: {self.mf!r}")
 
     @property
     def is_type2(self) -> bool:
-        return isinstance(self.mf, IT2_TYPES)
+        return isinstance(self.mf, IT2_TYPES + (ZSlices,))
 
 
 def _pad(vals: list[float]) -> list[float]:
@@ -433,6 +501,8 @@ def encode_term(mf, points: list) -> tuple[tuple[int, int, list[float]], tuple[i
         code, par = mf._encode(points)
         enc = (code, 0, _pad(par))
         return enc, enc
+    if isinstance(mf, ZSlices):  # its footprint: the widest (lowest) slice
+        return encode_term(mf.slices[0], points)
     if isinstance(mf, IntervalSet):
         cu, pu = mf.upper._encode(points)
         cl, pl = mf.lower._encode(points)
@@ -493,4 +563,6 @@ def breakpoints(mf) -> list[float]:
         return b + [v - mf.fou for v in b] + [v + mf.fou for v in b]
     if isinstance(mf, LagSet):
         return breakpoints(mf.upper)
+    if isinstance(mf, ZSlices):
+        return [v for m in mf.slices for v in breakpoints(m)]
     return []

@@ -35,6 +35,7 @@ from floats.fuzzy.sets import (
     LagSet,
     ShiftedSet,
     Term,
+    ZSlices,
     breakpoints,
     is_type1_mf,
     upper_lower,
@@ -145,6 +146,10 @@ class Variable:
             seen.add(t.label)
             if isinstance(t.mf, IntervalSet):
                 _check_lower_le_upper(f"{w}: sets.{t.label}", t.mf, lo, hi)
+            if isinstance(t.mf, ZSlices):
+                for i, m in enumerate(t.mf.slices):
+                    if isinstance(m, IntervalSet):
+                        _check_lower_le_upper(f"{w}: sets.{t.label}.zslices[{i}]", m, lo, hi)
         object.__setattr__(self, "terms", terms)
 
     @property
@@ -310,6 +315,12 @@ class FuzzySystem:
             object.__setattr__(self, "no_fire", nf)
         if not self.rules:
             raise FloatsError("rules: a system needs at least one rule")
+        ks = {t.mf.n: (v.name, t.label) for v in (*inputs, self.output) for t in v.terms
+              if isinstance(t.mf, ZSlices)}
+        if len(ks) > 1:
+            detail = "; ".join(f"{v}.{lab}: {k}" for k, (v, lab) in sorted(ks.items()))
+            raise FloatsError(f"zslices: every general type-2 set of a system needs the same "
+                              f"number of slices (got {detail})")
         by_name = {v.name: v for v in inputs}
         for i, r in enumerate(self.rules):
             if not isinstance(r, Rule):
@@ -346,6 +357,15 @@ class FuzzySystem:
         return self.output.is_type2 or any(v.is_type2 for v in self.inputs)
 
     @property
+    def zslices(self) -> int:
+        """K if the system has general type-2 (zSlices) sets, else 0."""
+        for v in (*self.inputs, self.output):
+            for t in v.terms:
+                if isinstance(t.mf, ZSlices):
+                    return t.mf.n
+        return 0
+
+    @property
     def input_names(self) -> tuple[str, ...]:
         return tuple(v.name for v in self.inputs)
 
@@ -360,9 +380,14 @@ class FuzzySystem:
         """The compiled form (arrays for the kernels), built once per system object."""
         c = self.__dict__.get("_compiled")
         if c is None:
-            from floats.fuzzy._compiled import compile_system
+            if self.zslices:
+                from floats.fuzzy.zslices import ZSliceSystem
 
-            c = compile_system(self)
+                c = ZSliceSystem(self)
+            else:
+                from floats.fuzzy._compiled import compile_system
+
+                c = compile_system(self)
             object.__setattr__(self, "_compiled", c)
         return c
 
@@ -389,24 +414,28 @@ def _shift_size(name: str, s) -> float:
     return s
 
 
-def _shift_var(var: Variable, s: float, what: str) -> Variable:
+def _shift_var(var: Variable, s: float, what: str, zslices: int | None = None) -> Variable:
     terms = []
     for t in var.terms:
+        origin = t.mf.shift_origin() if isinstance(t.mf, ZSlices) else None
         if is_type1_mf(t.mf):
             base = t.mf
         elif isinstance(t.mf, ShiftedSet):
             base = t.mf.base
+        elif origin is not None:
+            base = origin[0]
         else:
             raise FloatsError(
-                f"fou: {what} {var.name!r} set {t.label!r} is already interval type-2 "
+                f"fou: {what} {var.name!r} set {t.label!r} is already interval or general type-2 "
                 f"({type(t.mf).__name__}); fou_shift needs type-1 sets"
             )
-        terms.append(Term(t.label, ShiftedSet(base, s)))
+        mf = ShiftedSet(base, s) if zslices is None else ZSlices.from_fou(base, s, zslices)
+        terms.append(Term(t.label, mf))
     return replace(var, terms=tuple(terms))
 
 
 def fou_shift(system: FuzzySystem, fou: float | Mapping[str, float],
-              consequents: bool | float = False) -> FuzzySystem:
+              consequents: bool | float = False, zslices: int | None = None) -> FuzzySystem:
     """The IT2 system whose every antecedent set has its position uncertain by ``fou`` units
     either way (upper MF = union of the moved sets, lower MF = their intersection).
 
@@ -415,7 +444,14 @@ def fou_shift(system: FuzzySystem, fou: float | Mapping[str, float],
     consequent sets). ``consequents``: False (default) leaves the output sets alone, True moves
     them by the same ``fou`` (a number) and a number moves them by that size. Sets must be
     type-1 or already made by a shift (which is then replaced). ``fou_shift(s, 0)`` evaluates
-    bit for bit like ``s`` (also with ``consequents=True``)."""
+    bit for bit like ``s`` (also with ``consequents=True``).
+
+    ``zslices=K`` makes the moved sets general type-2 instead: ``ZSlices.from_fou(base, size,
+    K)``, a triangular secondary MF over the shift (slice k has FOU size (1 - k/K)); K = 1
+    evaluates bit for bit like the IT2 system."""
+    if zslices is not None and (isinstance(zslices, bool) or not isinstance(zslices, int)
+                                or zslices < 1):
+        raise FloatsError(f"zslices: expected an integer >= 1, got {zslices!r}")
     names = system.input_names
     out_name = system.output.name
     if isinstance(fou, Mapping):
@@ -441,10 +477,11 @@ def fou_shift(system: FuzzySystem, fou: float | Mapping[str, float],
         if var.name not in sizes:
             new_inputs.append(var)
             continue
-        new_inputs.append(_shift_var(var, _shift_size(var.name, sizes[var.name]), "input"))
+        new_inputs.append(_shift_var(var, _shift_size(var.name, sizes[var.name]), "input",
+                                     zslices))
     output = system.output
     if out_name in sizes:
-        output = _shift_var(output, _shift_size(out_name, sizes[out_name]), "output")
+        output = _shift_var(output, _shift_size(out_name, sizes[out_name]), "output", zslices)
     return replace(system, inputs=tuple(new_inputs), output=output)
 
 
@@ -455,6 +492,8 @@ def _type1_var(var: Variable, what: str) -> Variable:
             terms.append(Term(t.label, t.mf.base))
         elif isinstance(t.mf, LagSet):
             terms.append(Term(t.label, t.mf.upper))
+        elif isinstance(t.mf, ZSlices) and t.mf.shift_origin() is not None:
+            terms.append(Term(t.label, t.mf.shift_origin()[0]))
         elif isinstance(t.mf, IT2_TYPES):
             raise FloatsError(f"{what} {var.name!r} set {t.label!r}: explicit IT2 set has "
                               f"no type-1 counterpart")
