@@ -32,27 +32,33 @@ def parse_fou(text: str | None):
 
 
 def controller_spec_from_args(args):
-    """ControllerSpec from --controller (t1|it2|pid|FILE), --fou, --type-reduction, --design,
-    --gain, --de."""
+    """ControllerSpec from --controller (t1|it2|gt2|pid|FILE), --fou, --type-reduction,
+    --design, --gain, --de, --zslices, --consequent-fou."""
     from pathlib import Path
 
     from floats.control import ControllerSpec
     from floats.control.episode import fou_is_zero, fuzzy_system_for
 
     name = args.controller
-    if name in ("t1", "it2", "pid"):
+    if name in ("t1", "it2", "gt2", "pid"):
         kind, path = name, None
     elif Path(name).is_file():
         kind, path = "file", name
     else:
-        raise FloatsError(f"--controller: expected t1, it2, pid or a fuzzy system TOML file, "
-                          f"got {name!r}")
+        raise FloatsError(f"--controller: expected t1, it2, gt2, pid or a fuzzy system TOML "
+                          f"file, got {name!r}")
+    zslices = getattr(args, "zslices", None)
+    cfou = getattr(args, "consequent_fou", None)
+    if zslices is not None and kind != "gt2":
+        raise FloatsError(f"--zslices: only --controller gt2 takes zSlices (got {kind!r})")
+    if cfou is not None and kind not in ("it2", "gt2"):
+        raise FloatsError(f"--consequent-fou: only --controller it2 or gt2 (got {kind!r})")
     fou = parse_fou(args.fou)
     if kind in ("t1", "pid") and fou is not None and not fou_is_zero(
             fou if not isinstance(fou, dict) else tuple(fou.items())):
         raise FloatsError(f"--fou: controller {kind!r} takes no FOU size (use --controller it2)")
     if kind in ("pid", "file") and args.design is not None:
-        raise FloatsError(f"--design: controller {kind!r} takes no design (t1 and it2 do)")
+        raise FloatsError(f"--design: controller {kind!r} takes no design (t1, it2, gt2 do)")
     if kind == "pid" and args.gain is not None:
         raise FloatsError("--gain: controller 'pid' takes no gain (t1, it2 and files do)")
     if args.design is not None:
@@ -66,13 +72,17 @@ def controller_spec_from_args(args):
         spec = ControllerSpec(kind=kind, fou=0.0 if fou is None or kind in ("t1", "pid")
                               else fou, type_reduction=args.type_reduction, system_path=path,
                               design=args.design or "tuned",
-                              gain=1.0 if args.gain is None else args.gain, de=args.de)
+                              gain=1.0 if args.gain is None else args.gain, de=args.de,
+                              zslices=(4 if zslices is None else zslices) if kind == "gt2"
+                              else 0,
+                              consequent_fou=0.0 if cfou is None else cfou)
         fuzzy_system_for(spec)  # e.g. --fou q=20 for a system without input q: a usage error
         return spec
     except FloatsError as exc:
         field = str(exc).split(":", 1)[0]
         raise FloatsError(f"--{field.replace('_', '-')}: {str(exc).split(':', 1)[1].strip()}"
-                          if field in ("fou", "gain", "design", "de") else str(exc)) from None
+                          if field in ("fou", "gain", "design", "de", "zslices",
+                                       "consequent_fou") else str(exc)) from None
 
 
 def add_world_options(p, seed_help: str = "wind seed (default 0)") -> None:
@@ -89,7 +99,8 @@ def add_world_options(p, seed_help: str = "wind seed (default 0)") -> None:
 def add_controller_options(p) -> None:
     """--controller, --fou, --type-reduction, --rate-hz (read by controller_spec_from_args)."""
     p.add_argument("--controller", default="t1",
-                   help="t1, it2, pid, or a fuzzy system TOML file (default t1)")
+                   help="t1, it2, gt2 (general type-2 zSlices), pid, or a fuzzy system TOML "
+                        "file (default t1)")
     p.add_argument("--fou", default=None, metavar="S | NAME=S,...",
                    help="FOU size for it2 (default 0): one number for every input, or a size "
                         "per input, e.g. e=20,de=10")
@@ -105,6 +116,11 @@ def add_controller_options(p) -> None:
                    help="de input: change of heading error per step (error, the study's; "
                         "default) or minus the change of heading (heading: no kick at a "
                         "waypoint switch)")
+    p.add_argument("--zslices", type=int, default=None, metavar="K",
+                   help="gt2: number of zSlices of the FOU (triangular secondary MF; "
+                        "default 4; K = 1 is the it2 controller)")
+    p.add_argument("--consequent-fou", type=float, default=None, metavar="C",
+                   help="it2/gt2: move the output sets by up to C too (IT2 consequents)")
     p.add_argument("--rate-hz", type=float, default=1.0, help="control rate (default 1 Hz)")
 
 

@@ -45,7 +45,8 @@ from .navigation import Navigator, heading_error
 from .rudder import RUDDER_LIMIT_DEG, FuzzyRudder, PIDRudder, check_de
 from .sail import sail_trim
 
-CONTROLLER_KINDS = ("t1", "it2", "pid", "file")
+CONTROLLER_KINDS = ("t1", "it2", "gt2", "pid", "file")
+FUZZY_DESIGN_KINDS = ("t1", "it2", "gt2")  # the kinds that sail a design
 MODELS = ("tracksail", "dynamic")
 READINGS = ("exact", "tracksail")
 TRACE_FIELDS = ("time_s", "x_m", "y_m", "heading_deg", "desired_heading_deg", "e_deg", "de_deg",
@@ -121,7 +122,7 @@ class ControllerSpec:
     """Which rudder controller.
 
     ``kind``: ``t1`` (the design), ``it2`` (the design with every input set moved by ``fou``),
-    ``pid``, or ``file`` (any fuzzy system TOML at ``system_path``, moved by ``fou`` if type-1).
+    ``gt2`` (general type-2, below), ``pid``, or ``file`` (any fuzzy system TOML at ``system_path``, moved by ``fou`` if type-1).
     ``fou``: one number for every input, or a mapping input name -> size (e.g.
     ``{"e": 20, "de": 10}``; inputs not named keep their type-1 sets); stored as a float or a
     sorted tuple of pairs.
@@ -130,6 +131,10 @@ class ControllerSpec:
     ``gain``: the design's output scaled by this factor (``floats.control.designs``).
     ``de``: ``error`` (the change of heading error per step, the study's) or ``heading``
     (minus the change of heading: no kick when the waypoint switches).
+    ``gt2``: general type-2, the design with every input set moved by ``fou`` with a
+    triangular secondary MF as ``zslices`` zSlices (``fou_shift(..., zslices=K)``; K = 1 is the
+    ``it2`` controller). ``consequent_fou`` (``it2``, ``gt2``): the output sets are moved by
+    this size too (IT2 consequents; zSlices ones for ``gt2``); 0 = type-1 consequents.
     """
 
     kind: str = "t1"
@@ -139,6 +144,8 @@ class ControllerSpec:
     design: str = DEFAULT_DESIGN
     gain: float = 1.0
     de: str = "error"
+    zslices: int = 0
+    consequent_fou: float = 0.0
 
     def __post_init__(self):
         if self.kind not in CONTROLLER_KINDS:
@@ -148,6 +155,29 @@ class ControllerSpec:
         object.__setattr__(self, "fou", fou)
         object.__setattr__(self, "gain", check_gain(self.gain))
         check_de(self.de)
+        z = self.zslices
+        if isinstance(z, bool) or not isinstance(z, (int, np.integer)) or z < 0:
+            raise FloatsError(f"zslices: must be an integer >= 1, got {z!r}")
+        object.__setattr__(self, "zslices", int(z))
+        if self.kind == "gt2" and self.zslices < 1:
+            raise FloatsError("zslices: controller 'gt2' needs zslices >= 1 (e.g. 4)")
+        if self.kind != "gt2" and self.zslices:
+            raise FloatsError(f"zslices: only controller 'gt2' takes zslices "
+                              f"(got {self.zslices} for {self.kind!r})")
+        cf = self.consequent_fou
+        if isinstance(cf, bool):
+            raise FloatsError(f"consequent_fou: must be a finite number >= 0, got {cf!r}")
+        try:
+            cf = float(cf)
+        except (TypeError, ValueError):
+            raise FloatsError(f"consequent_fou: must be a finite number >= 0, got {cf!r}"
+                              ) from None
+        if not np.isfinite(cf) or cf < 0:
+            raise FloatsError(f"consequent_fou: must be a finite number >= 0, got {cf!r}")
+        object.__setattr__(self, "consequent_fou", cf)
+        if cf and self.kind not in ("it2", "gt2"):
+            raise FloatsError(f"consequent_fou: only controllers 'it2' and 'gt2' take it "
+                              f"(got {cf:g} for {self.kind!r})")
         if self.kind == "file" and not self.system_path:
             raise FloatsError("controller: kind 'file' needs a system_path")
         if self.kind in ("t1", "pid") and not fou_is_zero(fou):
@@ -156,7 +186,7 @@ class ControllerSpec:
         if self.kind == "pid" and (self.design != DEFAULT_DESIGN or self.gain != 1.0
                                    or self.system_path):
             raise FloatsError("controller: a pid controller takes no design, gain or system")
-        if self.kind in ("t1", "it2") and self.system_path:
+        if self.kind in FUZZY_DESIGN_KINDS and self.system_path:
             if self.design not in (DEFAULT_DESIGN, self.system_path):
                 raise FloatsError(f"design: give either design ({self.design!r}) or "
                                   f"system_path ({self.system_path!r}), not both")
@@ -170,11 +200,15 @@ class ControllerSpec:
         design, gain and de in brackets (``it2-fou10[weaving,g2,de=heading]``)."""
         if self.kind == "it2":
             base = f"it2-fou{fou_text(self.fou)}"
+        elif self.kind == "gt2":
+            base = f"gt2-fou{fou_text(self.fou)}-z{self.zslices}"
         elif self.kind == "file":
             base = f"file:{self.system_path}"
         else:
             base = self.kind
-        design = self.design if self.kind in ("t1", "it2") else DEFAULT_DESIGN
+        if self.consequent_fou:
+            base += f"-cfou{self.consequent_fou:g}"
+        design = self.design if self.kind in FUZZY_DESIGN_KINDS else DEFAULT_DESIGN
         return base + variant_suffix(design, self.gain, self.de)
 
 
@@ -212,8 +246,10 @@ def fuzzy_system_for(spec: ControllerSpec):
         raise FloatsError(f"design: {spec.design!r} is type-2; a design must be type-1 "
                           "(use kind 'file' for a type-2 system)")
     system = scale_output(system, spec.gain)
-    if spec.kind == "it2":
-        system = fou_shift(system, fou_argument(spec.fou))
+    if spec.kind in ("it2", "gt2"):
+        system = fou_shift(system, fou_argument(spec.fou),
+                           consequents=spec.consequent_fou if spec.consequent_fou else False,
+                           zslices=spec.zslices if spec.kind == "gt2" else None)
     return system
 
 

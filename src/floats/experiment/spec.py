@@ -16,13 +16,19 @@ A grid is a full factorial ``controllers × courses × winds × replicates``. Th
     batch_size = 0               # runs per batch; 0 = automatic
 
     [[controllers]]
-    kind = "t1"                  # "t1" | "it2" | "pid" | "file"
+    kind = "t1"                  # "t1" | "it2" | "gt2" | "pid" | "file"
 
     [[controllers]]
     kind = "it2"
     fou = [0, 5, 10, 15, 20, 25] # one controller per size
     type_reduction = "exact"
     system = "my_rudder.toml"    # optional: base T1 system (required for kind = "file")
+    # consequent_fou = 5         # it2 / gt2: move the output sets too (a number or a list)
+
+    [[controllers]]
+    kind = "gt2"                 # general type-2: zSlices of the FOU (triangular secondary MF)
+    fou = 20
+    zslices = [1, 4]             # K (a number or a list; K = 1 is the it2 controller)
 
 Every problem raises :class:`floats.errors.FloatsError` with a one-line message naming the field
 (``controllers[1].fou: must be >= 0``); nothing is written before a spec is valid.
@@ -63,7 +69,8 @@ __all__ = [
 ]
 
 KEEP_TRACE = ("none", "first", "all")
-CONTROLLER_KINDS = ("t1", "it2", "pid", "file")
+CONTROLLER_KINDS = ("t1", "it2", "gt2", "pid", "file")
+_DESIGN_KINDS = ("t1", "it2", "gt2")
 
 _TOP_KEYS = {
     "name": str,
@@ -87,7 +94,7 @@ _TOP_KEYS = {
 }
 _REQUIRED = ("controllers", "courses", "winds", "replicates")
 _CONTROLLER_KEYS = ("kind", "fou", "type_reduction", "system", "design", "gain", "de",
-                    "readings")
+                    "readings", "zslices", "consequent_fou")
 # Variant axes: a top-level list applies to every fuzzy controller that does not set its own.
 _AXES = {"design": "designs", "gain": "gains", "de": "de", "readings": "readings"}
 # Fields that do not change any run's result: free to differ between a store and a config.
@@ -120,6 +127,8 @@ class ControllerEntry:
     gain: float = 1.0
     de: str = "error"
     readings: str = "exact"
+    zslices: int = 0
+    consequent_fou: float = 0.0
 
     @property
     def variant(self) -> tuple:
@@ -133,13 +142,17 @@ class ControllerEntry:
         from floats.control.episode import fou_text, variant_suffix
 
         base = self.kind
-        if self.kind == "it2" or (self.kind == "file" and self.fou):
+        if self.kind in ("it2", "gt2") or (self.kind == "file" and self.fou):
             base = f"{self.kind}-fou{fou_text(self.fou)}"
+        if self.kind == "gt2":
+            base += f"-z{self.zslices}"
+        if self.consequent_fou:
+            base += f"-cfou{self.consequent_fou:g}"
         if self.system is not None:
             base += f"[{Path(self.system).name}]"
-        if self.kind == "it2" and self.type_reduction != "exact":
+        if self.kind in ("it2", "gt2") and self.type_reduction != "exact":
             base += f"/{self.type_reduction}"
-        design = self.design if self.kind in ("t1", "it2") and self.system is None else "tuned"
+        design = self.design if self.kind in _DESIGN_KINDS and self.system is None else "tuned"
         return base + variant_suffix(design, self.gain, self.de, self.readings)
 
     def identity(self) -> dict:
@@ -160,12 +173,17 @@ class ControllerEntry:
             out["de"] = self.de
         if self.readings != "exact":
             out["readings"] = self.readings
+        if self.zslices:
+            out["zslices"] = int(self.zslices)
+        if self.consequent_fou:
+            out["consequent_fou"] = float(self.consequent_fou)
         return out
 
     def canonical(self) -> dict:
         return {**self.identity(), "system": self.system, "design": self.design,
                 "design_sha256": self.design_sha256, "gain": float(self.gain), "de": self.de,
-                "readings": self.readings}
+                "readings": self.readings, "zslices": int(self.zslices),
+                "consequent_fou": float(self.consequent_fou)}
 
     def to_controller_spec(self):
         """The :class:`floats.control.ControllerSpec` that ``simulate`` takes. A ``t1`` or
@@ -173,11 +191,12 @@ class ControllerEntry:
         records it as ``t1`` / ``it2``. (``readings`` is a run option: ``simulate(readings=)``.)"""
         from floats.control import ControllerSpec
 
-        design = self.design if self.kind in ("t1", "it2") else "tuned"
+        design = self.design if self.kind in _DESIGN_KINDS else "tuned"
         return ControllerSpec(
             kind=self.kind, fou=self.fou, type_reduction=self.type_reduction,
             system_path=self.system, design=design if self.system is None else "tuned",
-            gain=self.gain, de=self.de,
+            gain=self.gain, de=self.de, zslices=self.zslices,
+            consequent_fou=self.consequent_fou,
         )
 
 
@@ -364,7 +383,7 @@ def _check_controller(entry: ControllerEntry, where: str) -> None:
         return
     try:
         spec = entry.to_controller_spec()
-        if entry.system is not None and entry.kind in ("t1", "it2"):
+        if entry.system is not None and entry.kind in _DESIGN_KINDS:
             from floats.fuzzy import load_system
 
             if load_system(entry.system).is_type2:
@@ -444,6 +463,44 @@ def _axis_values(value: Any, where: str) -> list:
     if not values:
         raise FloatsError(f"{where}: must list at least one value")
     return values
+
+
+def _gt2_values(item: dict, kind: str, where: str) -> tuple[list[int], list[float]]:
+    """The zslices (gt2: an integer K >= 1 or a list of them, one controller each) and
+    consequent_fou (it2 / gt2: a size >= 0 or a list) values of one [[controllers]] entry."""
+    if kind == "gt2":
+        if "zslices" not in item:
+            raise FloatsError(f"{where}.zslices: required for kind 'gt2' (an integer K >= 1 "
+                              "or a list)")
+        raw = item["zslices"]
+        zs = raw if isinstance(raw, list) else [raw]
+        if not zs:
+            raise FloatsError(f"{where}.zslices: must list at least one K")
+        for j, z in enumerate(zs):
+            w = f"{where}.zslices" if not isinstance(raw, list) else f"{where}.zslices[{j}]"
+            if isinstance(z, bool) or not isinstance(z, int) or z < 1:
+                raise FloatsError(f"{w}: must be an integer >= 1, got {z!r}")
+    else:
+        if "zslices" in item:
+            raise FloatsError(f"{where}.zslices: only kind 'gt2' takes zslices")
+        zs = [0]
+    cfs = [0.0]
+    if "consequent_fou" in item:
+        if kind not in ("it2", "gt2"):
+            raise FloatsError(f"{where}.consequent_fou: only kinds 'it2' and 'gt2' take it")
+        raw = item["consequent_fou"]
+        vals = raw if isinstance(raw, list) else [raw]
+        if not vals:
+            raise FloatsError(f"{where}.consequent_fou: must list at least one size")
+        cfs = []
+        for j, c in enumerate(vals):
+            w = (f"{where}.consequent_fou" if not isinstance(raw, list)
+                 else f"{where}.consequent_fou[{j}]")
+            if isinstance(c, bool) or not isinstance(c, (int, float)) or not math.isfinite(c) \
+                    or c < 0:
+                raise FloatsError(f"{w}: must be a finite number >= 0, got {c!r}")
+            cfs.append(float(c))
+    return zs, cfs
 
 
 def _variant_values(item: dict, kind: str, where: str, axes: dict, base_dir: Path | None,
@@ -560,9 +617,9 @@ def _parse_controllers(items: list, base_dir: Path | None,
             system = str(p)
         elif kind == "file":
             raise FloatsError(f"{where}.system: required for kind 'file'")
-        if kind == "it2" and "fou" not in item:
-            raise FloatsError(f"{where}.fou: required for kind 'it2' (a number or a list)")
-        if kind in ("it2", "file") and "fou" in item:
+        if kind in ("it2", "gt2") and "fou" not in item:
+            raise FloatsError(f"{where}.fou: required for kind {kind!r} (a number or a list)")
+        if kind in ("it2", "gt2", "file") and "fou" in item:
             raw_fou = item["fou"]
             fous = raw_fou if isinstance(raw_fou, list) else [raw_fou]
             if not fous:
@@ -574,18 +631,22 @@ def _parse_controllers(items: list, base_dir: Path | None,
         else:
             if "fou" in item:
                 raise FloatsError(f"{where}.fou: a {kind!r} controller has no FOU size "
-                                  "(only 'it2' and 'file')")
+                                  "(only 'it2', 'gt2' and 'file')")
             values = [0.0]
+        zs, cfs = _gt2_values(item, kind, where)
         variants = _variant_values(item, kind, where, axes, base_dir, system is not None)
         for v in values:
-            for design, design_sha, gain, de, readings in variants:
-                entry = ControllerEntry(kind, v, tr, system, sha, design, design_sha, gain, de,
-                                        readings)
-                ident = repr(sorted(entry.identity().items()))
-                if ident in seen:
-                    raise FloatsError(f"{where}: duplicate of {seen[ident]} ({entry.label})")
-                seen[ident] = where
-                out.append(entry)
+            for z in zs:
+                for cf in cfs:
+                    for design, design_sha, gain, de, readings in variants:
+                        entry = ControllerEntry(kind, v, tr, system, sha, design, design_sha,
+                                                gain, de, readings, z, cf)
+                        ident = repr(sorted(entry.identity().items()))
+                        if ident in seen:
+                            raise FloatsError(f"{where}: duplicate of {seen[ident]} "
+                                              f"({entry.label})")
+                        seen[ident] = where
+                        out.append(entry)
     return out
 
 
@@ -767,7 +828,8 @@ def spec_from_canonical(canonical: dict, *, check_files: bool = True) -> Experim
         entry = ControllerEntry(c["kind"], fou, c["type_reduction"], c.get("system"),
                                 c.get("system_sha256"), c.get("design", "tuned"),
                                 c.get("design_sha256"), float(c.get("gain", 1.0)),
-                                c.get("de", "error"), c.get("readings", "exact"))
+                                c.get("de", "error"), c.get("readings", "exact"),
+                                int(c.get("zslices", 0)), float(c.get("consequent_fou", 0.0)))
         if check_files:
             for field_name, path, want in (("system", entry.system, entry.system_sha256),
                                            ("design", entry.design, entry.design_sha256)):

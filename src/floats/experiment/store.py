@@ -256,7 +256,7 @@ def _variant_columns(exp_dir, labels: np.ndarray) -> dict[str, np.ndarray]:
         if c is None:
             vals = ("tuned", 1.0, "error", "exact", "")
         else:
-            design = c.design if c.kind in ("t1", "it2") and c.system is None else ""
+            design = c.design if c.kind in ("t1", "it2", "gt2") and c.system is None else ""
             vals = (design, float(c.gain), c.de, c.readings, fou_text(c.fou))
         for name, v in zip(VARIANT_COLUMNS, vals):
             cols[name].append(v)
