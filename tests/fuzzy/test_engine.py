@@ -166,10 +166,10 @@ def test_system_validation_names_the_field():
         s.evaluate([1.0], "kmm")
     with pytest.raises(FloatsError, match="x: expected shape"):
         s.evaluate(np.zeros((3, 2)))
-    with pytest.raises(FloatsError, match="output sets must be type-1"):
-        replace(s, output=replace(s.output, terms=(Term("a", ShiftedSet(Triangle(0, 0, 1), 0.1)),
-                                                   Term("b", Triangle(0, 1, 1)))))
-    with pytest.raises(FloatsError, match="fou: unknown input"):
+    # IT2 output sets are allowed (IT2 consequents)
+    assert replace(s, output=replace(s.output, terms=(
+        Term("a", ShiftedSet(Triangle(0, 0, 1), 0.1)), Term("b", Triangle(0, 1, 1))))).is_type2
+    with pytest.raises(FloatsError, match="fou: unknown variable"):
         fou_shift(s, {"e": 5})
 
 
@@ -262,7 +262,7 @@ def test_fou_mapping_and_reshift(reference_system):
     assert again == fou_shift(reference_system, 10)
     exp = IntervalSet(Triangle(0, 1, 2), Triangle(0.5, 1, 1.5))
     v = replace(reference_system.inputs[0], terms=(Term("X", exp),))
-    with pytest.raises(FloatsError, match="already interval type-2"):
+    with pytest.raises(FloatsError, match="already interval (or general )?type-2"):
         fou_shift(replace(reference_system, inputs=(v, reference_system.inputs[1]),
                           rules=(Rule({"e": "X"}, "Z"),)), 3)
 
