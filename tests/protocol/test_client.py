@@ -215,3 +215,62 @@ def test_a_stray_reply_is_drained_so_lock_step_resynchronises():
         client.close()
     finally:
         lst.close()
+
+
+# --- Tracksail's end of race ------------------------------------------------------------------
+class TracksailRaceBoat(FakeBoat):
+    """A boat as real Tracksail reports it: ``waypointnum`` 1, 2, 3, then 0 (its home leg) after
+    the last index; ``plan`` gives (waypointnum, waypointdist) per control step."""
+
+    def __init__(self, plan):
+        super().__init__(waypoints=((0.0, 0.0), (0.0, 250.0), (25.0, 500.0), (0.0, 750.0)),
+                         waypoint_index=plan[0][0], waypoint_dist_m=float(plan[0][1]))
+        self.plan = list(plan)
+
+    def set_rudder(self, rudder_deg):
+        super().set_rudder(rudder_deg)
+        k = min(len(self.rudder_cmds), len(self.plan) - 1)
+        wp, dist = self.plan[k]
+        self.update(waypoint_index=wp, waypoint_dist_m=float(dist))
+
+
+def _race(plan, close_after_steps=None, **kw):
+    boat = TracksailRaceBoat(plan)
+    srv = TracksailServer(boat, "127.0.0.1", 0, extensions=False).start()
+    steps = []
+
+    def on_step(row):
+        steps.append(row["waypoint_index"])
+        if close_after_steps is not None and len(steps) == close_after_steps:
+            srv.stop()  # Tracksail exits: the connection closes, reconnects are refused
+
+    try:
+        res = run_control(_cfg(srv.address[1], **kw), on_step=on_step)
+    finally:
+        srv.stop()
+    return res, steps
+
+
+def test_tracksail_wrap_to_zero_is_the_finish():
+    res, steps = _race([(1, 200), (1, 100), (2, 200), (3, 150), (3, 40), (0, 300), (0, 290)])
+    assert res.error is None and res.finished and not res.dnf
+    assert steps == [1, 1, 2, 3, 3] and res.n_steps == 5
+    assert res.finish_time_s is not None and 0 < res.finish_time_s < 5
+
+
+def test_tracksail_closing_right_after_the_last_approach_is_the_finish():
+    res, steps = _race([(1, 200), (2, 200), (3, 120), (3, 30), (3, 10)], close_after_steps=4)
+    assert res.error is None and res.finished and steps == [1, 2, 3, 3]
+    assert res.finish_time_s is not None and res.finish_time_s >= 0
+
+
+def test_a_lost_connection_mid_course_is_an_error_with_a_partial_result():
+    res, steps = _race([(1, 200), (1, 150), (2, 200), (2, 100)], close_after_steps=3)
+    assert res.error is not None and not res.finished and res.n_steps == 3
+    m = res.metrics()
+    assert m["rmse_deg"] is not None and m["n_steps"] == 3 and m["error"]
+
+
+def test_a_lost_connection_far_from_the_last_waypoint_is_an_error():
+    res, _ = _race([(1, 200), (3, 300), (3, 200)], close_after_steps=2)
+    assert res.error is not None and not res.finished

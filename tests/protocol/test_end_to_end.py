@@ -130,6 +130,10 @@ def test_control_without_a_server_stops_with_one_clear_message(tmp_path):
     assert "cannot connect" in out.stderr and len(out.stderr.strip().splitlines()) == 1
     assert json.loads(out.stdout)["error"]
     assert (tmp_path / "t.csv").exists()
+    out = _run_cli("control", "--port", str(port), "--connect-wait", "0.3")
+    assert out.returncode == 1 and out.stdout == ""  # no result block of NaNs
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and f"127.0.0.1:{port}" in lines[0], out.stderr
 
 
 def test_control_against_a_tracksail_only_server_in_real_time(tmp_path):

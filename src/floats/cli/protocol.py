@@ -62,6 +62,12 @@ def _cmd_control(args) -> int:
                            retries=args.retries, connect_wait_s=args.connect_wait,
                            stall_s=args.stall_timeout)
     result = run_control(config)
+    if result.error is not None and not result.connected:
+        # no server at all: one line naming host and port, no result block
+        if args.json:
+            print(json.dumps(result.metrics()))
+        print(f"floats control: {result.error}", file=sys.stderr)
+        return 1
     if args.json:
         print(json.dumps(result.metrics()))
     else:

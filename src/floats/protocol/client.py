@@ -51,6 +51,10 @@ CLIENT_TRACE_COLUMNS = ("time_s", "x_m", "y_m", "heading_deg", "desired_heading_
                         "cross_track_m")
 
 
+# A connection lost while the boat is on the last leg within this distance of the last waypoint
+# (its last ``get waypointdist``) is the finish: Tracksail's process exits when the race is won.
+FINISH_APPROACH_M = 50.0
+
 # Where the desired heading's bearing comes from: Tracksail's integer ``get waypointdir`` (the
 # default, what the study's controllers saw), or computed by the client from its GPS fix
 # (``northing``/``easting``, full precision) and the waypoint's ``waypointnorthing/easting``.
@@ -73,6 +77,8 @@ class TracksailClient:
         self.connect_wait_s = float(connect_wait_s)
         self.requests = 0
         self.reconnects = 0
+        self.connected_once = False
+        self.lost_at: float | None = None  # monotonic time of the last request's first failure
         self._sock: socket.socket | None = None
         self._buf = bytearray()
 
@@ -94,6 +100,7 @@ class TracksailClient:
         sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
         self._sock = sock
         self._buf.clear()
+        self.connected_once = True
         return self
 
     def close(self) -> None:
@@ -133,6 +140,7 @@ class TracksailClient:
         """Send one request and return its reply (without the NUL). A timeout or a lost
         connection is retried (reconnect, resend) up to ``retries`` times."""
         last = None
+        self.lost_at = None
         for attempt in range(self.retries + 1):
             try:
                 if self._sock is None:
@@ -144,6 +152,8 @@ class TracksailClient:
             except (OSError, ConnectionError) as exc:  # includes socket timeouts
                 last = exc
                 self.close()  # never reuse a stream that may still carry a late reply
+            if self.lost_at is None:
+                self.lost_at = time.monotonic()
             if attempt < self.retries:
                 time.sleep(min(0.1 * 2 ** attempt, 1.0))
         raise ProtocolError(f"{request!r} to {self.host}:{self.port} failed "
@@ -266,6 +276,7 @@ class ControlResult:
     reconnects: int
     error: str | None = None
     params: dict = field(default_factory=dict)
+    connected: bool = True  # False: the server could never be reached
 
     def metrics(self) -> dict:
         out = {
@@ -297,6 +308,7 @@ class _Clock:
             t = 0.0
             self.server = False
         self._wall0 = time.monotonic()
+        self.wall0 = self._wall0
         self._anchor = (self._wall0, t)  # (wall, server time) of the speed estimate
         self._last = t
         self._last_change = self._wall0
@@ -305,6 +317,11 @@ class _Clock:
     @property
     def kind(self) -> str:
         return "server" if self.server else "wall"
+
+    @property
+    def last(self) -> float:
+        """The last server time read."""
+        return self._last
 
     def now(self) -> float:
         """The clock's time; raises ProtocolError if the server's clock has stood still for
@@ -382,6 +399,11 @@ def run_control(config: ControlConfig, *, on_step: Callable[[dict], None] | None
     finish_time = None
     error = None
     clock_kind = "wall"
+    clock = None
+    n_wp = 0
+    last_wp = -1
+    last_dist = math.inf
+    t0 = 0.0
     try:
         client.connect()
         clock = _Clock(client, config.stall_s)
@@ -409,10 +431,18 @@ def run_control(config: ControlConfig, *, on_step: Callable[[dict], None] | None
         while True:
             wp = client.get_int("waypointnum")
             status = client.probe("status") if has_status else None
-            if wp >= n_wp or status == STATUS_FINISHED:
+            # Tracksail's waypointnum wraps to 0 once the last index is reached (the home
+            # leg); floats' goes to numofwaypoints
+            wrapped = n_wp > 1 and last_wp == n_wp - 1 and wp < last_wp
+            if wp >= n_wp or status == STATUS_FINISHED or wrapped:
                 finished = True
                 finish_time = clock.now() if clock.server else t - t0
                 break
+            last_wp = wp
+            # on the last leg, watch the distance: Tracksail ends the race (its process exits)
+            # as the last waypoint is reached, so a connection lost close to it is the finish
+            last_dist = (client.get_int("waypointdist") if wp == n_wp - 1 and n_wp > 0
+                         else math.inf)
             if status == STATUS_DNF or t - t0 >= config.time_limit_s:
                 dnf = True
                 break
@@ -464,7 +494,15 @@ def run_control(config: ControlConfig, *, on_step: Callable[[dict], None] | None
             except ProtocolError:
                 pass
     except ProtocolError as exc:
-        error = str(exc)
+        if (n_wp > 0 and last_wp == n_wp - 1 and last_dist <= FINISH_APPROACH_M
+                and client.lost_at is not None):
+            # the server went away right after the last waypoint's approach: Tracksail exits
+            # when the race is won
+            finished = True
+            finish_time = (clock.last if clock.server
+                           else client.lost_at - clock.wall0 - t0)
+        else:
+            error = str(exc)
     finally:
         client.close()
         if log_file is not None:
@@ -475,6 +513,7 @@ def run_control(config: ControlConfig, *, on_step: Callable[[dict], None] | None
         finish_time_s=finish_time, distance_m=distance, mean_cross_track_m=sum_xte / cnt,
         rudder_effort_deg=sum_effort / cnt, n_steps=n_steps, clock=clock_kind,
         requests=client.requests, reconnects=client.reconnects, error=error, params=params,
+        connected=client.connected_once,
     )
 
 
