@@ -15,7 +15,7 @@ from .conftest import FakeBoat
 
 
 def r(boat, text):
-    return c.respond(text.encode("ascii"), boat)
+    return c.respond(text.encode("latin-1"), boat)
 
 
 def test_error_strings_are_tracksails():
@@ -28,7 +28,9 @@ def test_error_strings_are_tracksails():
     ("get compass", "5"),
     ("GET COMPASS", "5"),
     ("Get Compass", "5"),
-    ("  get   compass  ", "5"),
+    ("  get compass  ", "5"),
+    ("\x01\x00get compass\x00\n", "5"),  # Java's trim: every byte up to 0x20 at the ends
+    ("get compass\nget wind_dir", "5"),  # Tracksail's fields end at \n and \r too
     ("get wind_dir", "175"),
     ("get waypointdir", "353"),
     ("get waypointdist", "150"),
@@ -58,20 +60,25 @@ def test_get_replies(request_text, reply):
     ("get", c.ERR_COMMAND),
     ("get nothing", c.ERR_COMMAND),
     ("get compas", c.ERR_COMMAND),
-    ("set", c.ERR_COMMAND),
-    ("set compass 3", c.ERR_COMMAND),
-    ("set unwind", c.ERR_COMMAND),  # Tracksail exits on it; floats never stops on a command
+    ("set", c.ERR_SET_COMMAND),
+    ("set compass 3", c.ERR_SET_COMMAND),
+    ("set unwind", c.ERR_SET_COMMAND),  # Tracksail exits on it; floats never stops on a command
+    ("get  compass", c.ERR_COMMAND),  # two spaces: an empty command, as Tracksail
+    ("get compass\0get wind_dir", c.ERR_COMMAND),
+    ("get\tcompass", c.ERR_MODE),  # a tab splits nothing: one word
+    ("\xffget compass", c.ERR_MODE),
     ("put compass", c.ERR_MODE),
     ("compass", c.ERR_MODE),
-    ("\x01\x02", c.ERR_MODE),
+    ("\x01\x7f", c.ERR_MODE),
     ("set rudder", c.ERR_RANGE),
     ("set rudder abc", c.ERR_RANGE),
     ("set rudder 4.5", c.ERR_RANGE),
     ("set rudder -1", c.ERR_RANGE),
     ("set rudder 361", c.ERR_RANGE),
     ("set rudder 99999999999", c.ERR_RANGE),
-    ("set sail 361", c.ERR_RANGE),
-    ("set sail -5", c.ERR_RANGE),
+    ("set rudder  5", c.ERR_RANGE),  # two spaces: an empty argument
+    ("set sail 2147483648", c.ERR_RANGE),  # beyond Java's int
+    ("set sail abc", c.ERR_RANGE),
     ("set waypoint", c.ERR_RANGE),
     ("set waypoint x", c.ERR_RANGE),
     ("get waypointnorthing", c.ERR_RANGE),
@@ -86,6 +93,7 @@ def test_errors(request_text, reply):
 def test_empty_request_gets_no_reply():
     assert c.respond(b"", FakeBoat()) is None
     assert c.respond(b"   \t ", FakeBoat()) is None
+    assert c.respond(b"\x01\x02\0\n", FakeBoat()) is None  # all trimmed away (Java's trim)
 
 
 @pytest.mark.parametrize("x, rudder", [
@@ -101,6 +109,8 @@ def test_set_rudder_robot_convention(x, rudder):
 @pytest.mark.parametrize("x, sheet", [
     (0, 0.0), (30, 30.0), (90, 90.0), (91, 90.0), (180, 90.0), (181, 90.0), (269, 90.0),
     (270, 90.0), (300, 60.0), (359, 1.0), (360, 0.0),
+    # any integer is OK, as on Tracksail: modulo 360, then 91..269 clamped
+    (400, 40.0), (500, 90.0), (-5, 5.0), (-90, 90.0), (720, 0.0), (2147483647, 90.0),
 ])
 def test_set_sail_robot_convention(x, sheet):
     boat = FakeBoat()

@@ -38,10 +38,10 @@ def test_every_set_and_error_over_the_wire(server, fake_boat):
         assert fake_boat.rudder_cmds == [-60.0] and fake_boat.sheet_cmds == [20.0]
         assert fake_boat.skips == 1
         assert ask(s, "set rudder 361") == c.ERR_RANGE
-        assert ask(s, "set foo 1") == c.ERR_COMMAND
+        assert ask(s, "set foo 1") == c.ERR_SET_COMMAND
         assert ask(s, "get foo") == c.ERR_COMMAND
         assert ask(s, "jump") == c.ERR_MODE
-        assert ask(s, "set unwind") == c.ERR_COMMAND
+        assert ask(s, "set unwind") == c.ERR_SET_COMMAND
         assert ask(s, "get compass") == "5"  # still served after every error
 
 
@@ -115,14 +115,27 @@ def test_client_disconnecting_mid_request(server):
 
 def test_overlong_lines(server):
     with connect(server) as s:
-        assert ask(s, b"get compass " + b"x" * 300) == c.ERR_COMMAND
-        s.sendall(b"y" * 1000)  # no terminator: one error, the rest discarded until one comes
-        assert read_reply(s) == c.ERR_COMMAND.encode() + b"\0"
-        s.sendall(b"z" * 5000 + b"\n")
+        # Tracksail's 255-byte read: the first 255 bytes are the request, the rest dropped
+        assert ask(s, b"get compass " + b"x" * 300) == "5"
+        assert ask(s, b"x" * 300) == c.ERR_MODE
+        s.sendall(b"y" * 1000)  # no terminator: one reply, then the rest is discarded ...
+        assert read_reply(s) == c.ERR_MODE.encode() + b"\0"
+        s.sendall(b"z" * 5000 + b"\n")  # ... up to its terminator
         assert ask(s, "get compass") == "5"
         s.settimeout(0.3)
         with pytest.raises(TimeoutError):
             s.recv(1)
+
+
+def test_unterminated_overlong_never_deafens_a_raw_client(server):
+    """The issue's case: after an overlong request with no terminator, a client that never
+    sends terminators is still answered (its next read is its next request)."""
+    with connect(server) as s:
+        for _ in range(3):
+            s.sendall(b"Q" * 600)
+            assert read_reply(s) == c.ERR_MODE.encode() + b"\0"
+            s.sendall(b"get compass")
+            assert read_reply(s) == b"5\0"
 
 
 def test_binary_garbage(server):

@@ -11,7 +11,8 @@ Robot conventions (Tracksail's, integers on the wire):
 * rudder X in 0..360: 0 centred, 1..90 right (floats' r = +X), 270..359 left (r = −(360 − X)).
   Tracksail accepts 91..269 and 360 but its rudder thread does nothing with them: they steer as
   a centred rudder. Outside 0..360: ``ERROR-1:Value out of range``.
-* sail X in 0..360: 0 centreline, 1..90 the boom out to port by X, 270..359 out to starboard by
+* sail X (any integer, taken modulo 360): 0 centreline, 1..90 the boom out to port by X, 270..359
+  out to starboard by
   360 − X. floats' sheet is that magnitude. Tracksail clamps 91..180 to 90 and 181..269 to 270;
   floats does the same (sheet 90 for both).
 * ``get sail`` answers the boom's actual angle in the same convention (the boom streams to the
@@ -30,7 +31,8 @@ OK = "OK"
 ERR_RANGE = "ERROR-1:Value out of range"
 ERR_MODE = "ERROR-2:Invalid Mode"
 ERR_COMMAND = "ERROR-4:Missing or invalid command"
-ERRORS = (ERR_RANGE, ERR_MODE, ERR_COMMAND)
+ERR_SET_COMMAND = "ERROR-4: Missing or invalid command"  # Tracksail's unknown-set reply: a space
+ERRORS = (ERR_RANGE, ERR_MODE, ERR_COMMAND, ERR_SET_COMMAND)
 
 MAX_REQUEST_BYTES = 255  # Tracksail reads requests into a 255-byte buffer
 
@@ -50,7 +52,7 @@ SET_COMMANDS = ("rudder", "sail", "waypoint")
 GET_WITH_ARG = ("waypointnorthing", "waypointeasting")
 SET_WITH_ARG = SET_COMMANDS
 
-_INT_RE = re.compile(r"[+-]?[0-9]{1,9}")  # what Java's Integer.parseInt accepts (in int range)
+_INT_RE = re.compile(r"[+-]?[0-9]+")
 
 
 @dataclass(frozen=True)
@@ -187,14 +189,40 @@ def _fmt(value: float, digits: int = 3) -> str:
     return "0" if text == "-0" else text
 
 
-# --- parsing ----------------------------------------------------------------------------------
+# --- parsing ---------------------------------------------------------------------------------
+def java_trim(text: str) -> str:
+    """Java's ``String.trim()``: drop every character up to U+0020 (spaces, NUL, control bytes,
+    ``\t``, ``\n``, ``\r``) from both ends."""
+    i, j = 0, len(text)
+    while i < j and text[i] <= " ":
+        i += 1
+    while j > i and text[j - 1] <= " ":
+        j -= 1
+    return text[i:j]
+
+
 def decode_request(raw: bytes) -> str | None:
-    """The request's text, or None for an empty / whitespace-only request (which gets no reply).
-    Bytes that are not printable ASCII are kept as U+FFFD, so they can never match a command."""
-    text = raw.decode("ascii", errors="replace")
-    text = "".join(ch if (" " <= ch <= "~" or ch == "\t") else "\ufffd" for ch in text)
-    text = text.strip(" \t")
+    """The request's text as Tracksail sees it (Java-trimmed), or None for an empty request
+    (which gets no reply). Bytes beyond ASCII become U+FFFD, so they never match a command."""
+    text = java_trim(raw.decode("ascii", errors="replace"))
     return text or None
+
+
+_FIELD_END = re.compile(r"[ \n\r]")
+
+
+def tracksail_fields(text: str) -> tuple[str, str | None, str]:
+    """(mode, command, argument) split the way Tracksail's field splitter does: fields end at a
+    space, ``\n`` or ``\r`` (not a tab), so two spaces make an empty command. ``command`` is
+    None when there is no second field (Tracksail throws there and drops the connection). The
+    argument is the third field, or "" when nothing follows the command."""
+    parts = _FIELD_END.split(text, 3)
+    mode = parts[0]
+    if len(parts) < 2:
+        return mode, None, ""
+    cmd = parts[1]
+    arg = parts[2] if len(mode) + len(cmd) + 2 < len(text) and len(parts) > 2 else ""
+    return mode, cmd, arg
 
 
 def could_continue(raw: bytes) -> bool:
@@ -226,34 +254,38 @@ def could_continue(raw: bytes) -> bool:
 
 
 def parse_int(token: str | None) -> int | None:
+    """What Java's ``Integer.parseInt`` accepts (optional sign, ASCII digits, 32-bit range)."""
     if token is None or not _INT_RE.fullmatch(token):
         return None
-    return int(token)
+    v = int(token)
+    return v if -2 ** 31 <= v < 2 ** 31 else None
 
 
 def respond(raw: bytes | str, boat: BoatLink, extensions: bool = True) -> str | None:
     """The reply to one request (without its NUL), or None for an empty request.
 
-    Never raises for any input: bad requests get one of Tracksail's error strings. With
+    The request is read as Tracksail reads it (Java ``trim``, fields split at a space, ``\n``
+    or ``\r``, case-insensitive words, the third field the argument). Never raises for any
+    input: bad requests get one of Tracksail's error strings, also where Tracksail drops the
+    connection or exits (docs/protocol.md lists these differences). With
     ``extensions=False`` floats' extra commands are unknown (ERROR-4), as on real Tracksail.
     """
     text = decode_request(raw.encode("ascii", "replace") if isinstance(raw, str) else raw)
     if text is None:
         return None
-    tokens = text.split()
-    mode = tokens[0].lower()
-    cmd = tokens[1].lower() if len(tokens) > 1 else ""
-    arg = tokens[2] if len(tokens) > 2 else None
+    mode, cmd, arg = tracksail_fields(text)
+    mode = mode.lower()
     if mode == "get":
+        cmd = (cmd or "").lower()
         if not extensions and cmd in EXTENSION_GET:
             return ERR_COMMAND
         return _get(cmd, arg, boat)
     if mode == "set":
-        return _set(cmd, arg, boat)
+        return _set((cmd or "").lower(), arg, boat)
     return ERR_MODE
 
 
-def _get(cmd: str, arg: str | None, boat: BoatLink) -> str:
+def _get(cmd: str, arg: str, boat: BoatLink) -> str:
     if cmd not in GET_COMMANDS:
         return ERR_COMMAND
     s = boat.state()
@@ -306,19 +338,19 @@ def _get(cmd: str, arg: str | None, boat: BoatLink) -> str:
     return s.status  # "status"
 
 
-def _set(cmd: str, arg: str | None, boat: BoatLink) -> str:
+def _set(cmd: str, arg: str, boat: BoatLink) -> str:
     if cmd not in SET_COMMANDS:
-        return ERR_COMMAND
+        return ERR_SET_COMMAND  # also ``set unwind`` (which makes Tracksail exit)
     x = parse_int(arg)
     if x is None:
         return ERR_RANGE  # Tracksail would throw and close the connection
     if cmd == "waypoint":
         boat.skip_waypoint()  # Tracksail parses N but always skips to the next waypoint
         return OK
-    if not 0 <= x <= 360:
-        return ERR_RANGE
     if cmd == "rudder":
+        if not 0 <= x <= 360:
+            return ERR_RANGE
         boat.set_rudder(robot_to_rudder_deg(x))
-    else:
-        boat.set_sheet(robot_to_sheet_deg(x))
+    else:  # any integer, as Tracksail: the angle taken modulo 360, then 91..269 clamped
+        boat.set_sheet(robot_to_sheet_deg(x % 360))
     return OK

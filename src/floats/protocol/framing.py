@@ -1,7 +1,8 @@
 """Cutting a client's byte stream into requests.
 
-Tracksail's clients end a request with NUL, ``\\n``, ``\\r\\n`` or nothing at all (Tracksail itself
-treats whatever one ``read()`` returns as one request). :class:`RequestFramer` handles all four:
+Tracksail treats whatever one ``read()`` of at most 255 bytes returns as one request; its clients
+end a request with NUL, ``\\n``, ``\\r\\n`` or nothing at all. :class:`RequestFramer` handles all
+of them:
 
 * ``\\0``, ``\\n`` and ``\\r`` each end a request; empty requests (the ``\\n`` of a ``\\r\\n``,
   a ``\\0`` after a ``\\n``) are dropped silently, so any mix of terminators gives one reply per
@@ -12,8 +13,16 @@ treats whatever one ``read()`` returns as one request). :class:`RequestFramer` h
     ``set rudder``), in which case the framer waits up to ``idle_s`` for more bytes;
   - from a client that has sent terminators before, they wait for the terminator, or
     ``idle_s`` seconds of silence, whichever comes first.
-* A request longer than ``max_bytes`` (255, Tracksail's buffer) is answered once with an error
-  (the framer yields :data:`OVERLONG`) and the rest of it, up to its terminator, is discarded.
+* A request longer than ``max_bytes`` (255, Tracksail's buffer) is cut as Tracksail cuts it: its
+  first ``max_bytes`` bytes are the request, and the rest is discarded up to the next request
+  boundary: a terminator, a read that starts a new request (``get ``/``set ``, after leading
+  blanks and control bytes), or a read after ``idle_s`` of silence. So a client that never
+  sends terminators is never left unheard (its next request is a new read).
+* ``per_read=True`` (``floats serve --tracksail-only``): a read that holds more than one
+  terminated request is one request, the whole read, as Tracksail takes it (its field splitter
+  then stops at the first ``\\n``/``\\r``; a NUL stays inside the text), and bytes left
+  without a terminator are a request at once (unless they could continue) even from a client
+  that has used terminators.
 """
 
 from __future__ import annotations
@@ -22,22 +31,29 @@ import re
 
 from .commands import MAX_REQUEST_BYTES, could_continue
 
-OVERLONG = b""  # the marker the framer yields for a request that was too long (never empty data)
 _TERMINATOR = re.compile(rb"[\0\n\r]")
+_REQUEST_START = re.compile(rb"[\x00-\x20]*(?:get|set) ", re.IGNORECASE)
+
+
+def _blank(piece: bytes) -> bool:
+    """Nothing left after Java's trim (every byte up to 0x20)."""
+    return all(b <= 0x20 for b in piece)
 
 
 class RequestFramer:
     """Per-client request splitter; not thread-safe (one per connection, used by the I/O loop).
 
-    ``feed(data, now)`` and ``flush_due(now)`` return the requests that are complete, in order:
-    each a non-empty ``bytes`` request or :data:`OVERLONG`.
+    ``feed(data, now)`` (one call per socket read) and ``flush_due(now)`` return the requests
+    that are complete, in order, each a non-empty ``bytes`` of at most ``max_bytes``.
     """
 
-    def __init__(self, max_bytes: int = MAX_REQUEST_BYTES, idle_s: float = 0.2):
+    def __init__(self, max_bytes: int = MAX_REQUEST_BYTES, idle_s: float = 0.2,
+                 per_read: bool = False):
         self.max_bytes = int(max_bytes)
         self.idle_s = float(idle_s)
+        self.per_read = bool(per_read)
         self._buf = bytearray()
-        self._last_rx = 0.0
+        self._last_rx = -1e18
         self._discarding = False
         self.seen_terminator = False
 
@@ -52,6 +68,17 @@ class RequestFramer:
 
     def feed(self, data: bytes, now: float) -> list[bytes]:
         out: list[bytes] = []
+        if self._discarding and (now - self._last_rx >= self.idle_s
+                                 or _REQUEST_START.match(data)):
+            self._discarding = False  # a new read, a new request (as Tracksail reads them)
+        self._last_rx = now
+        if self.per_read and not self._discarding:
+            pieces = _TERMINATOR.split(data)
+            if sum(1 for p in pieces[:-1] if not _blank(p)) + (not _blank(pieces[-1])) > 1:
+                self.seen_terminator = True
+                self._emit(bytes(self._buf) + data, out)  # several requests: one, as Tracksail
+                self._buf.clear()
+                return out
         pos = 0
         for m in _TERMINATOR.finditer(data):
             self._take_line(data[pos:m.start()], out)
@@ -62,12 +89,12 @@ class RequestFramer:
             if self._discarding:
                 return out
             self._buf += tail
-            self._last_rx = now
             if len(self._buf) > self.max_bytes:
-                out.append(OVERLONG)
+                self._emit(bytes(self._buf), out)
                 self._buf.clear()
                 self._discarding = True
-            elif not self.seen_terminator and not could_continue(bytes(self._buf)):
+            elif ((self.per_read or not self.seen_terminator)
+                  and not could_continue(bytes(self._buf))):
                 self._emit(bytes(self._buf), out)
                 self._buf.clear()
         return out
@@ -88,12 +115,9 @@ class RequestFramer:
         if self._buf:
             piece = bytes(self._buf) + piece
             self._buf.clear()
-        if len(piece) > self.max_bytes:
-            out.append(OVERLONG)
-        else:
-            self._emit(piece, out)
+        self._emit(piece, out)
 
-    @staticmethod
-    def _emit(line: bytes, out: list[bytes]) -> None:
-        if line.strip(b" \t"):
+    def _emit(self, line: bytes, out: list[bytes]) -> None:
+        line = line[:self.max_bytes]  # Tracksail's 255-byte read: the rest is not this request
+        if not _blank(line):
             out.append(line)

@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 from floats.errors import FloatsError
 
 from .commands import ERR_COMMAND, BoatLink, respond
-from .framing import OVERLONG, RequestFramer
+from .framing import RequestFramer
 
 
 @dataclass
@@ -158,7 +158,8 @@ class TracksailServer:
                 continue
             sock.setblocking(False)
             sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
-            client = _Client(sock, addr, RequestFramer(idle_s=self.idle_s))
+            client = _Client(sock, addr, RequestFramer(idle_s=self.idle_s,
+                                                      per_read=not self.extensions))
             self._clients[sock.fileno()] = client
             self._sel.register(sock, selectors.EVENT_READ, client)
             if self.on_connect is not None:
@@ -184,15 +185,12 @@ class TracksailServer:
 
     def _answer(self, client: _Client, requests: list[bytes]) -> None:
         for raw in requests:
-            if raw == OVERLONG:
+            try:
+                reply = respond(raw, self.boat, self.extensions)
+            except Exception:  # noqa: BLE001 - a bug must never take the server down
                 reply = ERR_COMMAND
-            else:
-                try:
-                    reply = respond(raw, self.boat, self.extensions)
-                except Exception:  # noqa: BLE001 - a bug must never take the server down
-                    reply = ERR_COMMAND
-                if reply is None:
-                    continue
+            if reply is None:
+                continue
             client.out += reply.encode("ascii", "replace") + b"\0"
             client.requests += 1
             self.requests_served += 1
