@@ -35,7 +35,8 @@ REQUESTS = [
     (b"get lastwaypointeasting", r"-?\d+"), (b"get sail", r"\d+"),
     (b"get wind_speed", r"\d+(\.\d+)?"), (b"get speed", r"\d+(\.\d+)?"),
     (b"get time", r"\d+(\.\d+)?"), (b"get rudder", r"\d+"),
-    (b"get status", r"sailing|finished|DNF|waiting"), (b"set sail 80", r"OK"),
+    (b"get status", r"sailing|finished|DNF|waiting"),
+    (b"set sail 80", r"OK|ERROR-5:Helm owned by another client"),  # one client owns the helm
     (b"get bogus", r"ERROR-4:Missing or invalid command"),
 ]
 TERMINATORS = (b"\n", b"\0", b"\r\n", b"")

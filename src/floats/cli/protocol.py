@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import sys
 
+from floats.errors import FloatsError
+
 from .common import add_controller_options, add_world_options, controller_spec_from_args
 
 
@@ -19,16 +21,22 @@ def _cmd_serve(args) -> int:
     from floats.protocol.server import serve
     from floats.protocol.simboat import ServeConfig
 
+    if args.max_clients < 1:
+        raise FloatsError(f"--max-clients: must be >= 1, got {args.max_clients}")
+    if not args.idle_timeout >= 0:
+        raise FloatsError(f"--idle-timeout: must be >= 0, got {args.idle_timeout}")
+
     if args.host in ("", "0.0.0.0", "::"):
         print(f"floats serve: warning: listening on {args.host or 'all interfaces'}: any host "
               "that can reach this machine can steer the boat", file=sys.stderr)
     config = ServeConfig(course=args.course, wind=args.wind, seed=args.seed, model=args.model,
                          speed=args.speed, time_limit_s=args.time_limit, start=args.start,
-                         on_end=args.on_end, log_path=args.log)
+                         on_end=args.on_end, log_path=args.log, max_logs=args.max_logs)
 
     def announce(host, port):
+        boats = "one boat per client" if args.boats == "per-client" else "one shared boat"
         print(f"floats serve: listening on {host}:{port} ({config.course}, wind {config.wind}, "
-              f"seed {config.seed}, {config.model} boat, speed x{config.speed:g})",
+              f"seed {config.seed}, {config.model} boat, speed x{config.speed:g}, {boats})",
               file=sys.stderr, flush=True)
 
     def report(summary):
@@ -43,7 +51,10 @@ def _cmd_serve(args) -> int:
         signal.signal(signal.SIGTERM, _terminate)
     try:
         serve(config, args.host, args.port, linger_s=args.linger,
-              extensions=not args.tracksail_only, announce=announce, report=report)
+              extensions=not args.tracksail_only, boats=args.boats,
+              max_clients=args.max_clients,
+              idle_timeout_s=args.idle_timeout if args.idle_timeout > 0 else None,
+              announce=announce, report=report)
     except RuntimeError as exc:
         print(f"floats serve: {exc}", file=sys.stderr)
         return 1
@@ -113,6 +124,18 @@ def register(sub) -> None:
     p.add_argument("--linger", type=float, default=5.0,
                    help="with --on-end exit: wall seconds the final state stays served to "
                         "connected clients (default 5)")
+    p.add_argument("--boats", choices=("shared", "per-client"), default="shared",
+                   help="one boat every client sees, steered by the first client to send a "
+                        "set (default), or a boat of its own per connection (seed + k - 1 for "
+                        "the k-th connection)")
+    p.add_argument("--max-clients", type=int, default=64,
+                   help="connections at once (default 64); the one over gets "
+                        "ERROR-6:Too many clients and is closed")
+    p.add_argument("--idle-timeout", type=float, default=60.0,
+                   help="close a connection silent this many wall seconds (default 60; "
+                        "0 = never)")
+    p.add_argument("--max-logs", type=int, default=100,
+                   help="log files at most (runs, or per-client boats; default 100)")
     p.add_argument("--tracksail-only", action="store_true",
                    help="answer floats' extension commands (time, status, speed, wind_speed, "
                         "rudder) with ERROR-4, as real Tracksail does")

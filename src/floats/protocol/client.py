@@ -78,6 +78,7 @@ class TracksailClient:
         self.requests = 0
         self.reconnects = 0
         self.connected_once = False
+        self.local_address: str | None = None
         self.lost_at: float | None = None  # monotonic time of the last request's first failure
         self._sock: socket.socket | None = None
         self._buf = bytearray()
@@ -100,6 +101,9 @@ class TracksailClient:
         sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
         self._sock = sock
         self._buf.clear()
+        if not self.connected_once:
+            host, port = sock.getsockname()[:2]
+            self.local_address = f"{host}:{port}"  # the server's name for this client
         self.connected_once = True
         return self
 
@@ -277,6 +281,7 @@ class ControlResult:
     error: str | None = None
     params: dict = field(default_factory=dict)
     connected: bool = True  # False: the server could never be reached
+    client_address: str | None = None  # this client's first connection, host:port
 
     def metrics(self) -> dict:
         out = {
@@ -513,7 +518,7 @@ def run_control(config: ControlConfig, *, on_step: Callable[[dict], None] | None
         finish_time_s=finish_time, distance_m=distance, mean_cross_track_m=sum_xte / cnt,
         rudder_effort_deg=sum_effort / cnt, n_steps=n_steps, clock=clock_kind,
         requests=client.requests, reconnects=client.reconnects, error=error, params=params,
-        connected=client.connected_once,
+        connected=client.connected_once, client_address=client.local_address,
     )
 
 

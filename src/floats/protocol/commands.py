@@ -32,7 +32,14 @@ ERR_RANGE = "ERROR-1:Value out of range"
 ERR_MODE = "ERROR-2:Invalid Mode"
 ERR_COMMAND = "ERROR-4:Missing or invalid command"
 ERR_SET_COMMAND = "ERROR-4: Missing or invalid command"  # Tracksail's unknown-set reply: a space
-ERRORS = (ERR_RANGE, ERR_MODE, ERR_COMMAND, ERR_SET_COMMAND)
+# floats' own error lines (never sent by Tracksail; clients treat any ERROR reply as an error)
+ERR_HELM = "ERROR-5:Helm owned by another client"
+ERR_BUSY = "ERROR-6:Too many clients"
+ERRORS = (ERR_RANGE, ERR_MODE, ERR_COMMAND, ERR_SET_COMMAND, ERR_HELM)
+
+
+class HelmBusy(Exception):
+    """Raised by a BoatLink's set_* when another client owns the helm (answered ERR_HELM)."""
 
 MAX_REQUEST_BYTES = 255  # Tracksail reads requests into a 255-byte buffer
 
@@ -344,6 +351,13 @@ def _set(cmd: str, arg: str, boat: BoatLink) -> str:
     x = parse_int(arg)
     if x is None:
         return ERR_RANGE  # Tracksail would throw and close the connection
+    try:
+        return _apply_set(cmd, x, boat)
+    except HelmBusy:
+        return ERR_HELM
+
+
+def _apply_set(cmd: str, x: int, boat: BoatLink) -> str:
     if cmd == "waypoint":
         boat.skip_waypoint()  # Tracksail parses N but always skips to the next waypoint
         return OK

@@ -23,17 +23,52 @@ from dataclasses import dataclass, field
 
 from floats.errors import FloatsError
 
-from .commands import ERR_COMMAND, BoatLink, respond
+from .commands import ERR_BUSY, ERR_COMMAND, BoatLink, HelmBusy, respond
 from .framing import RequestFramer
 
 
-@dataclass
+@dataclass(eq=False)
 class _Client:
     sock: socket.socket
     addr: tuple
     framer: RequestFramer
     out: bytearray = field(default_factory=bytearray)
     requests: int = 0
+    link: object = None
+    last_rx: float = 0.0
+
+    @property
+    def label(self) -> str:
+        return f"{self.addr[0]}:{self.addr[1]}" if len(self.addr) >= 2 else str(self.addr)
+
+
+class _HelmLink:
+    """A client's view of the shared boat: it reads freely; the first client to send a ``set``
+    owns the helm until it disconnects, and the others' ``set`` raise HelmBusy."""
+
+    def __init__(self, server: TracksailServer, client: _Client):
+        self._server = server
+        self._client = client
+
+    def state(self):
+        return self._server.boat.state()
+
+    def _helm(self):
+        srv = self._server
+        if srv.helm is None:
+            srv.helm = self._client
+        elif srv.helm is not self._client:
+            raise HelmBusy
+        return srv.boat
+
+    def set_rudder(self, rudder_deg: float) -> None:
+        self._helm().set_rudder(rudder_deg)
+
+    def set_sheet(self, sheet_deg: float) -> None:
+        self._helm().set_sheet(sheet_deg)
+
+    def skip_waypoint(self) -> None:
+        self._helm().skip_waypoint()
 
 
 class TracksailServer:
@@ -45,19 +80,32 @@ class TracksailServer:
     answers floats' extra commands with ERROR-4, as real Tracksail does (to test clients).
     """
 
-    def __init__(self, boat: BoatLink, host: str = "127.0.0.1", port: int = 5555, *,
+    def __init__(self, boat: BoatLink | None, host: str = "127.0.0.1", port: int = 5555, *,
                  idle_s: float = 0.2, max_backlog_bytes: int = 256 * 1024,
-                 max_clients: int = 512, extensions: bool = True, on_connect=None,
+                 max_clients: int = 64, idle_timeout_s: float | None = 60.0,
+                 extensions: bool = True, fleet=None, helm: bool = True, on_connect=None,
                  on_disconnect=None):
         self.boat = boat
+        self.fleet = fleet  # per-client boats: fleet.attach(label) -> BoatLink, .detach(link)
+        self.helm_rule = bool(helm)
+        self.helm: _Client | None = None  # the client that owns the shared boat's helm
         self.extensions = bool(extensions)
         self.idle_s = float(idle_s)
         self.max_backlog_bytes = int(max_backlog_bytes)
         self.max_clients = int(max_clients)
+        self.idle_timeout_s = idle_timeout_s
         self.on_connect = on_connect
         self.on_disconnect = on_disconnect
         self.requests_served = 0
         self.connections_closed = 0
+        self.rejected = 0
+        self.timed_out = 0
+        if (boat is None) == (fleet is None):
+            raise ValueError("TracksailServer: give a boat or a fleet")
+        if self.max_clients < 1:
+            raise FloatsError(f"--max-clients: must be >= 1, got {max_clients!r}")
+        if idle_timeout_s is not None and not idle_timeout_s > 0:
+            raise FloatsError(f"--idle-timeout: must be > 0, got {idle_timeout_s!r}")
         if isinstance(port, bool) or not isinstance(port, int) or not 0 <= port <= 65535:
             raise FloatsError(f"--port: must be an integer in 0..65535, got {port!r}")
         try:
@@ -107,6 +155,16 @@ class TracksailServer:
     def __exit__(self, *exc) -> None:
         self.stop()
 
+    def snapshot(self) -> dict:
+        """Every boat served, for a live view (thread-safe): the fleet's or the shared boat's
+        ``snapshot()``, plus ``clients`` (connected now) and ``helm`` (the owner's address)."""
+        src = self.fleet if self.fleet is not None else self.boat
+        snap = src.snapshot() if hasattr(src, "snapshot") else {"boats": []}
+        helm = self.helm
+        snap["clients"] = len(self._clients)
+        snap["helm"] = helm.label if helm is not None else None
+        return snap
+
     # --- the I/O loop ---------------------------------------------------------------------
     def _loop(self) -> None:
         while not self._stop.is_set():
@@ -135,6 +193,8 @@ class TracksailServer:
                             self._write(client)
                     except Exception:  # noqa: BLE001 - one client's trouble never ends the loop
                         self._drop(client)
+            if self.idle_timeout_s is not None:
+                self._expire_idle(time.monotonic())
             if deadlines:
                 now = time.monotonic()
                 for client in list(self._clients.values()):
@@ -154,12 +214,19 @@ class TracksailServer:
             except OSError:
                 return
             if len(self._clients) >= self.max_clients:
-                sock.close()
+                self._reject(sock)
                 continue
             sock.setblocking(False)
             sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
             client = _Client(sock, addr, RequestFramer(idle_s=self.idle_s,
-                                                      per_read=not self.extensions))
+                                                      per_read=not self.extensions),
+                             last_rx=time.monotonic())
+            try:
+                client.link = (self.fleet.attach(client.label) if self.fleet is not None
+                               else _HelmLink(self, client) if self.helm_rule else self.boat)
+            except Exception:  # noqa: BLE001 - no boat for it (the fleet is full or failed)
+                self._reject(sock)
+                continue
             self._clients[sock.fileno()] = client
             self._sel.register(sock, selectors.EVENT_READ, client)
             if self.on_connect is not None:
@@ -167,6 +234,29 @@ class TracksailServer:
                     self.on_connect(len(self._clients))
                 except Exception:  # noqa: BLE001 - a callback's bug must not end the loop
                     pass
+
+    def _reject(self, sock: socket.socket) -> None:
+        """One error line to a client over the limit, then close."""
+        self.rejected += 1
+        try:
+            sock.setblocking(False)
+            sock.send(ERR_BUSY.encode("ascii") + b"\0")
+        except OSError:
+            pass
+        try:
+            sock.close()
+        except OSError:
+            pass
+
+    def _expire_idle(self, now: float) -> None:
+        limit = self.idle_timeout_s
+        if now - getattr(self, "_last_idle_check", 0.0) < min(1.0, limit / 4):
+            return
+        self._last_idle_check = now
+        for client in list(self._clients.values()):
+            if now - client.last_rx > limit:
+                self.timed_out += 1
+                self._drop(client)
 
     def _read(self, client: _Client) -> None:
         try:
@@ -179,14 +269,15 @@ class TracksailServer:
         if not data:
             self._drop(client)
             return
-        requests = client.framer.feed(data, time.monotonic())
+        client.last_rx = now = time.monotonic()
+        requests = client.framer.feed(data, now)
         if requests:
             self._answer(client, requests)
 
     def _answer(self, client: _Client, requests: list[bytes]) -> None:
         for raw in requests:
             try:
-                reply = respond(raw, self.boat, self.extensions)
+                reply = respond(raw, client.link, self.extensions)
             except Exception:  # noqa: BLE001 - a bug must never take the server down
                 reply = ERR_COMMAND
             if reply is None:
@@ -219,6 +310,13 @@ class TracksailServer:
         fd = client.sock.fileno()
         if fd in self._clients:
             del self._clients[fd]
+            if self.helm is client:
+                self.helm = None  # the helm is free again
+            if self.fleet is not None and client.link is not None:
+                try:
+                    self.fleet.detach(client.link)
+                except Exception:  # noqa: BLE001 - a fleet's bug must not end the loop
+                    pass
             try:
                 self._sel.unregister(client.sock)
             except (KeyError, ValueError, OSError):
@@ -249,42 +347,82 @@ class TracksailServer:
 
 
 def serve(config, host: str = "127.0.0.1", port: int = 5555, *, linger_s: float = 5.0,
-          extensions: bool = True, announce=None, report=None) -> list[dict]:
-    """``floats serve``: simulate one boat (a :class:`~floats.protocol.simboat.ServeConfig`) and
-    serve it until its run ends (``on_end="exit"``; the final state stays readable until every
-    client has left or ``linger_s`` wall seconds have passed) or until KeyboardInterrupt
-    (``on_end="wait"`` serves run after run). ``announce(host, port)`` is called once listening;
-    ``report(summary)`` after every run. Returns the runs' summaries; raises RuntimeError if the
-    simulation thread failed (after closing every connection)."""
+          extensions: bool = True, boats: str = "shared", max_clients: int = 64,
+          idle_timeout_s: float | None = 60.0, announce=None, report=None,
+          on_started=None) -> list[dict]:
+    """``floats serve``: simulate the boat(s) of a :class:`~floats.protocol.simboat.ServeConfig`
+    and serve them.
+
+    ``boats="shared"``: one boat every client sees; the first client to send a ``set`` owns the
+    helm until it disconnects. ``boats="per-client"``: each connection sails its own boat
+    (:mod:`floats.protocol.fleet`). With ``on_end="exit"`` the server ends when the run has
+    ended (shared: the final state stays readable until every client has left or ``linger_s``
+    wall seconds have passed; per-client: once some boat's run has ended and no client is
+    connected, after ``linger_s``); ``on_end="wait"`` serves until KeyboardInterrupt.
+    ``announce(host, port)`` is called once listening; ``report(summary)`` after every run;
+    ``on_started(boat_or_fleet, server)`` once started (it may return an object with
+    ``close()``, closed when serve() ends). Returns the runs' summaries; raises RuntimeError if
+    the simulation thread failed (after closing every connection)."""
+    from .fleet import Fleet
     from .simboat import SimBoat
 
-    boat = SimBoat(config)
+    if boats not in BOATS:
+        raise FloatsError(f"--boats: must be one of {', '.join(BOATS)}, got {boats!r}")
+    if boats == "per-client":
+        sim = Fleet(config, max_clients)
+        server = TracksailServer(None, host, port, extensions=extensions, fleet=sim,
+                                 max_clients=max_clients, idle_timeout_s=idle_timeout_s)
+    else:
+        sim = SimBoat(config)
+        server = TracksailServer(sim, host, port, extensions=extensions,
+                                 max_clients=max_clients, idle_timeout_s=idle_timeout_s,
+                                 on_connect=sim.clients_changed,
+                                 on_disconnect=sim.clients_changed)
     reported = 0
 
     def _report_new():
         nonlocal reported
-        while reported < len(boat.summaries):
+        while reported < len(sim.summaries):
             if report is not None:
-                report(boat.summaries[reported])
+                report(sim.summaries[reported])
             reported += 1
 
-    server = TracksailServer(boat, host, port, extensions=extensions,
-                             on_connect=boat.clients_changed, on_disconnect=boat.clients_changed)
+    def _over() -> bool:
+        if boats == "shared":
+            return sim.ended.is_set()
+        return sim.ended.is_set() or (config.on_end == "exit" and bool(sim.summaries)
+                                      and sim.n_clients == 0)
+
+    hook = None
     try:
         server.start()
-        boat.start()
+        sim.start()
         if announce is not None:
             announce(*server.address)
-        while not boat.ended.wait(0.2):
+        if on_started is not None:
+            hook = on_started(sim, server)
+        while True:
+            while not _over():
+                time.sleep(0.2)
+                _report_new()
             _report_new()
-        _report_new()
-        t_end = time.monotonic() + linger_s
-        while boat.n_clients > 0 and time.monotonic() < t_end:
-            time.sleep(0.05)
+            t_end = time.monotonic() + linger_s
+            while sim.n_clients > 0 and time.monotonic() < t_end:
+                time.sleep(0.05)
+            if boats == "shared" or sim.error is not None or _over():
+                break
     finally:
         server.stop()
-        boat.stop()
+        sim.stop()
         _report_new()
-    if boat.error is not None:
-        raise RuntimeError(f"the simulation stopped: {boat.error}")
-    return boat.summaries
+        if hook is not None and hasattr(hook, "close"):
+            try:
+                hook.close()
+            except Exception:  # noqa: BLE001 - a view's trouble never hides the server's
+                pass
+    if sim.error is not None:
+        raise RuntimeError(f"the simulation stopped: {sim.error}")
+    return sim.summaries
+
+
+BOATS = ("shared", "per-client")

@@ -66,6 +66,7 @@ class ServeConfig:
     log_path: str | None = None
     log_every_s: float = 1.0
     max_lag_s: float = 0.5
+    max_logs: int = 100  # runs (or per-client boats) that get a log file; later ones log nothing
 
     def __post_init__(self):
         if self.model not in MODELS:
@@ -80,6 +81,9 @@ class ServeConfig:
             raise FloatsError(f"--seed: must be an integer >= 0, got {self.seed!r}")
         if self.start not in STARTS:
             raise FloatsError(f"--start: must be one of {', '.join(STARTS)}, got {self.start!r}")
+        if isinstance(self.max_logs, bool) or not isinstance(self.max_logs, int) \
+                or self.max_logs < 0:
+            raise FloatsError(f"--max-logs: must be an integer >= 0, got {self.max_logs!r}")
         if self.on_end not in ON_END:
             raise FloatsError(f"--on-end: must be one of {', '.join(ON_END)}, "
                               f"got {self.on_end!r}")
@@ -145,6 +149,26 @@ class SimBoat:
                 return
             self._world.skip_waypoint(True)
             self._snapshot = self._make_state()
+
+    def snapshot(self) -> dict:
+        """The boat for a live view, in the shape of :meth:`floats.protocol.fleet.Fleet.snapshot`
+        (one boat, named ``shared``); thread-safe and cheap."""
+        with self._lock:
+            st = self._snapshot
+            rows, sum_e2, prev_e = self._rows, self._sum_e2, self._prev_e
+            run, seed = self.run, self._seed
+        e = ((st.waypoint_bearing_deg - st.heading_deg + 180.0) % 360.0 - 180.0
+             if math.isfinite(st.waypoint_bearing_deg) else prev_e)
+        boat = {"name": "shared", "run": run, "seed": seed, "x_m": st.x_m, "y_m": st.y_m,
+                "heading_deg": st.heading_deg, "rudder_deg": st.rudder_deg,
+                "sheet_deg": st.sheet_deg, "wind_dir_deg": st.wind_dir_deg,
+                "wind_speed_ms": st.wind_speed_ms, "waypoint_index": st.waypoint_index,
+                "e_deg": e, "rmse_deg": math.sqrt(sum_e2 / rows) if rows else None,
+                "time_s": st.time_s, "status": st.status}
+        return {"speed": self.config.speed, "course": self.course.name,
+                "waypoints": [list(w) for w in self.course.waypoints],
+                "radius_m": float(self.course.radius_m), "wind": self.wind.name,
+                "boats": [boat]}
 
     # --- connections (called by the server's I/O thread) -------------------------------------
     def clients_changed(self, n_clients: int) -> None:
@@ -257,7 +281,7 @@ class SimBoat:
         self._rows = 0
         self._log = None
         self._log_file = None
-        path = run_log_path(cfg.log_path, self.run)
+        path = run_log_path(cfg.log_path, self.run) if self.run <= cfg.max_logs else None
         if path is not None:
             try:
                 path.parent.mkdir(parents=True, exist_ok=True)

@@ -1,0 +1,246 @@
+"""Boats and clients: helm ownership of the shared boat, the client limit, idle timeouts, the
+log cap, and per-client boats stepped by one batch World."""
+
+from __future__ import annotations
+
+import json
+import math
+import socket
+import subprocess
+import sys
+import threading
+import time
+
+import pytest
+
+from floats.control import ControllerSpec, RunSetup, simulate
+from floats.protocol import commands as c
+from floats.protocol.client import ControlConfig, run_control
+from floats.protocol.fleet import Fleet
+from floats.protocol.server import TracksailServer, serve
+from floats.protocol.simboat import ServeConfig, SimBoat
+
+from .conftest import ask, connect, read_reply
+
+
+def test_first_set_owns_the_helm_until_it_disconnects(server, fake_boat):
+    a, b = connect(server), connect(server)
+    try:
+        assert ask(b, "get rudder") == "340"  # anyone may read
+        assert ask(a, "set rudder 10") == "OK"  # a owns the helm now
+        assert ask(b, "set rudder 300") == c.ERR_HELM
+        assert ask(b, "set sail 20") == c.ERR_HELM
+        assert ask(b, "set waypoint 0") == c.ERR_HELM  # b cannot finish a's run
+        assert fake_boat.rudder_cmds == [10.0] and fake_boat.skips == 0
+        assert ask(a, "get rudder") == "10"  # b's attempt left no trace
+        assert ask(b, "set rudder 999") == c.ERR_RANGE  # a bad value is still a range error
+        assert server.snapshot()["helm"] is not None
+    finally:
+        a.close()
+    deadline = time.monotonic() + 2
+    while server.helm is not None and time.monotonic() < deadline:
+        time.sleep(0.01)
+    try:
+        assert ask(b, "set rudder 300") == "OK"  # the helm was freed: b takes it
+        assert fake_boat.rudder_cmds[-1] == -60.0
+    finally:
+        b.close()
+
+
+def test_the_client_over_the_limit_gets_an_error_line_and_is_closed(fake_boat):
+    with TracksailServer(fake_boat, "127.0.0.1", 0, max_clients=3) as srv:
+        keep = [connect(srv) for _ in range(3)]
+        for s in keep:
+            assert ask(s, "get compass") == "5"
+        extra = connect(srv)
+        assert read_reply(extra) == c.ERR_BUSY.encode() + b"\0"
+        assert extra.recv(10) == b""  # closed
+        extra.close()
+        keep.pop().close()
+        time.sleep(0.1)
+        with connect(srv) as again:  # room again
+            assert ask(again, "get compass") == "5"
+        for s in keep:
+            s.close()
+        assert srv.rejected == 1
+
+
+def test_idle_connections_time_out(fake_boat):
+    with TracksailServer(fake_boat, "127.0.0.1", 0, idle_timeout_s=0.3) as srv:
+        idle, busy = connect(srv), connect(srv)
+        t_end = time.monotonic() + 1.0
+        while time.monotonic() < t_end:
+            assert ask(busy, "get compass") == "5"
+            time.sleep(0.05)
+        idle.settimeout(2)
+        assert idle.recv(10) == b""  # closed by the server
+        assert ask(busy, "get compass") == "5"
+        assert srv.timed_out == 1
+        idle.close()
+        busy.close()
+
+
+def test_max_logs_caps_the_log_files(tmp_path):
+    cfg = ServeConfig(course=_short(tmp_path), speed=50, start="connect", on_end="wait",
+                      log_path=str(tmp_path / "s.csv"), max_logs=2)
+    boat = SimBoat(cfg)
+    with TracksailServer(boat, "127.0.0.1", 0, on_connect=boat.clients_changed,
+                         on_disconnect=boat.clients_changed) as srv:
+        boat.start()
+        try:
+            for _ in range(4):  # connect, skip every waypoint, disconnect
+                with connect(srv) as s:
+                    while ask(s, "get status") == "waiting":  # the run starts on connect
+                        time.sleep(0.01)
+                    assert ask(s, "set waypoint 0") == "OK"
+                    assert ask(s, "get waypointnum") == "1"
+                t_end = time.monotonic() + 3
+                while boat.run == len(boat.summaries) and time.monotonic() < t_end:
+                    time.sleep(0.02)
+                while boat.n_clients and time.monotonic() < t_end:
+                    time.sleep(0.02)
+                time.sleep(0.1)
+        finally:
+            boat.stop()
+    logs = sorted(p.name for p in tmp_path.glob("s*.csv"))
+    assert logs == ["s.csv", "s.run2.csv"]
+    assert len(boat.summaries) >= 4 and boat.summaries[3]["log"] is None
+
+
+def _short(tmp_path):
+    p = tmp_path / "short.toml"
+    p.write_text('name = "short"\nwaypoints = [[0, 40]]\n')
+    return str(p)
+
+
+# --- per-client boats -------------------------------------------------------------------------
+def test_per_client_boats_are_independent_and_seeded_by_connection_order(tmp_path):
+    cfg = ServeConfig(course="single-25", wind="A", seed=7, speed=20, on_end="wait",
+                      log_path=str(tmp_path / "f.csv"))
+    fleet = Fleet(cfg, 4)
+    with TracksailServer(None, "127.0.0.1", 0, fleet=fleet, max_clients=4) as srv:
+        fleet.start()
+        try:
+            a, b = connect(srv), connect(srv)
+            assert ask(a, "set rudder 30") == "OK"
+            assert ask(b, "set rudder 330") == "OK"  # no helm conflict: its own boat
+            time.sleep(1.0)
+            assert ask(a, "get rudder") == "30" and ask(b, "get rudder") == "330"
+            ha, hb = int(ask(a, "get compass")), int(ask(b, "get compass"))
+            assert ha != hb  # one turned right, the other left
+            snap = srv.snapshot()
+            assert [bt["seed"] for bt in snap["boats"]] == [7, 8]
+            assert {"name", "x_m", "y_m", "heading_deg", "rudder_deg", "sheet_deg",
+                    "wind_dir_deg", "wind_speed_ms", "waypoint_index", "e_deg", "rmse_deg",
+                    "time_s", "status"} <= set(snap["boats"][0]) and snap["speed"] == 20
+            assert ask(a, "set waypoint 0") == "OK"
+            assert ask(a, "set waypoint 0") == "OK"
+            assert ask(a, "get status") == "finished" and ask(b, "get status") == "sailing"
+            a.close()
+            b.close()
+            t_end = time.monotonic() + 3
+            while len(fleet.summaries) < 2 and time.monotonic() < t_end:
+                time.sleep(0.02)
+        finally:
+            fleet.stop()
+    by_run = {s["run"]: s for s in fleet.summaries}
+    assert by_run[1]["status"] == "finished" and by_run[1]["seed"] == 7
+    assert by_run[2]["status"] == "interrupted" and by_run[2]["seed"] == 8
+    assert (tmp_path / "f.csv").exists() and (tmp_path / "f.run2.csv").exists()
+
+
+def test_per_client_fleet_full_rejects_with_an_error_line():
+    fleet = Fleet(ServeConfig(speed=5, on_end="wait"), 2)
+    with TracksailServer(None, "127.0.0.1", 0, fleet=fleet, max_clients=2) as srv:
+        fleet.start()
+        try:
+            keep = [connect(srv) for _ in range(2)]
+            for s in keep:
+                assert ask(s, "get waypointnum") == "0"
+            extra = connect(srv)
+            assert read_reply(extra) == c.ERR_BUSY.encode() + b"\0"
+            extra.close()
+            for s in keep:
+                s.close()
+        finally:
+            fleet.stop()
+
+
+def _serve_cli(*args):
+    cmd = [sys.executable, "-m", "floats.cli", "serve", "--port", "0", *args]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    line = proc.stderr.readline()
+    assert "listening on" in line, line
+    return proc, int(line.split("listening on ")[1].split()[0].rsplit(":", 1)[1])
+
+
+def _sail(port, k, results):
+    results[k] = run_control(ControlConfig(port=port, controller=ControllerSpec(kind="t1"),
+                                           bearing="position"))
+
+
+def test_per_client_boats_sail_like_floats_sail_on_their_seeds():
+    """A small version of the soak (benchmarks/soak_protocol.py --fleet): 3 clients on
+    `floats serve --boats per-client`, each with its own boat, each finishing with the RMSE
+    floats sail gives on its seed (5 %, the end-to-end tests' tolerance)."""
+    n, seed0 = 3, 11
+    for speed in (10, 4):  # a loaded machine can make readings late: retry slower
+        proc, port = _serve_cli("--boats", "per-client", "--course", "single-25", "--wind", "D",
+                                "--seed", str(seed0), "--speed", str(speed), "--on-end", "exit",
+                                "--linger", "0.5", "--max-clients", str(n))
+        results = {}
+        try:
+            threads = [threading.Thread(target=_sail, args=(port, k, results)) for k in range(n)]
+            for t in threads:
+                t.start()
+            for t in threads:
+                t.join(180)
+            out, _ = proc.communicate(timeout=60)
+        finally:
+            if proc.poll() is None:
+                proc.kill()
+        summaries = {s["client"]: s for s in map(json.loads, out.strip().splitlines())}
+        seeds = {results[k].client_address: summaries[results[k].client_address]["seed"]
+                 for k in range(n)}
+        assert sorted(seeds.values()) == [seed0 + k for k in range(n)]
+        refs = dict(zip([seed0 + k for k in range(n)], simulate(
+            ControllerSpec(kind="t1"), [RunSetup("single-25", "D", seed0 + k) for k in range(n)])))
+        ok = True
+        for k in range(n):
+            got = results[k]
+            assert got.error is None and got.finished, got
+            ref = refs[seeds[got.client_address]]
+            ok &= (abs(got.rmse_deg / ref.rmse_deg - 1) <= 0.05
+                   and abs(got.finish_time_s - ref.finish_time_s) <= 1.0)
+        if ok:
+            return
+    pytest.fail("per-client RMSEs not within 5 % of floats sail's")
+
+
+def test_serve_per_client_exits_after_the_runs_with_on_end_exit(tmp_path):
+    got = []
+    cfg = ServeConfig(course=_short(tmp_path), speed=50, on_end="exit")
+    ready = threading.Event()
+    addr = {}
+
+    def announce(host, port):
+        addr["port"] = port
+        ready.set()
+
+    snaps = []
+
+    def on_started(sim, server):
+        snaps.append(server.snapshot())
+
+    th = threading.Thread(target=lambda: got.extend(
+        serve(cfg, "127.0.0.1", 0, boats="per-client", max_clients=4, linger_s=0.2,
+              announce=announce, report=lambda s: None, on_started=on_started)))
+    th.start()
+    assert ready.wait(30)
+    with socket.create_connection(("127.0.0.1", addr["port"])) as s:
+        assert ask(s, "set waypoint 0") == "OK"
+    th.join(30)
+    assert not th.is_alive()
+    assert got and got[0]["finished"] and got[0]["seed"] == 0
+    assert snaps and snaps[0]["boats"] == [] and json.dumps(snaps[0])
+    assert math.isfinite(got[0]["bearing_rmse_deg"])
