@@ -158,3 +158,25 @@ def test_control_against_a_tracksail_only_server_in_real_time(tmp_path):
     assert summary["finished"] and summary["course"] == "short"
     # the client's wall-clock finish time is close to the server's simulated one (speed 1)
     assert got["finish_time_s"] == pytest.approx(summary["finish_time_s"], abs=1.5)
+
+
+@pytest.mark.parametrize("controller", [["--controller", "t1"],
+                                        ["--controller", "it2", "--fou", "10"]])
+def test_control_finishes_on_serve_with_exit_0(tmp_path, controller):
+    """floats control on floats serve, T1 and IT2 FOU 10: the finish is seen, exit code 0."""
+    proc, port = _start_server(tmp_path, speed=50)
+    try:
+        cmd = [sys.executable, "-m", "floats.cli", "control", "--port", str(port), "--json",
+               *controller]
+        out = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+        served, _ = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert out.returncode == 0, out.stderr
+    got = json.loads(out.stdout)
+    assert got["finished"] and got["error"] is None and got["finish_time_s"] > 0
+    assert got["controller"] == controller[1]
+    summary = json.loads(served.strip().splitlines()[-1])
+    assert summary["finished"] and proc.returncode == 0
+    assert got["finish_time_s"] == pytest.approx(summary["finish_time_s"], abs=0.5)

@@ -55,6 +55,8 @@ CLIENT_TRACE_COLUMNS = ("time_s", "x_m", "y_m", "heading_deg", "desired_heading_
 # (its last ``get waypointdist``) is the finish: Tracksail's process exits when the race is won.
 FINISH_APPROACH_M = 50.0
 
+TICK_S = 0.1  # Tracksail's (and floats serve's) simulation tick, simulated seconds
+
 # Where the desired heading's bearing comes from: Tracksail's integer ``get waypointdir`` (the
 # default, what the study's controllers saw), or computed by the client from its GPS fix
 # (``northing``/``easting``, full precision) and the waypoint's ``waypointnorthing/easting``.
@@ -359,10 +361,16 @@ class _Clock:
                 continue
             speed = self._speed
             # with no estimate yet, poll every few ms; with one, sleep most of the way there
-            # (waking ~1 ms early: a fast server ticks every few ms) and poll the rest
-            pause = 0.002 if speed is None else 0.9 * remaining / speed - 0.001
-            if pause > 0.0002:
-                time.sleep(min(pause, 0.25))
+            # (waking ~1 ms early: a fast server ticks every few ms), then poll about ten times
+            # per server tick (0.1 s of its time), never flat out: many clients spinning on
+            # `get time` would slow the server down for all of them
+            if speed is None:
+                pause = 0.002
+            else:
+                pause = 0.9 * remaining / speed - 0.001
+                if pause <= 0.0002:
+                    pause = max(0.0002, TICK_S / speed / 10.0)
+            time.sleep(min(pause, 0.25))
 
 
 def run_control(config: ControlConfig, *, on_step: Callable[[dict], None] | None = None
