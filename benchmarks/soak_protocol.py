@@ -154,14 +154,14 @@ def _worker(port: int, n: int) -> None:
 
 def fleet_soak(n: int, speed: float, idle: int, probes: int, course: str = "single-25",
                wind: str = "D", seed: int = 100, tolerance: float = 0.05,
-               procs: int = 8) -> dict:
+               procs: int = 8, sync: float = 0.0) -> dict:
     """The per-client soak (see the module doc); returns its numbers."""
     from floats.control import ControllerSpec, RunSetup, simulate
 
     proc, port = _start_server("--boats", "per-client", "--course", course, "--wind", wind,
                                "--seed", str(seed), "--speed", str(speed), "--on-end", "wait",
                                "--max-clients", str(n + idle + probes + 8),
-                               "--idle-timeout", "600")
+                               "--idle-timeout", "600", "--sync", str(sync))
     summaries: list[dict] = []
     reader = threading.Thread(target=lambda: summaries.extend(
         json.loads(line) for line in proc.stdout), daemon=True)
@@ -222,7 +222,9 @@ def fleet_soak(n: int, speed: float, idle: int, probes: int, course: str = "sing
         for sock in idle_socks:
             sock.close()
         stop.set()
-        return {"clients": n, "procs": procs, "speed": speed, "wall_s": wall,
+        sim_s = sum(r["finish_time_s"] or 0.0 for r in results) / max(len(results), 1)
+        return {"clients": n, "procs": procs, "speed": speed, "sync": sync, "wall_s": wall,
+                "mean_finish_time_s": sim_s,
                 "requests": sum(r["requests"] for r in results),
                 "within_tolerance": sum(r["ok"] for r in rows), "rows": rows,
                 "max_rmse_rel_diff": max(abs(r["rmse"] / r["sail_rmse"] - 1) for r in rows
@@ -256,6 +258,9 @@ def main(argv=None) -> int:
                     help="with --fleet: new clients timed while the idle ones are open")
     ap.add_argument("--procs", type=int, default=8,
                     help="with --fleet: client processes the clients are spread over")
+    ap.add_argument("--sync", type=float, default=0.0,
+                    help="with --fleet: the server's --sync (1 = wait for each client every "
+                         "simulated second; 0 = off)")
     ap.add_argument("--worker", nargs=2, type=int, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.worker:
@@ -263,7 +268,7 @@ def main(argv=None) -> int:
         return 0
     if args.fleet:
         res = fleet_soak(args.fleet, args.speed, args.idle, args.probes,
-                         procs=max(1, min(args.procs, args.fleet)))
+                         procs=max(1, min(args.procs, args.fleet)), sync=args.sync)
         for row in res.pop("rows"):
             print(json.dumps(row))
         print(json.dumps(res))

@@ -244,3 +244,120 @@ def test_serve_per_client_exits_after_the_runs_with_on_end_exit(tmp_path):
     assert got and got[0]["finished"] and got[0]["seed"] == 0
     assert snaps and snaps[0]["boats"] == [] and json.dumps(snaps[0])
     assert math.isfinite(got[0]["bearing_rmse_deg"])
+
+
+def test_per_client_sync_sails_exactly_like_floats_sail_at_speed_50():
+    """With --sync 1 every boat waits for its client at each whole second: readings are never
+    late, so the RMSE is floats sail's on the same seed whatever the machine's load."""
+    n, seed0 = 3, 21
+    proc, port = _serve_cli("--boats", "per-client", "--course", "single-25", "--wind", "D",
+                            "--seed", str(seed0), "--speed", "50", "--sync", "1", "--on-end",
+                            "exit", "--linger", "0.5", "--max-clients", str(n))
+    results = {}
+    try:
+        threads = [threading.Thread(target=_sail, args=(port, k, results)) for k in range(n)]
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join(180)
+        out, _ = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    summaries = {s["client"]: s for s in map(json.loads, out.strip().splitlines())}
+    refs = dict(zip([seed0 + k for k in range(n)], simulate(
+        ControllerSpec(kind="t1"), [RunSetup("single-25", "D", seed0 + k) for k in range(n)])))
+    for k in range(n):
+        got = results[k]
+        ref = refs[summaries[got.client_address]["seed"]]
+        assert got.error is None and got.finished
+        assert got.rmse_deg == pytest.approx(ref.rmse_deg, rel=1e-3)
+        assert got.n_steps == ref.n_steps
+        assert got.finish_time_s == pytest.approx(ref.finish_time_s, abs=0.15)
+
+
+def test_sync_holds_a_boat_until_its_client_steers_then_reads():
+    fleet = Fleet(ServeConfig(speed=50, on_end="wait"), 2, sync_s=1.0, hold_limit_s=30.0)
+    with TracksailServer(None, "127.0.0.1", 0, fleet=fleet, max_clients=2) as srv:
+        fleet.start()
+        try:
+            with connect(srv) as s:
+                time.sleep(0.2)  # 10 s of simulated time at speed 50 ...
+                assert ask(s, "get time") == "0"  # ... but it waits for a command
+                assert ask(s, "set rudder 0") == "OK"
+                assert ask(s, "get time") == "0"  # this read releases it
+                time.sleep(0.2)
+                assert ask(s, "get time") == "1"  # held again at the next second
+                assert ask(s, "set sail 40") == "OK"
+                ask(s, "get compass")
+                time.sleep(0.2)
+                assert ask(s, "get time") == "2"
+        finally:
+            fleet.stop()
+    # a client that never steers holds its boat for hold_limit_s at most
+    fleet = Fleet(ServeConfig(speed=50, on_end="wait"), 1, sync_s=1.0, hold_limit_s=0.2)
+    with TracksailServer(None, "127.0.0.1", 0, fleet=fleet, max_clients=1) as srv:
+        fleet.start()
+        try:
+            with connect(srv) as s:
+                time.sleep(0.8)
+                assert float(ask(s, "get time")) >= 1
+                assert fleet.hold_timeouts >= 1
+        finally:
+            fleet.stop()
+
+
+def test_fleet_boats_are_bit_identical_to_boats_of_their_own():
+    """Boats joining a running batch World at different times, stepped together (in uneven
+    chunks), sail bit for bit as a World of one boat given the same commands."""
+    import numpy as np
+
+    from floats.sim import World
+
+    fleet = Fleet(ServeConfig(course="single-25", wind="D", seed=100), 8)
+    rng = np.random.default_rng(1)
+    links, cmds = [], []
+    for step in range(600):
+        if step % 7 == 0 and len(links) < 5:
+            links.append(fleet.attach(f"c{len(links)}"))
+            cmds.append([])
+        for j, link in enumerate(links):
+            st = link.state()
+            t = round(st.time_s, 6)
+            if t == round(t) and (not cmds[j] or cmds[j][-1][0] != t) and \
+                    st.status == "sailing":
+                r, sh = float(rng.uniform(-30, 30)), float(rng.uniform(0, 90))
+                link.set_rudder(r)
+                link.set_sheet(sh)
+                cmds[j].append((t, r, sh))
+        with fleet._lock:
+            fleet._advance(int(rng.integers(1, 4)))
+    for j, link in enumerate(links):
+        w = World("single-25", "D", [100 + j])
+        st = link.state()
+        end = round(st.time_s / 0.1)
+        done = 0
+        prev = (0.0, 0.0)
+        for t, r, sh in cmds[j]:
+            k = round(t / 0.1)
+            if k > done:
+                w.step(*prev, ticks=k - done)
+                done = k
+            prev = (r, sh)
+        w.step(*prev, ticks=end - done)
+        s = w.sensors()
+        assert (st.x_m, st.y_m, st.heading_deg) == (s.x_m[0], s.y_m[0], s.heading_deg[0])
+
+
+def test_world_step_mask_holds_the_unmasked_boats():
+    import numpy as np
+
+    from floats.sim import World
+
+    w, ref = World("single-25", "D", [1, 2, 3]), World("single-25", "D", [1, 2, 3])
+    m = np.array([True, False, True])
+    w.step(10, 40, ticks=50, mask=m)
+    ref.step(10, 40, ticks=50)
+    a, b = w.sensors(), ref.sensors()
+    assert list(a.time_s) == [5.0, 0.0, 5.0] and a.active.all()
+    assert (a.x_m[m] == b.x_m[m]).all() and a.x_m[1] == 0.0

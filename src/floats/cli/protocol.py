@@ -25,6 +25,10 @@ def _cmd_serve(args) -> int:
         raise FloatsError(f"--max-clients: must be >= 1, got {args.max_clients}")
     if not args.idle_timeout >= 0:
         raise FloatsError(f"--idle-timeout: must be >= 0, got {args.idle_timeout}")
+    if not args.sync >= 0:
+        raise FloatsError(f"--sync: must be >= 0, got {args.sync}")
+    if args.sync > 0 and args.boats != "per-client":
+        raise FloatsError("--sync: needs --boats per-client (a shared boat waits for nobody)")
 
     if args.host in ("", "0.0.0.0", "::"):
         print(f"floats serve: warning: listening on {args.host or 'all interfaces'}: any host "
@@ -54,7 +58,7 @@ def _cmd_serve(args) -> int:
               extensions=not args.tracksail_only, boats=args.boats,
               max_clients=args.max_clients,
               idle_timeout_s=args.idle_timeout if args.idle_timeout > 0 else None,
-              announce=announce, report=report)
+              sync_s=args.sync if args.sync > 0 else None, announce=announce, report=report)
     except RuntimeError as exc:
         print(f"floats serve: {exc}", file=sys.stderr)
         return 1
@@ -128,6 +132,11 @@ def register(sub) -> None:
                    help="one boat every client sees, steered by the first client to send a "
                         "set (default), or a boat of its own per connection (seed + k - 1 for "
                         "the k-th connection)")
+    p.add_argument("--sync", type=float, default=0.0, metavar="S",
+                   help="with --boats per-client: each boat waits at every S simulated "
+                        "seconds until its client has steered and reads again (at most 2 wall "
+                        "seconds), so a loaded machine cannot make readings late (default 0: "
+                        "off)")
     p.add_argument("--max-clients", type=int, default=64,
                    help="connections at once (default 64); the one over gets "
                         "ERROR-6:Too many clients and is closed")

@@ -15,6 +15,14 @@ Pacing is the shared boat's (:mod:`floats.protocol.simboat`): tick k of the flee
 whole logged second of any boat, so every boat logs a row (and adds to its RMSE) at each of its
 own simulated seconds, exactly as a boat of its own would. Per-boat bookkeeping is done with
 arrays over all slots; only log writes loop over the boats that log a row.
+
+``sync_s`` (``floats serve --boats per-client --sync S``): each boat waits at its start and at
+every multiple of S of its own clock until its client has steered (sent a ``set``) and reads
+again (its next ``get``), or for at most ``hold_limit_s`` (2) wall seconds; the other boats sail
+on. A client that reads at those instants (``floats control`` at ``--rate-hz 1`` with S = 1)
+then sails exactly the lock-step run of ``floats sail``, however loaded the machine: its
+readings are never late and its commands always land before the next tick. ``--speed`` is then
+the fastest pace, not a promise.
 """
 
 from __future__ import annotations
@@ -30,6 +38,8 @@ from floats.errors import FloatsError
 
 from .commands import STATUS_DNF, STATUS_FINISHED, STATUS_SAILING, BoatState, boom_deg
 from .simboat import TRACE_COLUMNS, ServeConfig, run_log_path
+
+HOLD_LIMIT_S = 2.0  # --sync: wall seconds a boat waits for its client at most
 
 
 class _Slot:
@@ -54,24 +64,32 @@ class FleetLink:
         self.slot = slot
 
     def state(self) -> BoatState:
-        return self._fleet._state(self.slot.index)
+        f, i = self._fleet, self.slot.index
+        if f._held[i] and f._commanded[i]:  # the client has steered and reads again: go on
+            with f._lock:
+                f._held[i] = False
+        return f._state(i)
 
     def set_rudder(self, rudder_deg: float) -> None:
         with self._fleet._lock:
             self._fleet._rudder[self.slot.index] = float(rudder_deg)
+            self._fleet._commanded[self.slot.index] = True
 
     def set_sheet(self, sheet_deg: float) -> None:
         with self._fleet._lock:
             self._fleet._sheet[self.slot.index] = float(sheet_deg)
+            self._fleet._commanded[self.slot.index] = True
 
     def skip_waypoint(self) -> None:
+        self._fleet._commanded[self.slot.index] = True
         self._fleet._skip(self.slot)
 
 
 class Fleet:
     """The boats of ``floats serve --boats per-client`` (see the module doc)."""
 
-    def __init__(self, config: ServeConfig, capacity: int):
+    def __init__(self, config: ServeConfig, capacity: int, sync_s: float | None = None,
+                 hold_limit_s: float = HOLD_LIMIT_S):
         from floats.sim import World, geo
         from floats.sim.courses import get_course
         from floats.sim.wind import get_wind
@@ -83,6 +101,11 @@ class Fleet:
         self.course = get_course(config.course)
         self.wind = get_wind(config.wind)
         self.capacity = int(capacity)
+        if sync_s is not None and not (math.isfinite(sync_s) and sync_s > 0):
+            raise FloatsError(f"--sync: must be a number of seconds > 0, got {sync_s!r}")
+        self.sync_ticks = (max(1, int(round(sync_s / config.dt_s))) if sync_s is not None
+                           else None)
+        self.hold_limit_s = float(hold_limit_s)
         self._world = World(self.course, self.wind, [config.seed] * self.capacity,
                             model=config.model, time_limit_s=config.time_limit_s,
                             dt_s=config.dt_s)
@@ -101,6 +124,11 @@ class Fleet:
         self._rows = np.zeros(n, dtype=np.int64)
         self._prev_e = np.full(n, np.nan)
         self._last_e = np.zeros(n)
+        self._held = np.zeros(n, dtype=bool)  # --sync: waiting for its client at an instant
+        self._commanded = np.zeros(n, dtype=bool)  # a set since the hold began
+        self._held_since = np.zeros(n)
+        self.holds = 0
+        self.hold_timeouts = 0
         self._sensors = self._world.sensors()
         self.connections = 0
         self.n_clients = 0
@@ -129,6 +157,7 @@ class Fleet:
             self._rows[i] = 0
             self._prev_e[i] = np.nan
             self._open[i] = True
+            self._hold(np.array([i]))
             path = (run_log_path(self.config.log_path, slot.run)
                     if slot.run <= self.config.max_logs else None)
             if path is not None:
@@ -155,6 +184,7 @@ class Fleet:
             m = np.zeros(self.capacity, dtype=bool)
             m[slot.index] = True
             self._park(m)
+            self._held[slot.index] = False
             self._sensors = self._world.sensors()
             self._slots[slot.index] = None
             self.n_clients -= 1
@@ -251,23 +281,31 @@ class Fleet:
             k += lag
 
     def _advance(self, ticks: int) -> None:
-        """Step ``ticks`` ticks, stopping at every boat's whole logged seconds."""
+        """Step ``ticks`` ticks, stopping at every boat's whole logged seconds (and, with
+        ``--sync``, holding each boat at its sync instants until its client has steered)."""
         w = self._world
-        log_every = max(1, int(round(self.config.log_every_s / self.config.dt_s)))
+        dt = self.config.dt_s
+        log_every = max(1, int(round(self.config.log_every_s / dt)))
+        if self.sync_ticks is not None and self._held.any():
+            late = self._held & (time.monotonic() - self._held_since > self.hold_limit_s)
+            if late.any():  # a client that does not answer does not stop its boat for long
+                self.hold_timeouts += int(late.sum())
+                self._held &= ~late
         left = ticks
         while left > 0:
             s = self._sensors
-            sailing = self._open & s.active
+            sailing = self._open & s.active & ~self._held
             if not sailing.any():
-                w.step(self._rudder, self._sheet, ticks=left)  # nobody sails: time passes
                 return
-            own = np.rint(s.time_s / self.config.dt_s).astype(np.int64)
-            to_row = int((log_every - own[sailing] % log_every).min())
-            k = min(left, to_row)
-            w.step(self._rudder, self._sheet, ticks=k)
+            own = np.rint(s.time_s[sailing] / dt).astype(np.int64)
+            to_next = log_every - own % log_every
+            if self.sync_ticks is not None:
+                to_next = np.minimum(to_next, self.sync_ticks - own % self.sync_ticks)
+            k = min(left, int(to_next.min()))
+            w.step(self._rudder, self._sheet, ticks=k, mask=sailing)
             left -= k
             new = w.sensors()
-            own = np.rint(new.time_s / self.config.dt_s).astype(np.int64)
+            own = np.rint(new.time_s / dt).astype(np.int64)
             ended = sailing & ~new.active
             rows = sailing & ((own % log_every == 0) | ended)
             self._sensors = new
@@ -275,6 +313,17 @@ class Fleet:
                 self._rows_at(np.flatnonzero(rows), new)
             for i in np.flatnonzero(ended):
                 self._finish(self._slots[i], new)
+            if self.sync_ticks is not None:
+                self._hold(np.flatnonzero(sailing & new.active & (own % self.sync_ticks == 0)))
+
+    def _hold(self, idx: np.ndarray) -> None:
+        """With ``--sync``: boats ``idx`` wait at this instant for their clients."""
+        if self.sync_ticks is None or idx.size == 0:
+            return
+        self._held[idx] = True
+        self._commanded[idx] = False
+        self._held_since[idx] = time.monotonic()
+        self.holds += int(idx.size)
 
     # --- bookkeeping (lock held) --------------------------------------------------------------
     def _rows_at(self, idx: np.ndarray, s) -> None:

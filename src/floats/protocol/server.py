@@ -348,14 +348,15 @@ class TracksailServer:
 
 def serve(config, host: str = "127.0.0.1", port: int = 5555, *, linger_s: float = 5.0,
           extensions: bool = True, boats: str = "shared", max_clients: int = 64,
-          idle_timeout_s: float | None = 60.0, announce=None, report=None,
-          on_started=None) -> list[dict]:
+          idle_timeout_s: float | None = 60.0, sync_s: float | None = None, announce=None,
+          report=None, on_started=None) -> list[dict]:
     """``floats serve``: simulate the boat(s) of a :class:`~floats.protocol.simboat.ServeConfig`
     and serve them.
 
     ``boats="shared"``: one boat every client sees; the first client to send a ``set`` owns the
     helm until it disconnects. ``boats="per-client"``: each connection sails its own boat
-    (:mod:`floats.protocol.fleet`). With ``on_end="exit"`` the server ends when the run has
+    (:mod:`floats.protocol.fleet`; ``sync_s``: each boat waits for its client every ``sync_s``
+    simulated seconds). With ``on_end="exit"`` the server ends when the run has
     ended (shared: the final state stays readable until every client has left or ``linger_s``
     wall seconds have passed; per-client: once some boat's run has ended and no client is
     connected, after ``linger_s``); ``on_end="wait"`` serves until KeyboardInterrupt.
@@ -368,8 +369,10 @@ def serve(config, host: str = "127.0.0.1", port: int = 5555, *, linger_s: float 
 
     if boats not in BOATS:
         raise FloatsError(f"--boats: must be one of {', '.join(BOATS)}, got {boats!r}")
+    if sync_s is not None and boats != "per-client":
+        raise FloatsError("--sync: needs --boats per-client (a shared boat waits for nobody)")
     if boats == "per-client":
-        sim = Fleet(config, max_clients)
+        sim = Fleet(config, max_clients, sync_s=sync_s)
         server = TracksailServer(None, host, port, extensions=extensions, fleet=sim,
                                  max_clients=max_clients, idle_timeout_s=idle_timeout_s)
     else:

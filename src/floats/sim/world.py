@@ -396,13 +396,26 @@ class World:
         a[np.isnan(a)] = 0.0
         return a
 
-    def step(self, rudder_deg, sail_deg, ticks: int = 1) -> None:
-        """Hold ``rudder_deg`` / ``sail_deg`` for ``ticks`` ticks and advance the active boats."""
+    def step(self, rudder_deg, sail_deg, ticks: int = 1, mask=None) -> None:
+        """Hold ``rudder_deg`` / ``sail_deg`` for ``ticks`` ticks and advance the active boats
+        (with ``mask``, shape (n,): only the masked ones; the others wait, their clocks
+        stopped)."""
         if isinstance(ticks, bool) or not isinstance(ticks, (int, np.integer)) or ticks < 0:
             raise FloatsError(f"ticks: must be an integer >= 0, got {ticks!r}")
         ticks = int(ticks)
         r = self._command(rudder_deg, -90.0, "rudder_deg")
         s = self._command(sail_deg, 0.0, "sail_deg")
+        if mask is not None:
+            m = np.asarray(mask, dtype=bool)
+            if m.shape != (self.n,):
+                raise FloatsError(f"mask: expected shape ({self.n},), got {m.shape}")
+            held = self._active & ~m
+            self._active = self._active & m  # the kernels advance (and retire) only these
+            try:
+                self.step(r, s, ticks)
+            finally:
+                self._active = self._active | held
+            return
         act = self._active
         self._rudder = np.where(act, r, self._rudder)
         self._sail = np.where(act, s, self._sail)
