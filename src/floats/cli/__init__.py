@@ -14,10 +14,10 @@ import sys
 from floats import __version__
 from floats.errors import FloatsError
 
-from . import analysis, experiment, fis, protocol, sail
+from . import analysis, experiment, fis, protocol, sail, view
 from ._base import EXIT_USAGE, Parser, fail
 
-_GROUPS = (fis, sail, experiment, analysis, protocol)
+_GROUPS = (fis, sail, experiment, analysis, protocol, view)
 
 
 def build_parser() -> argparse.ArgumentParser:

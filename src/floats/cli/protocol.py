@@ -37,13 +37,23 @@ def _cmd_serve(args) -> int:
     def _terminate(signum, frame):  # SIGTERM: end like Ctrl-C (the run's log and summary kept)
         raise KeyboardInterrupt
 
+    on_started = None
+    if args.view:
+        def on_started(boat, server):  # the live page (floats.view), loopback only
+            from floats.view import SimBoatSource, ViewServer
+
+            view = ViewServer(live=SimBoatSource(boat), port=args.view_port).start()
+            print(f"floats serve: view at {view.url}", file=sys.stderr, flush=True)
+            return view
+
     import signal
 
     if _protocol_in_main_thread():
         signal.signal(signal.SIGTERM, _terminate)
     try:
         serve(config, args.host, args.port, linger_s=args.linger,
-              extensions=not args.tracksail_only, announce=announce, report=report)
+              extensions=not args.tracksail_only, announce=announce, report=report,
+              on_started=on_started)
     except RuntimeError as exc:
         print(f"floats serve: {exc}", file=sys.stderr)
         return 1
@@ -110,6 +120,10 @@ def register(sub) -> None:
     p.add_argument("--tracksail-only", action="store_true",
                    help="answer floats' extension commands (time, status, speed, wind_speed, "
                         "rudder) with ERROR-4, as real Tracksail does")
+    p.add_argument("--view", action="store_true",
+                   help="also serve a live picture of the run in the browser (docs/view.md)")
+    p.add_argument("--view-port", type=int, default=8765,
+                   help="port of the --view page on 127.0.0.1 (default 8765; 0 = any)")
     p.set_defaults(func=_cmd_serve)
 
     p = sub.add_parser("control", help="steer a boat on a Tracksail(-compatible) server",

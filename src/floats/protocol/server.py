@@ -251,13 +251,16 @@ class TracksailServer:
 
 
 def serve(config, host: str = "127.0.0.1", port: int = 5555, *, linger_s: float = 5.0,
-          extensions: bool = True, announce=None, report=None) -> list[dict]:
+          extensions: bool = True, announce=None, report=None, on_started=None) -> list[dict]:
     """``floats serve``: simulate one boat (a :class:`~floats.protocol.simboat.ServeConfig`) and
     serve it until its run ends (``on_end="exit"``; the final state stays readable until every
     client has left or ``linger_s`` wall seconds have passed) or until KeyboardInterrupt
     (``on_end="wait"`` serves run after run). ``announce(host, port)`` is called once listening;
-    ``report(summary)`` after every run. Returns the runs' summaries; raises RuntimeError if the
-    simulation thread failed (after closing every connection)."""
+    ``report(summary)`` after every run. ``on_started(boat, server)`` (e.g. ``floats serve
+    --view``) is called once both run; what it returns, if not None, is ``close()``-d at the end
+    (before the server stops, so a viewer sees the final state until then). Returns the runs'
+    summaries; raises RuntimeError if the simulation thread failed (after closing every
+    connection)."""
     from .simboat import SimBoat
 
     boat = SimBoat(config)
@@ -272,11 +275,14 @@ def serve(config, host: str = "127.0.0.1", port: int = 5555, *, linger_s: float 
 
     server = TracksailServer(boat, host, port, extensions=extensions,
                              on_connect=boat.clients_changed, on_disconnect=boat.clients_changed)
+    attached = None
     try:
         server.start()
         boat.start()
         if announce is not None:
             announce(*server.address)
+        if on_started is not None:
+            attached = on_started(boat, server)
         while not boat.ended.wait(0.2):
             _report_new()
         _report_new()
@@ -284,6 +290,8 @@ def serve(config, host: str = "127.0.0.1", port: int = 5555, *, linger_s: float 
         while boat.n_clients > 0 and time.monotonic() < t_end:
             time.sleep(0.05)
     finally:
+        if attached is not None:
+            attached.close()
         server.stop()
         boat.stop()
         _report_new()
