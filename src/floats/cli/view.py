@@ -87,7 +87,7 @@ def _cmd_view(args) -> int:
 
     if threading.current_thread() is threading.main_thread():
         signal.signal(signal.SIGTERM, _terminate)
-    with ViewServer(replay=data, port=args.port) as view:
+    with ViewServer(replay=data, port=args.port, port_option="--port") as view:
         names = ", ".join(b["name"] for b in data["boats"])
         print(f"floats view: serving {view.url} ({names}); Ctrl-C to stop", file=sys.stderr,
               flush=True)

@@ -64,6 +64,7 @@ def run_entry(trace: dict, course, *, name: str, where: str, time_limit_s: float
     if s["wp"].max() > nwp:
         raise FloatsError(f"{where}: waypoint index {int(s['wp'].max())} but course "
                           f"{course.name!r} has {nwp} waypoints (wrong --course?)")
+    _check_course(s, course, where)
     if final_status is None:
         if s["wp"][-1] >= nwp:
             final_status = "finished"
@@ -84,6 +85,23 @@ def run_entry(trace: dict, course, *, name: str, where: str, time_limit_s: float
         finish_t = None
     return {"id": name, "name": name, "course": course.name, "nwp": nwp,
             "final_status": final_status, "finish_t": finish_t, "series": series}
+
+
+def _check_course(s: dict, course, where: str) -> None:
+    """Each waypoint the trace reaches must lie where the boat was when it reached it (within
+    the reach radius and a step's sailing): otherwise the trace sailed another course."""
+    x, y, wp = s["x"], s["y"], s["wp"].astype(int)
+    steps = np.hypot(np.diff(x), np.diff(y))
+    slack = course.radius_m + 2.0 * (float(steps.max()) if len(steps) else 0.0) + 1.0
+    for j in np.flatnonzero(np.diff(wp) > 0):
+        for k in range(wp[j], wp[j + 1]):
+            if k >= len(course.waypoints):
+                break
+            wx, wy = course.waypoints[k]
+            d = min(np.hypot(x[j] - wx, y[j] - wy), np.hypot(x[j + 1] - wx, y[j + 1] - wy))
+            if d > slack and k == wp[j]:
+                raise FloatsError(f"{where}: the boat reached waypoint {k} {d:.0f} m away from "
+                                  f"WP{k} of course {course.name!r} (wrong --course?)")
 
 
 def read_trace_csv(path: str | Path) -> dict:

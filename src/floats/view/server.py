@@ -185,7 +185,8 @@ class ViewServer:
     ``url``, context manager. ``port=0`` picks a free port."""
 
     def __init__(self, *, live=None, replay: dict | None = None, host: str = LOOPBACK,
-                 port: int = DEFAULT_PORT, rate_hz: float = 20.0):
+                 port: int = DEFAULT_PORT, rate_hz: float = 20.0,
+                 port_option: str = "--view-port"):
         if (live is None) == (replay is None):
             raise ValueError("ViewServer needs exactly one of live= and replay=")
         if host not in (LOOPBACK, "localhost"):
@@ -193,6 +194,8 @@ class ViewServer:
                               f"got {host!r}")
         if not 1.0 <= rate_hz <= 100.0:
             raise FloatsError(f"--view-rate: frames per second must be in 1..100, got {rate_hz!r}")
+        if isinstance(port, bool) or not isinstance(port, int) or not 0 <= port <= 65535:
+            raise FloatsError(f"{port_option}: must be a port number in 0..65535, got {port!r}")
         self.live = _Broadcaster(live, rate_hz) if live is not None else None
         self.replay = replay
         self.page = page_html().encode()
@@ -202,7 +205,7 @@ class ViewServer:
         try:
             self.httpd = ThreadingHTTPServer((LOOPBACK, port), _make_handler(self))
         except OSError as exc:
-            raise FloatsError(f"--view-port: cannot listen on {LOOPBACK}:{port}: "
+            raise FloatsError(f"{port_option}: cannot listen on {LOOPBACK}:{port}: "
                               f"{exc.strerror or exc}") from None
         self.httpd.daemon_threads = True
         self._thread: threading.Thread | None = None
