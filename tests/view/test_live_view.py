@@ -136,7 +136,7 @@ def test_serve_view_shows_the_run_in_headless_chromium(tmp_path):
                                  "const d = c.getContext('2d').getImageData(0, 0, c.width,"
                                  " c.height).data; let n = 0; for (let i = 0; i < d.length;"
                                  " i += 4) if (d[i + 3] > 0) n++; return n; })()")
-            track = br.eval("floatsView.tracks['boat'].length")
+            track = br.eval("Object.values(floatsView.tracks)[0].length")
             console = list(br.console)
     finally:
         if ctl is not None and ctl.poll() is None:

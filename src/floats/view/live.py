@@ -3,15 +3,14 @@
 A live source has ``meta() -> dict`` (title, the server's asked speed-up, the courses by name:
 ``{"waypoints": [[x, y], ...], "start": [x, y], "radius": r}``) and ``frame() -> dict``
 (``{"t": sim time, "speed": asked speed-up, "ended": bool, "boats": [boat, ...]}``), each boat a
-dict with ``id, name, course, run, t, x, y, hdg, spd, wdir, wspd, wp, nwp, rud, sheet, e, rmse,
+dict with ``id, name, course, run, t, x, y, hdg, wdir, wspd, wp, nwp, rud, sheet, e, rmse,
 status`` (floats' conventions: metres, compass degrees, wind *from*; ``e`` = wrap(waypoint
 bearing − heading); ``rmse`` over the server's 1-s log rows so far). Both are called from the
 view's own thread, never from the simulation's; they only read snapshots, so the simulation is
-never held up longer than copying two numbers under its lock.
+never held up longer than copying a few arrays under its lock.
 
-:class:`SimBoatSource` adapts the server's boat (:class:`floats.protocol.simboat.SimBoat`). A
-boat object that offers ``view_boats()`` (a list of such boat dicts, e.g. one per client) is
-used through it; otherwise the one shared boat is the list's only entry.
+:class:`SimBoatSource` adapts what ``floats serve`` sails: the shared boat or the per-client
+fleet, through their ``snapshot()``; every per-client boat is one more entry of the list.
 """
 
 from __future__ import annotations
@@ -36,7 +35,7 @@ def boat_dict(state, *, bid: str, name: str, course: str, run: int, rmse: float)
     return {
         "id": bid, "name": name, "course": course, "run": int(run), "t": _num(state.time_s),
         "x": _num(state.x_m), "y": _num(state.y_m), "hdg": _num(state.heading_deg),
-        "spd": _num(state.speed_ms), "wdir": _num(state.wind_dir_deg),
+        "wdir": _num(state.wind_dir_deg),
         "wspd": _num(state.wind_speed_ms), "wp": int(state.waypoint_index),
         "nwp": len(state.waypoints), "rud": _num(state.rudder_deg),
         "sheet": _num(state.sheet_deg), "e": _num(e), "rmse": _num(rmse),
@@ -44,8 +43,32 @@ def boat_dict(state, *, bid: str, name: str, course: str, run: int, rmse: float)
     }
 
 
+def boats_from_snapshot(snap: dict) -> list[dict]:
+    """The frame's boats from a server snapshot (``SimBoat.snapshot()`` /
+    ``Fleet.snapshot()``: ``{"course", "waypoints", "boats": [{"name", "run", "x_m", "y_m",
+    "heading_deg", "rudder_deg", "sheet_deg", "wind_dir_deg", "wind_speed_ms",
+    "waypoint_index", "e_deg", "rmse_deg", "time_s", "status"}, ...]}``)."""
+    nwp = len(snap["waypoints"])
+    out = []
+    for b in snap["boats"]:
+        out.append({
+            "id": str(b["name"]), "name": str(b["name"]), "course": snap["course"],
+            "run": int(b.get("run", 1)), "t": _num(b["time_s"]), "x": _num(b["x_m"]),
+            "y": _num(b["y_m"]), "hdg": _num(b["heading_deg"]),
+            "wdir": _num(b["wind_dir_deg"]), "wspd": _num(b["wind_speed_ms"]),
+            "wp": int(b["waypoint_index"]), "nwp": nwp, "rud": _num(b["rudder_deg"]),
+            "sheet": _num(b["sheet_deg"]),
+            "e": None if b.get("e_deg") is None else _num(b["e_deg"]),
+            "rmse": None if b.get("rmse_deg") is None else _num(b["rmse_deg"]),
+            "status": str(b["status"]),
+        })
+    return out
+
+
 class SimBoatSource:
-    """The live source of ``floats serve``'s boat (see the module doc)."""
+    """The live source of ``floats serve``'s boat or boats (see the module doc): anything with
+    ``snapshot()`` (the shared boat, or the per-client fleet of ``--boats per-client``), or a
+    plain shared :class:`~floats.protocol.simboat.SimBoat`."""
 
     def __init__(self, boat):
         self.boat = boat
@@ -53,23 +76,28 @@ class SimBoatSource:
     def meta(self) -> dict:
         b = self.boat
         cfg = b.config
-        courses = getattr(b, "view_courses", None)
-        courses = courses() if callable(courses) else {b.course.name: course_dict(b.course)}
-        return {"title": f"floats serve: {cfg.course}, wind {cfg.wind}, {cfg.model} boat",
-                "speed": float(cfg.speed), "courses": courses}
+        per_client = not hasattr(b, "state")  # the fleet serves a boat per client
+        what = "a boat per client" if per_client else "one shared boat"
+        return {"title": f"floats serve: {cfg.course}, wind {cfg.wind}, {cfg.model} boat, "
+                         f"{what}",
+                "speed": float(cfg.speed), "courses": {b.course.name: course_dict(b.course)}}
 
     def boats(self) -> list[dict]:
         b = self.boat
-        many = getattr(b, "view_boats", None)
-        if callable(many):
-            return list(many())
-        with b._lock:  # two numbers, consistent with each other
+        snap = getattr(b, "snapshot", None)
+        if callable(snap):
+            boats = boats_from_snapshot(snap())
+            if hasattr(b, "state") and len(boats) == 1:  # the shared boat: say who watches
+                n = b.n_clients
+                boats[0]["name"] = f"shared boat ({n} client{'s' if n != 1 else ''})"
+            return boats
+        with b._lock:  # a SimBoat without snapshot(): two numbers, consistent with each other
             sum_e2, rows, run = b._sum_e2, b._rows, b.run
         state = b.state()
         n = b.n_clients
         name = f"shared boat ({n} client{'s' if n != 1 else ''})"
         rmse = math.sqrt(sum_e2 / rows) if rows else math.nan
-        return [boat_dict(state, bid="boat", name=name, course=b.course.name, run=run,
+        return [boat_dict(state, bid="shared", name=name, course=b.course.name, run=run,
                           rmse=rmse)]
 
     def frame(self) -> dict:
