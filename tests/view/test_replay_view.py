@@ -94,6 +94,7 @@ def test_stored_runs_replayed_to_the_end_show_the_finish(store, capsys):
             assert [r["status"] for r in start] == ["sailing", "sailing"]
             assert all(r["wp"] == 0 for r in start)
             t1, it2 = _at_the_end(br)
+            labels = br.eval("floatsView.labels")
             slider_max = float(br.eval("document.getElementById('slider').max"))
             shown_time = br.eval("document.getElementById('time').textContent")
             br.eval("floatsView.seek(30)")
@@ -108,6 +109,9 @@ def test_stored_runs_replayed_to_the_end_show_the_finish(store, capsys):
         assert row["status"] == "finished" and row["wp"] == row["nwp"] == 3
         assert row["t"] == pytest.approx(runs["finish_time_s"][i], abs=0.06)
         assert row["rmse"] == pytest.approx(runs["rmse_deg"][i], abs=1e-3)
+    assert len(labels) == 2  # both boats named on the chart, neither label over the other
+    a, b = labels
+    assert a["x1"] <= b["x0"] or b["x1"] <= a["x0"] or a["y1"] <= b["y0"] or b["y1"] <= a["y0"]
     assert slider_max == pytest.approx(max(runs["finish_time_s"][[i_t1, i_it2]]), abs=0.06)
     assert shown_time == f"{slider_max:.1f} s"
     assert all(r["status"] == "sailing" and 0 <= r["wp"] < 3 for r in mid)

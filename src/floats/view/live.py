@@ -90,6 +90,7 @@ class SimBoatSource:
             if hasattr(b, "state") and len(boats) == 1:  # the shared boat: say who watches
                 n = b.n_clients
                 boats[0]["name"] = f"shared boat ({n} client{'s' if n != 1 else ''})"
+                boats[0]["label"] = "shared boat"
             return boats
         with b._lock:  # a SimBoat without snapshot(): two numbers, consistent with each other
             sum_e2, rows, run = b._sum_e2, b._rows, b.run
@@ -97,8 +98,10 @@ class SimBoatSource:
         n = b.n_clients
         name = f"shared boat ({n} client{'s' if n != 1 else ''})"
         rmse = math.sqrt(sum_e2 / rows) if rows else math.nan
-        return [boat_dict(state, bid="shared", name=name, course=b.course.name, run=run,
-                          rmse=rmse)]
+        boat = boat_dict(state, bid="shared", name=name, course=b.course.name, run=run,
+                         rmse=rmse)
+        boat["label"] = "shared boat"
+        return [boat]
 
     def frame(self) -> dict:
         boats = self.boats()

@@ -1,9 +1,10 @@
 """Replays: a stored run as the page's data (every series at once; the page plays it).
 
 A replay is a dict ``{"mode": "replay", "title", "courses": {name: course}, "boats": [run,
-...]}``; each run is ``{"id", "name", "course", "nwp", "final_status", "series": {"t", "x",
-"y", "hdg", "wdir", "wspd", "wp", "rud", "sheet", "e", "rmse"}}`` with one element per control
-step (``rmse`` is the running RMSE of ``e``, so its last value is the run's RMSE).
+...]}``; each run is ``{"id", "name", "label", "course", "nwp", "final_status", "finish_t",
+"series": {"t", "x", "y", "hdg", "wdir", "wspd", "wp", "rud", "sheet", "e", "rmse"}}`` with one
+element per control step (``rmse`` is the running RMSE of ``e``, so its last value is the run's
+RMSE; ``finish_t`` the finish time when the store knows it).
 
 Sources: a ``floats sail --trace`` CSV (or a ``floats serve --log`` CSV), which does not name its
 course (so the caller gives it), or a run of an experiment store (``read_trace``; the course from
@@ -214,6 +215,7 @@ def store_entry(exp_dir, runs: dict, spec: dict, i: int) -> tuple[dict, object]:
     ft = float(runs["finish_time_s"][i])
     entry = run_entry(trace, course, name=name, where=where, final_status=status,
                       finish_t=ft if status == "finished" and np.isfinite(ft) else None)
+    entry["label"] = label  # the chart's short name; the table has the whole one
     return entry, course
 
 
