@@ -70,8 +70,9 @@ class SimBoatSource:
     ``snapshot()`` (the shared boat, or the per-client fleet of ``--boats per-client``), or a
     plain shared :class:`~floats.protocol.simboat.SimBoat`."""
 
-    def __init__(self, boat):
+    def __init__(self, boat, server=None):
         self.boat = boat
+        self.server = server  # a TracksailServer with snapshot(): adds clients and the helm
 
     def meta(self) -> dict:
         b = self.boat
@@ -84,12 +85,17 @@ class SimBoatSource:
 
     def boats(self) -> list[dict]:
         b = self.boat
-        snap = getattr(b, "snapshot", None)
+        snap = getattr(self.server, "snapshot", None)
+        if not callable(snap):
+            snap = getattr(b, "snapshot", None)
         if callable(snap):
-            boats = boats_from_snapshot(snap())
-            if hasattr(b, "state") and len(boats) == 1:  # the shared boat: say who watches
-                n = b.n_clients
-                boats[0]["name"] = f"shared boat ({n} client{'s' if n != 1 else ''})"
+            data = snap()
+            boats = boats_from_snapshot(data)
+            if hasattr(b, "state") and len(boats) == 1:  # the shared boat: who is there
+                n = data.get("clients", b.n_clients)
+                helm = data.get("helm")
+                boats[0]["name"] = (f"shared boat ({n} client{'s' if n != 1 else ''}"
+                                    + (f", helm {helm})" if helm else ")"))
                 boats[0]["label"] = "shared boat"
             return boats
         with b._lock:  # a SimBoat without snapshot(): two numbers, consistent with each other
