@@ -72,10 +72,10 @@ def test_run_status_export(experiment, capsys, tmp_path):
     assert "missing" in text and "it2-fou10" in text
     # the same command again: nothing to do; nor without the config (the stored grid)
     assert main(["run", str(cfg), "--out", str(out), "--quiet"]) == 0
-    assert "sailed 0 runs" in capsys.readouterr().out
+    assert "nothing to do: 8/8 runs stored" in capsys.readouterr().out
     assert main(["run", "--out", str(out), "--quiet"]) == 0
     text = capsys.readouterr().out
-    assert "sailed 0 runs" in text and "8/8 runs stored" in text
+    assert "nothing to do: 8/8 runs stored" in text
     # export
     target = tmp_path / "runs.csv"
     assert main(["export", str(out), "--format", "csv", "--output", str(target)]) == 0

@@ -35,15 +35,24 @@ def _exp_cmd_run(args) -> int:
         spec = load_preset(args.preset)
     elif args.config:
         spec = load_spec(args.config)
+    args.resume_hint = "rerun the same command to resume (every stored run is kept)"
     reporter = ProgressReporter(sys.stderr, enabled=not args.quiet)
+
+    def note(text: str) -> None:
+        print(f"floats run: note: {text}", file=sys.stderr, flush=True)
+
     try:
         s = run_experiment(spec, args.out, executor=args.executor, workers=args.workers,
                            scheduler=args.scheduler, batch_size=args.batch_size, add=args.add,
-                           retry_failed=args.retry_failed, progress=reporter)
+                           retry_failed=args.retry_failed, progress=reporter,
+                           worker_timeout_s=args.worker_timeout, notify=note)
     finally:
         reporter.close()
     for w in s.warnings:
         print(f"floats run: warning: {w}", file=sys.stderr)
+    if s.todo == 0:
+        print(f"{s.name}: nothing to do: {s.already}/{s.total} runs stored in {s.exp_dir}")
+        return 0
     speed = s.simulated_s / s.wall_time_s if s.wall_time_s > 0 else float("nan")
     print(f"{s.name}: sailed {s.written} runs ({s.failed} failed) in {s.wall_time_s:.1f} s, "
           f"{s.runs_per_s:.1f} runs/s, {speed:.0f} simulated s per wall s; "
@@ -64,10 +73,15 @@ def _exp_cmd_status(args) -> int:
 
     from floats.experiment.store import status
 
-    st = status(args.dir)
+    st = status(args.dir, check="full" if args.check else "quick")
+    bad = st["bad_traces"]
+    problem = (f"{bad} stored traces do not decode (damaged pages); rerun "
+               f"`floats run --out {args.dir}` to sail those runs again") if bad else None
     if args.json:
         print(json.dumps(st, indent=2, sort_keys=True))
-        return 0
+        if problem:
+            print(f"floats status: error: {problem}", file=sys.stderr)
+        return 1 if problem else 0
     print(f"experiment {st['experiment']!r} in {args.dir}")
     for k in ("total", "done", "failed", "missing"):
         print(f"  {k:<8} {st[k]:>7}")
@@ -78,6 +92,9 @@ def _exp_cmd_status(args) -> int:
               f"{c['missing']:>6} missing")
     if st["first_error"]:
         print(f"  first error: {st['first_error']}")
+    if problem:
+        print(f"floats status: error: {problem}", file=sys.stderr)
+        return 1
     return 0
 
 
@@ -109,11 +126,15 @@ def register(sub) -> None:
                    help="extend the experiment in DIR with this grid's controllers/courses/...")
     p.add_argument("--retry-failed", action="store_true", help="sail failed runs again")
     p.add_argument("--quiet", action="store_true", help="no progress output")
+    p.add_argument("--worker-timeout", type=float, default=60.0, metavar="S",
+                   help="dask: stop (resumable) after S seconds with no live worker (default 60)")
     p.set_defaults(func=_exp_cmd_run)
 
     p = sub.add_parser("status", help="counts of an experiment's runs by status")
     p.add_argument("dir", metavar="DIR")
     p.add_argument("--json", action="store_true", help="machine-readable output")
+    p.add_argument("--check", action="store_true",
+                   help="run SQLite's full integrity_check (slower) instead of quick_check")
     p.set_defaults(func=_exp_cmd_status)
 
     p = sub.add_parser("export", help="write an experiment's runs as CSV or Parquet")

@@ -33,9 +33,19 @@ from typing import Any
 from floats.errors import FloatsError
 
 __all__ = ["BatchTask", "BatchOutcome", "sail_batch", "local_executor", "dask_executor",
-           "default_workers", "EXECUTORS"]
+           "connect_scheduler", "default_workers", "EXECUTORS", "ExecutorError",
+           "WORKER_TIMEOUT_S"]
 
 EXECUTORS = ("local", "dask")
+WORKER_TIMEOUT_S = 60.0  # a Dask run with no live worker for this long stops (resumable)
+
+
+class ExecutorError(FloatsError):
+    """The executor cannot go on (a Dask scheduler lost, no live worker, a worker pool that
+    broke): a runtime failure (the CLI exits with code 1). Every batch already stored is kept,
+    so rerunning the same command resumes."""
+
+    exit_code = 1
 
 
 @dataclass(frozen=True)
@@ -153,6 +163,43 @@ def _ignore_sigint() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
+def _exit_with_parent(parent_pid: int) -> None:
+    """In a worker: end this process as soon as the process that runs the experiment ends (even
+    by SIGKILL), so that no worker (and so no forkserver or resource tracker, which live as long
+    as a worker holds their pipes) outlives it. A daemon thread waits on a pidfd of the parent
+    (or polls it each second where pidfds are missing)."""
+
+    def watch() -> None:
+        try:
+            fd = os.pidfd_open(parent_pid)
+        except ProcessLookupError:
+            os._exit(70)
+        except (AttributeError, OSError):
+            fd = None
+        if fd is not None:
+            import select
+
+            select.select([fd], [], [])  # readable once the parent has ended
+            os._exit(70)
+        while True:  # pragma: no cover - no pidfd (old kernel, not Linux)
+            time.sleep(1.0)
+            try:
+                os.kill(parent_pid, 0)
+            except ProcessLookupError:
+                os._exit(70)
+            except PermissionError:
+                pass
+
+    threading.Thread(target=watch, name="floats-parent-watch", daemon=True).start()
+
+
+def _worker_init(parent_pid: int) -> None:
+    """Initializer of every local worker: Ctrl-C reaches only the main process, and the worker
+    ends when the main process ends."""
+    _ignore_sigint()
+    _exit_with_parent(parent_pid)
+
+
 _PRELOAD = ["floats.experiment.executors", "floats.control", "floats.experiment._warm"]
 
 
@@ -177,7 +224,16 @@ def prestart_local_pool() -> None:
         from multiprocessing import forkserver
 
         _pool_context()
-        forkserver.ensure_running()
+        # The forkserver inherits an ignored SIGINT (dispositions survive exec), so a Ctrl-C
+        # while it imports and warms floats reaches only the main process (which stops cleanly)
+        # instead of printing a KeyboardInterrupt traceback from the forkserver.
+        in_main = threading.current_thread() is threading.main_thread()
+        old = signal.signal(signal.SIGINT, signal.SIG_IGN) if in_main else None
+        try:
+            forkserver.ensure_running()
+        finally:
+            if in_main:
+                signal.signal(signal.SIGINT, old)
 
 
 def _never() -> bool:
@@ -201,10 +257,12 @@ def local_executor(tasks: Iterable[BatchTask], *, workers: int | None = None,
             yield sail_batch(t)
         return
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+    from concurrent.futures.process import BrokenProcessPool
 
+    prestart_local_pool()  # a no-op when already running
     ctx = _pool_context()
     pool = ProcessPoolExecutor(max_workers=min(workers, len(tasks)), mp_context=ctx,
-                               initializer=_ignore_sigint)
+                               initializer=_worker_init, initargs=(os.getpid(),))
     pending = iter(tasks)
     inflight: set = set()
     finished = False
@@ -224,7 +282,13 @@ def local_executor(tasks: Iterable[BatchTask], *, workers: int | None = None,
                     break
             for fut in done:
                 if not fut.cancelled():
-                    yield fut.result()
+                    try:
+                        outcome = fut.result()
+                    except BrokenProcessPool:
+                        raise ExecutorError(
+                            "--executor local: a worker process died (killed, or out of memory);"
+                            " rerun the same command to resume") from None
+                    yield outcome
         finished = True
     finally:
         for fut in inflight:
@@ -235,28 +299,63 @@ def local_executor(tasks: Iterable[BatchTask], *, workers: int | None = None,
         pool.shutdown(wait=finished, cancel_futures=True)
 
 
-def dask_executor(tasks: Iterable[BatchTask], *, workers: int | None = None,
-                  scheduler: str | None = None, should_stop: Callable[[], bool] = _never
-                  ) -> Iterator[BatchOutcome]:
-    """Sail ``tasks`` on a Dask cluster (``scheduler`` address, or a LocalCluster on
-    127.0.0.1); yield outcomes as batches finish. The workers need floats installed (and any
-    course or system file at the same path). Once ``should_stop()`` is true no new batch is
-    submitted and the ones in flight are still yielded. A LocalCluster's processes are started
-    with SIGINT ignored, so Ctrl-C reaches only this process."""
+def _import_distributed():
     try:
-        from distributed import Client, LocalCluster
-        from distributed import wait as dask_wait
+        import distributed
     except ImportError:
         raise FloatsError("--executor: dask needs the optional extra: "
                           "pip install 'floats[dask]'") from None
+    return distributed
+
+
+def connect_scheduler(scheduler: str, timeout_s: float = 10.0):
+    """A ``distributed.Client`` on the scheduler at ``scheduler`` (``tcp://HOST:PORT``), or an
+    ExecutorError line when it cannot be reached (called before anything is written)."""
+    distributed = _import_distributed()
+    import logging
+
+    for name in ("distributed", "distributed.client", "distributed.comm"):
+        logging.getLogger(name).setLevel(logging.CRITICAL)  # the one-line error says it all
+    try:
+        return distributed.Client(scheduler, timeout=f"{timeout_s:g}s")
+    except (OSError, TimeoutError, ValueError) as exc:
+        why = " ".join(str(exc).split())[:200] or type(exc).__name__
+        raise ExecutorError(f"--scheduler: cannot reach a Dask scheduler at {scheduler!r} "
+                            f"({why}); start one (`dask scheduler`) or omit --scheduler for a "
+                            "local cluster") from None
+
+
+def _lost(scheduler: str | None, exc: BaseException) -> ExecutorError:
+    where = f"at {scheduler!r} " if scheduler else ""
+    why = " ".join(str(exc).split())[:200] or type(exc).__name__
+    return ExecutorError(f"--executor dask: lost the Dask scheduler {where}({why}); every "
+                         "finished batch is stored: restart the scheduler and its workers and "
+                         "rerun the same command to resume")
+
+
+def dask_executor(tasks: Iterable[BatchTask], *, workers: int | None = None,
+                  scheduler: str | None = None, should_stop: Callable[[], bool] = _never,
+                  client=None, worker_timeout_s: float = WORKER_TIMEOUT_S
+                  ) -> Iterator[BatchOutcome]:
+    """Sail ``tasks`` on a Dask cluster (``client``, else the ``scheduler`` address, else a
+    LocalCluster on 127.0.0.1); yield outcomes as batches finish. The workers need floats
+    installed (and any course or system file at the same path). Once ``should_stop()`` is true
+    no new batch is submitted and the ones in flight are still yielded. A LocalCluster's
+    processes are started with SIGINT ignored, so Ctrl-C reaches only this process.
+
+    A scheduler that goes away, or no live worker for ``worker_timeout_s`` seconds, raises
+    ExecutorError (one line; the batches already yielded are stored, so the run resumes). A
+    ``client`` passed in is left open (its owner closes it)."""
+    distributed = _import_distributed()
+    from distributed import wait as dask_wait
+    from distributed.client import FuturesCancelledError
+
     tasks = list(tasks)
     cluster = None
-    if scheduler:
-        try:
-            client = Client(scheduler, timeout="10s")
-        except (OSError, TimeoutError) as exc:
-            raise FloatsError(f"--scheduler: cannot reach {scheduler!r} ({exc})") from None
-    else:
+    own_client = client is None
+    if client is None and scheduler:
+        client = connect_scheduler(scheduler)
+    elif client is None:
         import logging
 
         n = default_workers() if workers is None else int(workers)
@@ -265,43 +364,77 @@ def dask_executor(tasks: Iterable[BatchTask], *, workers: int | None = None,
         in_main = threading.current_thread() is threading.main_thread()
         old = signal.signal(signal.SIGINT, signal.SIG_IGN) if in_main else None
         try:  # child processes inherit the ignored SIGINT
-            cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                                   host="127.0.0.1", dashboard_address=None,
-                                   silence_logs=logging.ERROR)
-            client = Client(cluster)
+            cluster = distributed.LocalCluster(n_workers=n, threads_per_worker=1,
+                                               processes=True, host="127.0.0.1",
+                                               dashboard_address=None,
+                                               silence_logs=logging.ERROR)
+            client = distributed.Client(cluster)
         finally:
             if in_main:
                 signal.signal(signal.SIGINT, old)
+    lost_errors = (FuturesCancelledError, OSError, TimeoutError)
     inflight: set = set()
     try:
-        n_workers = max(1, len(client.scheduler_info().get("workers", {})) or (workers or 1))
+        try:
+            n_workers = max(1, len(client.nthreads()) or (workers or 1))
+        except lost_errors as exc:
+            raise _lost(scheduler, exc) from None
         pending = iter(tasks)
         for t in pending:
             inflight.add(client.submit(sail_batch, t, pure=False))
             if len(inflight) >= 2 * n_workers:
                 break
+        last_seen = time.monotonic()
+        next_probe = last_seen + 1.0
         while inflight:
             try:
-                done, inflight = dask_wait(inflight, timeout=0.5, return_when="FIRST_COMPLETED")
-            except TimeoutError:
-                done = set()
-            inflight = set(inflight)
-            if should_stop():
-                pending = iter(())
-            for _ in done:
-                for t in pending:
-                    inflight.add(client.submit(sail_batch, t, pure=False))
-                    break
-            for fut in done:
-                outcome = fut.result()
-                fut.release()
-                yield outcome
+                try:
+                    done, inflight = dask_wait(inflight, timeout=0.5,
+                                               return_when="FIRST_COMPLETED")
+                except TimeoutError:
+                    done = set()
+                now = time.monotonic()
+                if now >= next_probe:
+                    next_probe = now + 1.0
+                    if client.status in ("closed", "closing") or not client.scheduler:
+                        raise OSError("the client lost its scheduler connection")
+                    if client.nthreads():
+                        last_seen = now
+                    elif now - last_seen > worker_timeout_s:
+                        raise ExecutorError(
+                            f"--executor dask: no live Dask worker for {worker_timeout_s:g} s"
+                            f"{f' at {scheduler!r}' if scheduler else ''}; every finished "
+                            "batch is stored: start workers (`dask worker ADDRESS`) and rerun "
+                            "the same command to resume")
+                inflight = set(inflight)
+                if should_stop():
+                    pending = iter(())
+                for _ in done:
+                    for t in pending:
+                        inflight.add(client.submit(sail_batch, t, pure=False))
+                        break
+                outcomes = []
+                for fut in done:
+                    if fut.status == "error":
+                        fut.result()  # the task's own exception (a bug): raised as it is
+                    outcomes.append(fut.result())
+                    fut.release()
+            except lost_errors as exc:
+                raise _lost(scheduler, exc) from None
+            yield from outcomes
     finally:
         try:
             if inflight:
                 client.cancel(list(inflight))
         except Exception:  # noqa: BLE001 - best effort while shutting down
             pass
-        client.close()
+        if own_client:
+            try:
+                client.close(timeout=5)
+            except Exception:  # noqa: BLE001 - best effort while shutting down
+                pass
         if cluster is not None:
-            cluster.close()
+            try:
+                cluster.close(timeout=10)
+            except Exception:  # noqa: BLE001 - best effort while shutting down
+                pass

@@ -8,13 +8,14 @@ from __future__ import annotations
 
 import csv
 import math
+import os
 import sys
 from pathlib import Path
 
 import numpy as np
 
 from floats.errors import FloatsError
-from floats.experiment.store import read_runs
+from floats.experiment.store import StoreError, read_runs
 
 __all__ = ["FORMATS", "export_runs"]
 
@@ -54,14 +55,47 @@ def export_runs(exp_dir: str | Path, fmt: str = "csv", output: str | Path | None
     out = Path(output)
     if out.parent and not out.parent.exists():
         raise FloatsError(f"--output: no such directory: {str(out.parent)!r}")
-    if fmt == "csv":
-        with out.open("w", newline="", encoding="utf-8") as fh:
-            _write_csv(runs, fh)
-    else:
-        table = pa.table({k: pa.array(v.tolist() if v.dtype.kind == "U" else v)
-                          for k, v in runs.items()})
-        pq.write_table(table, out)
+    inside = _inside(out, Path(exp_dir))
+    if inside and out.is_symlink():
+        raise FloatsError(f"--output: {str(out)!r} is a symbolic link inside the experiment "
+                          "directory; floats does not follow links there (remove it)")
+    tmp = out.with_name(f".{out.name}.writing-{os.getpid()}")
+    try:
+        # written next to its name and renamed: a reader never sees half a file, and a link
+        # at the final name is replaced, not followed
+        fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_NOFOLLOW", 0),
+                     0o644)
+        with os.fdopen(fd, "w", newline="", encoding="utf-8") as fh:
+            if fmt == "csv":
+                _write_csv(runs, fh)
+        if fmt != "csv":
+            table = pa.table({k: pa.array(v.tolist() if v.dtype.kind == "U" else v)
+                              for k, v in runs.items()})
+            pq.write_table(table, str(tmp))
+        os.replace(tmp, out)
+    except OSError as exc:
+        try:
+            tmp.unlink()
+        except OSError:
+            pass
+        why = exc.strerror or str(exc)
+        hint = " (give -o FILE somewhere writable, or -o - for stdout)" if inside else ""
+        raise StoreError(f"--output: cannot write {str(out)!r} ({why}){hint}") from None
+    except BaseException:
+        try:
+            tmp.unlink()
+        except OSError:
+            pass
+        raise
     return str(out)
+
+
+def _inside(path: Path, directory: Path) -> bool:
+    try:
+        path.parent.resolve().relative_to(directory.resolve())
+    except (OSError, ValueError):
+        return False
+    return True
 
 
 def _write_csv(runs: dict[str, np.ndarray], fh) -> None:

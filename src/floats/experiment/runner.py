@@ -24,7 +24,9 @@ from pathlib import Path
 from floats.errors import FloatsError
 from floats.experiment.executors import (
     EXECUTORS,
+    WORKER_TIMEOUT_S,
     BatchTask,
+    connect_scheduler,
     dask_executor,
     default_workers,
     local_executor,
@@ -67,6 +69,7 @@ class RunSummary:
     simulated_s: float      # simulated seconds sailed by this session (control steps / rate)
     interrupted: bool
     warnings: tuple[str, ...] = ()  # e.g. the core code changed since earlier runs
+    notes: tuple[str, ...] = ()     # e.g. a half-created store started fresh, runs re-sailed
 
     @property
     def runs_per_s(self) -> float:
@@ -172,10 +175,18 @@ def run_experiment(
     retry_failed: bool = False,
     progress: Callable[[Progress], None] | None = None,
     simulate: Callable | None = None,
+    worker_timeout_s: float = WORKER_TIMEOUT_S,
+    check: str = "quick",
+    notify: Callable[[str], None] | None = None,
 ) -> RunSummary:
     """Sail every run of ``spec`` missing from the store in ``exp_dir`` (``spec=None``: the
     stored spec). ``batch_size`` None/0 → the spec's, else automatic. ``simulate`` replaces
-    ``floats.control.simulate`` (for tests; it must be picklable for process executors)."""
+    ``floats.control.simulate`` (for tests; it must be picklable for process executors).
+
+    A Dask ``scheduler`` is reached before anything is written; a Dask run with no live worker
+    for ``worker_timeout_s`` seconds stops with ExecutorError. ``check`` is the store check
+    made first (see :meth:`Store.open`). ``notify`` gets each note about the store (a
+    half-created store started fresh, runs sailed again) as soon as it is known."""
     if executor not in EXECUTORS:
         raise FloatsError(f"--executor: must be one of {' | '.join(EXECUTORS)}, not {executor!r}")
     if workers is not None and workers < 1:
@@ -184,14 +195,26 @@ def run_experiment(
         raise FloatsError("--batch-size: must be >= 1 (0 = automatic)")
     if scheduler and executor != "dask":
         raise FloatsError("--scheduler: only with --executor dask")
+    if not (isinstance(worker_timeout_s, int | float) and worker_timeout_s > 0):
+        raise FloatsError("--worker-timeout: must be a number of seconds > 0")
     t0 = time.perf_counter()
     n_workers = workers or default_workers()
-    if executor == "local" and n_workers > 1 and simulate is None:
-        prestart_local_pool()  # warms up in the background while the grid is planned
-    store = Store.open(exp_dir, spec, add=add)
+    client = connect_scheduler(scheduler) if executor == "dask" and scheduler else None
+    try:
+        if executor == "local" and n_workers > 1 and simulate is None:
+            prestart_local_pool()  # warms up in the background while the grid is planned
+        store = Store.open(exp_dir, spec, add=add, check=check)
+    except BaseException:
+        if client is not None:
+            client.close()
+        raise
     try:
         eff = store.spec
         warnings = tuple(store.warnings)
+        notes = tuple(store.notes)
+        if notify:
+            for note in notes:
+                notify(note)
         total = eff.n_runs
         todo = store.todo(retry_failed=retry_failed)
         already = total - len(todo)
@@ -206,7 +229,7 @@ def run_experiment(
         written = failed = 0
         simulated = 0.0
         interrupted = False
-        if progress:
+        if progress and todo:
             progress(Progress(0, len(todo), 0, time.perf_counter() - t0))
         with _Stop() as stop:
             def should_stop() -> bool:
@@ -216,7 +239,8 @@ def run_experiment(
                 gen = local_executor(tasks, workers=n_workers, should_stop=should_stop)
             else:
                 gen = dask_executor(tasks, workers=workers, scheduler=scheduler,
-                                    should_stop=should_stop)
+                                    should_stop=should_stop, client=client,
+                                    worker_timeout_s=worker_timeout_s)
             try:
                 for outcome in gen:
                     store.write_batch(outcome.rows, outcome.traces, batch_id=outcome.batch_id)
@@ -232,15 +256,24 @@ def run_experiment(
             except KeyboardInterrupt:
                 interrupted = True
                 gen.close()
+            except BaseException:
+                gen.close()
+                store.end_session(written, True)
+                raise
             finally:
                 gen.close()
             interrupted = interrupted or (stop.requested and written < len(todo))
         store.end_session(written, interrupted)
     finally:
         store.close()
+        if client is not None:
+            try:
+                client.close(timeout=5)
+            except Exception:  # noqa: BLE001 - best effort (the scheduler may be gone)
+                pass
     return RunSummary(
         exp_dir=str(exp_dir), name=eff.name, total=total, already=already, todo=len(todo),
         written=written, failed=failed, batches=len(tasks), batch_size=bs, workers=n_workers,
         executor=executor, wall_time_s=time.perf_counter() - t0, simulated_s=simulated,
-        interrupted=interrupted, warnings=warnings if written else (),
+        interrupted=interrupted, warnings=warnings if written else (), notes=notes,
     )

@@ -60,6 +60,8 @@ __all__ = [
     "decode_trace",
     "versions",
     "RUN_COLUMNS",
+    "StoreError",
+    "CHECKS",
 ]
 
 DB_NAME = "floats.sqlite"
@@ -176,31 +178,214 @@ def decode_trace(blob: bytes) -> dict[str, np.ndarray]:
 
 
 # ------------------------------------------------------------------------------------------
+# Errors, links, the lock file
+# ------------------------------------------------------------------------------------------
+class StoreError(FloatsError):
+    """The store cannot be used as it is (damaged, read-only, disk full): a runtime failure
+    (the CLI exits with code 1), not bad input. The message says what to do."""
+
+    exit_code = 1
+
+
+def _damaged(path: Path, detail: str) -> StoreError:
+    return StoreError(
+        f"{str(path)!r} is damaged ({detail}); move it away (mv {path} {path}.damaged) and rerun "
+        "the same `floats run` to sail the grid again")
+
+
+def _os_failure(where: str, path: Path, exc: OSError) -> FloatsError:
+    """One line for an OSError met while opening or writing the store."""
+    import errno
+
+    why = exc.strerror or str(exc)
+    if exc.errno == errno.ELOOP:
+        return FloatsError(f"{where}: {str(path)!r} is a symbolic link; a store directory is "
+                           "floats's own and floats does not follow links in it (remove it)")
+    if exc.errno in (errno.EROFS, errno.EACCES, errno.EPERM):
+        return StoreError(f"{where}: cannot write in {str(path.parent)!r} ({why}); give an --out "
+                          "directory floats may write in")
+    if exc.errno in (errno.ENOSPC, errno.EDQUOT):
+        return StoreError(f"{where}: no space left for {str(path)!r}; free some space and rerun "
+                          "the same command (what is stored is kept)")
+    if exc.errno == errno.EISDIR:
+        return StoreError(f"{where}: {str(path)!r} is a directory, not floats's file; remove it")
+    return StoreError(f"{where}: cannot use {str(path)!r} ({why})")
+
+
+def _db_failure(path: Path, exc: sqlite3.Error, when: str) -> StoreError:
+    """One line for an SQLite error, by its kind."""
+    msg = str(exc)
+    low = msg.lower()
+    if "full" in low:
+        return StoreError(f"disk full while {when} {str(path)!r}; free some space and rerun the "
+                          "same command to resume (every batch already stored is kept)")
+    if "readonly" in low or "read-only" in low or "unable to open" in low:
+        return StoreError(f"cannot write {str(path)!r} while {when} ({msg}); give an --out "
+                          "directory floats may write in")
+    if "locked" in low or "busy" in low:
+        return StoreError(f"{str(path)!r} is locked by another process ({msg}); wait for it")
+    return _damaged(path, msg)
+
+
+def _refuse_link(path: Path, where: str = "--out") -> None:
+    if path.is_symlink():
+        raise FloatsError(f"{where}: {str(path)!r} is a symbolic link; a store directory is "
+                          "floats's own and floats does not follow links in it (remove it)")
+
+
+LOCK_NAME = "floats.lock"
+_LOCK_RECORD = 96  # bytes: the lock file is rewritten in place, never grown (a full disk)
+
+
+class _Lock:
+    """The writer's exclusive ``flock`` on ``DIR/floats.lock`` (one writer per experiment; the
+    OS releases it when the process ends, even by SIGKILL). The file also records the pid and
+    how many runs the writer has committed: when the database later holds fewer, its
+    write-ahead log lost them (a damaged or deleted WAL), and the run says so."""
+
+    def __init__(self, fd: int | None, recorded_runs: int | None):
+        self.fd = fd
+        self.recorded_runs = recorded_runs
+
+    def record(self, runs: int) -> None:
+        if self.fd is None:
+            return
+        text = f"pid {os.getpid()} runs {int(runs)}\n".encode().ljust(_LOCK_RECORD)
+        try:
+            os.pwrite(self.fd, text, 0)
+        except OSError:  # best effort (e.g. a full disk): only the WAL-loss note depends on it
+            pass
+
+    def close(self) -> None:
+        fd, self.fd = self.fd, None
+        if fd is not None:
+            os.close(fd)  # releases the flock
+
+
+def _parse_lock(text: str) -> tuple[str, int | None]:
+    words = text.split()
+    pid = words[1] if len(words) >= 2 and words[0] == "pid" else (words[0] if words else "?")
+    runs = None
+    if len(words) >= 4 and words[2] == "runs" and words[3].isdigit():
+        runs = int(words[3])
+    return pid, runs
+
+
+def _acquire_writer_lock(exp_dir: Path) -> _Lock:
+    path = exp_dir / LOCK_NAME
+    try:
+        import fcntl
+    except ImportError:  # pragma: no cover - not POSIX: no lock
+        return _Lock(None, None)
+    flags = os.O_RDWR | os.O_CREAT | getattr(os, "O_NOFOLLOW", 0) | getattr(os, "O_CLOEXEC", 0)
+    try:
+        fd = os.open(path, flags, 0o644)
+    except OSError as exc:
+        raise _os_failure("--out", path, exc) from None
+    try:
+        import stat
+
+        if not stat.S_ISREG(os.fstat(fd).st_mode):
+            raise StoreError(f"--out: {str(path)!r} is not a regular file; remove it")
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            who, _ = _parse_lock(os.pread(fd, _LOCK_RECORD, 0).decode("ascii", "replace"))
+            raise FloatsError(f"--out: {str(exp_dir)!r} is being written by another floats run "
+                              f"(pid {who}); wait for it or stop it first") from None
+        _, runs = _parse_lock(os.pread(fd, _LOCK_RECORD, 0).decode("ascii", "replace"))
+    except BaseException:
+        os.close(fd)
+        raise
+    lock = _Lock(fd, runs)
+    lock.record(runs or 0)
+    return lock
+
+
+# ------------------------------------------------------------------------------------------
 # Read side (the contract used by floats.analysis)
 # ------------------------------------------------------------------------------------------
-def _connect_ro(exp_dir: str | Path) -> sqlite3.Connection:
-    path = store_path(exp_dir)
-    if not path.is_file():
-        raise FloatsError(f"experiment: no floats experiment in {str(exp_dir)!r} "
-                          f"(no {DB_NAME}; run `floats run ... --out {exp_dir}` first)")
+def _open_ro(path: Path) -> sqlite3.Connection:
+    """A read-only connection. In a directory floats may not write in (a read-only mount),
+    SQLite cannot make the WAL index, so the database is opened ``immutable`` there: no writer
+    can be at work in such a directory."""
+    uri = path.resolve().as_uri()
     try:
-        con = sqlite3.connect(f"{path.resolve().as_uri()}?mode=ro", uri=True, timeout=30.0)
-        con.execute("SELECT value FROM meta WHERE name = 'schema_version'").fetchone()
-    except sqlite3.DatabaseError as exc:
-        raise FloatsError(f"experiment: {str(path)!r} is not a floats store ({exc})") from None
+        con = sqlite3.connect(f"{uri}?mode=ro", uri=True, timeout=30.0)
+        con.execute("SELECT COUNT(*) FROM sqlite_master").fetchone()
+        return con
+    except sqlite3.OperationalError:
+        if os.access(path.parent, os.W_OK):
+            raise
+    con = sqlite3.connect(f"{uri}?mode=ro&immutable=1", uri=True, timeout=30.0)
+    con.execute("SELECT COUNT(*) FROM sqlite_master").fetchone()
     return con
+
+
+def _meta(con: sqlite3.Connection, path: Path) -> tuple[int, dict]:
+    """(schema version, stored spec) of an open store; StoreError when either is damaged."""
+    rows = dict(con.execute("SELECT name, value FROM meta WHERE name IN "
+                            "('schema_version', 'spec')").fetchall())
+    if "spec" not in rows or "schema_version" not in rows:
+        missing = "spec" if "spec" not in rows else "schema_version"
+        raise _damaged(path, f"meta has no {missing}")
+    try:
+        version = int(rows["schema_version"])
+    except (TypeError, ValueError):
+        raise _damaged(path, f"meta.schema_version {rows['schema_version']!r} is not a "
+                             "number") from None
+    try:
+        spec = json.loads(rows["spec"])
+    except (TypeError, ValueError):
+        raise _damaged(path, "meta.spec is not JSON") from None
+    if not isinstance(spec, dict):
+        raise _damaged(path, "meta.spec is not a JSON object")
+    return version, spec
+
+
+class _Reader:
+    """``with _Reader(dir) as con``: a read-only connection whose every SQLite error (a damaged
+    or foreign file, a dropped table) becomes one StoreError line."""
+
+    def __init__(self, exp_dir: str | Path):
+        self.exp_dir = exp_dir
+        self.path = store_path(exp_dir)
+        self.con: sqlite3.Connection | None = None
+
+    def __enter__(self) -> sqlite3.Connection:
+        path = self.path
+        if not path.is_file():
+            raise FloatsError(f"experiment: no floats experiment in {str(self.exp_dir)!r} "
+                              f"(no {DB_NAME}; run `floats run ... --out {self.exp_dir}` first)")
+        try:
+            self.con = _open_ro(path)
+            tables = {n for (n,) in self.con.execute(
+                "SELECT name FROM sqlite_master WHERE type = 'table'")}
+        except sqlite3.DatabaseError as exc:
+            self.__exit__(None, None, None)
+            raise StoreError(f"experiment: {str(path)!r} is not a floats store ({exc}); move it "
+                             "away (or choose another directory) and rerun") from None
+        if not tables:
+            self.__exit__(None, None, None)
+            raise StoreError(f"experiment: {str(path)!r} was left half-created by an interrupted "
+                             f"run (no tables); rerun `floats run ... --out {self.exp_dir}` to "
+                             "start it fresh")
+        return self.con
+
+    def __exit__(self, et, ev, tb):
+        con, self.con = self.con, None
+        if con is not None:
+            con.close()
+        if et is not None and issubclass(et, sqlite3.DatabaseError):
+            raise _db_failure(self.path, ev, "reading") from None
+        return False
 
 
 def read_spec(exp_dir: str | Path) -> dict:
     """The experiment's canonical spec (a plain dict; see ``ExperimentSpec.canonical``)."""
-    con = _connect_ro(exp_dir)
-    try:
-        row = con.execute("SELECT value FROM meta WHERE name = 'spec'").fetchone()
-    finally:
-        con.close()
-    if row is None:
-        raise FloatsError(f"experiment: {str(exp_dir)!r} has no spec (damaged store)")
-    return json.loads(row[0])
+    r = _Reader(exp_dir)
+    with r as con:
+        return _meta(con, r.path)[1]
 
 
 _READ_SQL = """
@@ -231,41 +416,75 @@ def read_runs(exp_dir: str | Path) -> dict[str, np.ndarray]:
     """Every stored run (done or failed), one array per column, in study order (controller,
     course, wind, replicate as the spec lists them). Float metrics of a failed run (and the
     finish time of a DNF) are NaN; ``fou`` is 0.0 for controllers without one."""
-    con = _connect_ro(exp_dir)
-    try:
+    r = _Reader(exp_dir)
+    with r as con:
         rows = con.execute(_READ_SQL).fetchall()
-    finally:
-        con.close()
-    return _columns(rows)
+    try:
+        return _columns(rows)
+    except (TypeError, ValueError) as exc:
+        raise _damaged(r.path, f"a value of the runs table is not of its type: {exc}") from None
 
 
 def read_trace(exp_dir: str | Path, key: str) -> dict[str, np.ndarray] | None:
     """The kept trace of run ``key`` (dict of 1-D arrays per control step), or None when the
-    run kept no trace (or is not in the store)."""
-    con = _connect_ro(exp_dir)
-    try:
+    run kept no trace (or is not in the store). StoreError when the stored trace is damaged."""
+    r = _Reader(exp_dir)
+    with r as con:
         row = con.execute("SELECT npz FROM traces WHERE key = ?", (str(key),)).fetchone()
-    finally:
-        con.close()
-    return None if row is None else decode_trace(row[0])
+    if row is None:
+        return None
+    try:
+        return decode_trace(row[0])
+    except Exception as exc:  # noqa: BLE001 - any decoding failure is damage
+        raise _damaged(r.path, f"the trace of run {key} does not decode: "
+                               f"{type(exc).__name__}") from None
 
 
-def status(exp_dir: str | Path) -> dict:
+def _bad_traces(con: sqlite3.Connection) -> list[str]:
+    """Keys of the stored traces that do not decode (damaged pages inside a blob)."""
+    bad = []
+    for key, blob in con.execute("SELECT key, npz FROM traces"):
+        try:
+            decode_trace(blob)
+        except Exception:  # noqa: BLE001 - any decoding failure is damage
+            bad.append(key)
+    return bad
+
+
+CHECKS = ("none", "quick", "full")
+
+
+def _check_db(con: sqlite3.Connection, path: Path, check: str) -> None:
+    if check == "none":
+        return
+    pragma = "integrity_check" if check == "full" else "quick_check"
+    rows = [r[0] for r in con.execute(f"PRAGMA {pragma}(5)").fetchall()]
+    if rows != ["ok"]:
+        raise _damaged(path, f"{pragma}: {' '.join(str(rows[0]).split())}")
+
+
+def status(exp_dir: str | Path, *, check: str = "none") -> dict:
     """Counts of the experiment's runs: ``total``, ``done``, ``failed``, ``missing``, ``traces``,
     the same per controller label under ``by_controller``, and ``first_error`` (the first line
-    of the first failed run's error, or None)."""
-    con = _connect_ro(exp_dir)
-    try:
-        name = con.execute("SELECT value FROM meta WHERE name = 'spec'").fetchone()
+    of the first failed run's error, or None).
+
+    ``check="quick"`` first runs SQLite's ``quick_check`` and decodes every trace (``traces``
+    then counts the readable ones and ``bad_traces`` the others); ``"full"`` runs the slower
+    ``integrity_check`` instead. A damaged database raises StoreError."""
+    if check not in CHECKS:
+        raise FloatsError(f"check: must be one of {' | '.join(CHECKS)}, not {check!r}")
+    r = _Reader(exp_dir)
+    with r as con:
+        _check_db(con, r.path, check)
+        _, spec = _meta(con, r.path)
         rows = con.execute(
             "SELECT p.label, COUNT(*), SUM(r.status = 'done'), SUM(r.status = 'failed') "
             "FROM plan p LEFT JOIN runs r ON r.key = p.key GROUP BY p.label "
             "ORDER BY MIN(p.idx)").fetchall()
         traces = con.execute("SELECT COUNT(*) FROM traces").fetchone()[0]
+        bad = _bad_traces(con) if check != "none" else []
         err = con.execute("SELECT r.error FROM runs r JOIN plan p ON p.key = r.key "
                           "WHERE r.status = 'failed' ORDER BY p.idx LIMIT 1").fetchone()
-    finally:
-        con.close()
     by = {}
     for label, n, done, failed in rows:
         done, failed = int(done or 0), int(failed or 0)
@@ -274,59 +493,118 @@ def status(exp_dir: str | Path) -> dict:
     done = sum(v["done"] for v in by.values())
     failed = sum(v["failed"] for v in by.values())
     return {
-        "experiment": json.loads(name[0]).get("name") if name else None,
+        "experiment": spec.get("name"),
         "total": total, "done": done, "failed": failed, "missing": total - done - failed,
-        "traces": int(traces), "by_controller": by,
-        "first_error": (err[0] or "").split("\n", 1)[0] if err else None,
+        "traces": int(traces) - len(bad), "bad_traces": len(bad), "by_controller": by,
+        "first_error": (str(err[0] or "")).split("\n", 1)[0] if err else None,
     }
 
 
 # ------------------------------------------------------------------------------------------
 # Write side (the single writer)
 # ------------------------------------------------------------------------------------------
-def _check_schema(exp_dir: Path) -> None:
-    con = _connect_ro(exp_dir)
-    try:
-        row = con.execute("SELECT value FROM meta WHERE name = 'schema_version'").fetchone()
-    finally:
-        con.close()
-    found = int(row[0]) if row else None
-    if found != SCHEMA_VERSION:
-        raise FloatsError(f"--out: {str(exp_dir)!r} has store schema {found}, this floats writes "
-                          f"schema {SCHEMA_VERSION}; use the floats that made it or a new --out")
-
-
-LOCK_NAME = "floats.lock"
-
-
-def _acquire_writer_lock(exp_dir: Path):
-    """Hold an exclusive ``flock`` on ``DIR/floats.lock`` while writing (one writer per
-    experiment). The OS releases it when the process ends, even by SIGKILL."""
-    try:
-        import fcntl
-    except ImportError:  # pragma: no cover - not POSIX: no lock
-        return None
-    fh = open(exp_dir / LOCK_NAME, "a+")  # kept open while the store is open
-    try:
-        fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
-    except OSError:
-        fh.seek(0)
-        who = fh.read().strip() or "?"
-        fh.close()
-        raise FloatsError(f"--out: {str(exp_dir)!r} is being written by another floats run "
-                          f"(pid {who}); wait for it or stop it first") from None
-    fh.seek(0)
-    fh.truncate()
-    fh.write(str(os.getpid()))
-    fh.flush()
-    return fh
-
-
 def _first_difference(a: dict, b: dict) -> str:
     for k in sorted(set(a) | set(b)):
         if a.get(k) != b.get(k):
             return k
     return "?"
+
+
+_CREATING = ".floats.sqlite.creating"
+
+
+def _remove(path: Path) -> None:
+    try:
+        path.unlink()
+    except FileNotFoundError:
+        pass
+
+
+def _db_files(path: Path) -> list[Path]:
+    return [path, path.with_name(path.name + "-wal"), path.with_name(path.name + "-shm"),
+            path.with_name(path.name + "-journal")]
+
+
+def _tables(path: Path) -> set[str] | None:
+    """The tables of the database at ``path`` (None when there is no file). A file SQLite
+    cannot read raises StoreError (damaged)."""
+    if not path.exists():
+        return None
+    try:
+        con = sqlite3.connect(str(path), timeout=30.0)
+        try:
+            return {n for (n,) in con.execute(
+                "SELECT name FROM sqlite_master WHERE type = 'table'")}
+        finally:
+            con.close()
+    except sqlite3.DatabaseError as exc:
+        raise _db_failure(path, exc, "opening") from None
+
+
+def _insert_plan(con: sqlite3.Connection, plans: Sequence[RunPlan]) -> None:
+    con.executemany(  # new runs inserted; existing ones get their new position
+        "INSERT INTO plan VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?) "
+        "ON CONFLICT(key) DO UPDATE SET idx = excluded.idx",
+        [(p.key, p.index, p.controller.label, p.controller.kind, p.controller.fou,
+          p.controller.type_reduction, p.controller.system, p.course_name, p.wind_name,
+          p.replicate) for p in plans])
+
+
+def _fsync(path: Path, directory: bool = False) -> None:
+    try:
+        fd = os.open(path, os.O_RDONLY | (getattr(os, "O_DIRECTORY", 0) if directory else 0))
+    except OSError:  # pragma: no cover - best effort
+        return
+    try:
+        os.fsync(fd)
+    except OSError:  # pragma: no cover - best effort
+        pass
+    finally:
+        os.close(fd)
+
+
+def _create_store(exp_dir: Path, spec: ExperimentSpec, plans: Sequence[RunPlan]) -> None:
+    """Write a complete new store next to its final name and rename it into place, so that
+    ``DIR/floats.sqlite`` exists only whole: a kill or a full disk at any moment of the
+    creation leaves at most a temporary file, which the next run removes."""
+    path = store_path(exp_dir)
+    tmp = exp_dir / f"{_CREATING}-{os.getpid()}"
+    for f in _db_files(tmp):
+        _remove(f)
+    canon = canonical_json(spec.canonical())
+    try:
+        con = sqlite3.connect(str(tmp), timeout=30.0, isolation_level=None)
+        try:
+            con.execute("PRAGMA synchronous=FULL")
+            con.execute("BEGIN IMMEDIATE")
+            for stmt in _SCHEMA.strip().split(";"):
+                if stmt.strip():
+                    con.execute(stmt)
+            con.executemany("INSERT INTO meta VALUES (?, ?)", [
+                ("schema_version", str(SCHEMA_VERSION)), ("created_utc", _utc()),
+                ("versions", json.dumps(versions(), sort_keys=True)), ("spec", canon)])
+            con.execute("INSERT INTO specs (added_utc, mode, spec) VALUES (?, ?, ?)",
+                        (_utc(), "create", canon))
+            _insert_plan(con, plans)
+            con.execute("COMMIT")
+            con.execute("PRAGMA journal_mode=WAL")  # recorded in the file's header
+        finally:
+            con.close()
+        _fsync(tmp)
+        os.replace(tmp, path)
+        _fsync(exp_dir, directory=True)
+    except sqlite3.Error as exc:
+        for f in _db_files(tmp):
+            _remove(f)
+        raise _db_failure(path, exc, "creating") from None
+    except OSError as exc:
+        for f in _db_files(tmp):
+            _remove(f)
+        raise _os_failure("--out", path, exc) from None
+    except BaseException:
+        for f in _db_files(tmp):
+            _remove(f)
+        raise
 
 
 class Store:
@@ -338,7 +616,14 @@ class Store:
         self.spec = spec
         self.session_id: int | None = None
         self._plans: list[RunPlan] | None = None
+        self._lock: _Lock | None = None
+        self._runs = 0
         self.warnings: list[str] = []
+        self.notes: list[str] = []
+
+    @property
+    def path(self) -> Path:
+        return store_path(self.exp_dir)
 
     @property
     def plans(self) -> list[RunPlan]:
@@ -349,58 +634,144 @@ class Store:
 
     # -- opening ---------------------------------------------------------------------------
     @classmethod
-    def open(cls, exp_dir: str | Path, spec: ExperimentSpec | None, *, add: bool = False
-             ) -> Store:
+    def open(cls, exp_dir: str | Path, spec: ExperimentSpec | None, *, add: bool = False,
+             check: str = "quick") -> Store:
         """Open (or create) the store in ``exp_dir`` for ``spec``.
 
         New directory: created with ``spec``. Existing store: ``spec`` must describe the same
         grid (name, description and batch size may differ), else FloatsError, store untouched;
         with ``add=True`` the grid becomes the union (:func:`merge_specs`). ``spec=None``
-        resumes the stored spec."""
+        resumes the stored spec.
+
+        Create-or-resume is decided under the writer lock. A store left half-created by an
+        older floats (a file with no tables) is started fresh, with a note in ``notes``.
+        ``check="quick"`` runs SQLite's ``quick_check`` and decodes every trace (a run whose
+        trace does not decode is removed, so it is sailed again); ``"full"`` runs
+        ``integrity_check``. A damaged store raises StoreError; nothing is written then."""
         exp_dir = Path(exp_dir)
         path = store_path(exp_dir)
-        exists = path.is_file()
-        if not exists and spec is None:
+        if exp_dir.exists() and not exp_dir.is_dir():
+            raise FloatsError(f"--out: {str(exp_dir)!r} exists and is not a directory")
+        if spec is None and not path.is_file():
             raise FloatsError(f"--out: no floats experiment in {str(exp_dir)!r} to resume; "
                               "give a CONFIG.toml or --preset")
-        if exists:
-            stored = read_spec(exp_dir)  # read-only first: refuse before opening for writing
-            _check_schema(exp_dir)
-            if spec is None:
-                effective, mode = spec_from_canonical(stored), None
-            else:
-                new = json.loads(canonical_json(spec.canonical()))
-                if grid_identity(new) == grid_identity(stored):
-                    effective, mode = spec, None
-                elif not add:
-                    field = _first_difference(grid_identity(new), grid_identity(stored))
-                    raise FloatsError(
-                        f"--out: {str(exp_dir)!r} holds a different experiment "
-                        f"({stored.get('name')!r}; '{field}' differs); rerun with its own config,"
-                        " extend it with --add, or choose another --out")
-                else:
-                    effective, mode = merge_specs(spec_from_canonical(stored), spec), "add"
-        else:
-            if exp_dir.exists() and not exp_dir.is_dir():
-                raise FloatsError(f"--out: {str(exp_dir)!r} exists and is not a directory")
-            effective, mode = spec, "create"
-        exp_dir.mkdir(parents=True, exist_ok=True)
-        lock = _acquire_writer_lock(exp_dir)
-        con = sqlite3.connect(str(path), timeout=30.0, isolation_level=None)
-        con.execute("PRAGMA journal_mode=WAL")
-        con.execute("PRAGMA synchronous=FULL")
-        con.execute("PRAGMA foreign_keys=ON")
-        store = cls(con, exp_dir, effective)
-        store._lock = lock
-        if exists:
-            store.warnings = store._code_warnings()
         try:
-            if mode is not None:
-                store._write_spec(effective, mode)
+            exp_dir.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise _os_failure("--out", exp_dir / DB_NAME, exc) from None
+        lock = _acquire_writer_lock(exp_dir)
+        con = None
+        try:
+            for f in _db_files(path):
+                _refuse_link(f)
+            for stale in exp_dir.glob(f"{_CREATING}-*"):  # a creation killed midway
+                _remove(stale)
+            notes: list[str] = []
+            tables = _tables(path)
+            if tables is not None and not tables:
+                if spec is None:
+                    raise FloatsError(
+                        f"--out: {str(path)!r} was left half-created by an interrupted run; "
+                        "give the CONFIG.toml or --preset to start it fresh")
+                for f in _db_files(path):
+                    _remove(f)
+                notes.append(f"{path} was left half-created by an interrupted run (no tables); "
+                             "starting it fresh")
+                tables = None
+            created = tables is None
+            effective, mode = spec, None
+            plans = None
+            if created:
+                plans = plan_runs(spec)
+                _create_store(exp_dir, spec, plans)
+                lock.recorded_runs = 0
+            try:
+                con = sqlite3.connect(str(path), timeout=30.0, isolation_level=None)
+                con.execute("PRAGMA journal_mode=WAL")
+                con.execute("PRAGMA synchronous=FULL")
+                con.execute("PRAGMA foreign_keys=ON")
+                _check_db(con, path, check)
+                version, stored = _meta(con, path)
+            except sqlite3.DatabaseError as exc:
+                raise _db_failure(path, exc, "opening") from None
+            if version != SCHEMA_VERSION:
+                raise FloatsError(
+                    f"--out: {str(exp_dir)!r} has store schema {version}, this floats writes "
+                    f"schema {SCHEMA_VERSION}; use the floats that made it or a new --out")
+            if not created:
+                if spec is None:
+                    try:
+                        effective = spec_from_canonical(stored)
+                    except (KeyError, TypeError, ValueError) as exc:
+                        raise _damaged(path, f"meta.spec is not a floats spec ({exc!r})"
+                                       ) from None
+                else:
+                    new = json.loads(canonical_json(spec.canonical()))
+                    if grid_identity(new) != grid_identity(stored):
+                        if not add:
+                            field = _first_difference(grid_identity(new), grid_identity(stored))
+                            raise FloatsError(
+                                f"--out: {str(exp_dir)!r} holds a different experiment "
+                                f"({stored.get('name')!r}; '{field}' differs); rerun with its "
+                                "own config, extend it with --add, or choose another --out")
+                        effective, mode = merge_specs(spec_from_canonical(stored), spec), "add"
+            store = cls(con, exp_dir, effective)
+            store._lock = lock
+            store._plans = plans
+            store.notes = notes
+            try:
+                if not created:
+                    store.warnings = store._code_warnings()
+                    store._heal(check)
+                if mode is not None:
+                    store._write_spec(effective, mode)
+            except sqlite3.DatabaseError as exc:
+                raise _db_failure(path, exc, "opening") from None
+            store._runs = store._count_runs()
+            lock.record(store._runs)
         except BaseException:
-            store.close()
+            if con is not None:
+                con.close()
+            lock.close()
             raise
         return store
+
+    def _count_runs(self) -> int:
+        return int(self.con.execute("SELECT COUNT(*) FROM runs").fetchone()[0])
+
+    def _heal(self, check: str) -> None:
+        """Notes (and repairs) for what a crash or damage did to the stored runs."""
+        n = self._count_runs()
+        lost = (self._lock.recorded_runs or 0) - n if self._lock is not None else 0
+        if lost > 0:
+            self.notes.append(
+                f"{lost} runs recorded as stored are missing from {self.path} (its write-ahead "
+                "log was damaged or deleted); they will be sailed again")
+        if check == "none":
+            return
+        bad = _bad_traces(self.con)
+        if bad:
+            self._delete_runs(bad)
+            self.notes.append(f"{len(bad)} stored traces of {self.path} do not decode (damaged "
+                              "pages); their runs will be sailed again")
+
+    def _delete_runs(self, keys: Sequence[str]) -> None:
+        con = self.con
+        con.execute("BEGIN IMMEDIATE")
+        try:
+            con.executemany("DELETE FROM traces WHERE key = ?", [(k,) for k in keys])
+            con.executemany("DELETE FROM runs WHERE key = ?", [(k,) for k in keys])
+            con.execute("COMMIT")
+        except BaseException:
+            self._rollback()
+            raise
+
+    def _rollback(self) -> None:
+        try:
+            if self.con.in_transaction:
+                self.con.execute("ROLLBACK")
+        except sqlite3.Error:  # SQLite may have rolled back already (e.g. a full disk)
+            pass
 
     def _write_spec(self, spec: ExperimentSpec, mode: str) -> None:
         canon = canonical_json(spec.canonical())
@@ -408,15 +779,6 @@ class Store:
         con = self.con
         con.execute("BEGIN IMMEDIATE")
         try:
-            for stmt in _SCHEMA.strip().split(";"):
-                if stmt.strip():
-                    con.execute(stmt)
-            if mode == "create":
-                con.execute("INSERT OR REPLACE INTO meta VALUES ('schema_version', ?)",
-                            (str(SCHEMA_VERSION),))
-                con.execute("INSERT OR REPLACE INTO meta VALUES ('created_utc', ?)", (_utc(),))
-                con.execute("INSERT OR REPLACE INTO meta VALUES ('versions', ?)",
-                            (json.dumps(versions(), sort_keys=True),))
             con.execute("INSERT OR REPLACE INTO meta VALUES ('spec', ?)", (canon,))
             con.execute("INSERT INTO specs (added_utc, mode, spec) VALUES (?, ?, ?)",
                         (_utc(), mode, canon))
@@ -424,15 +786,10 @@ class Store:
             new_keys = {p.key for p in plans}
             if not old <= new_keys:  # pragma: no cover - merge_specs keeps every old run
                 raise FloatsError("--add: the extended grid lost runs of the experiment")
-            con.executemany(  # new runs inserted; existing ones get their new position
-                "INSERT INTO plan VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?) "
-                "ON CONFLICT(key) DO UPDATE SET idx = excluded.idx",
-                [(p.key, p.index, p.controller.label, p.controller.kind, p.controller.fou,
-                  p.controller.type_reduction, p.controller.system, p.course_name, p.wind_name,
-                  p.replicate) for p in plans])
+            _insert_plan(con, plans)
             con.execute("COMMIT")
         except BaseException:
-            con.execute("ROLLBACK")
+            self._rollback()
             raise
 
     def _code_warnings(self) -> list[str]:
@@ -442,7 +799,14 @@ class Store:
         if not rows:
             return []
         now = versions()
-        seen = [json.loads(v) for (v,) in rows if v]
+        seen = []
+        for (v,) in rows:
+            try:
+                d = json.loads(v) if v else None
+            except ValueError:
+                d = None
+            if isinstance(d, dict):
+                seen.append(d)
         out = []
         for field in ("core_sha256", "floats", "numpy", "numba"):
             old = {v.get(field) for v in seen}
@@ -466,19 +830,27 @@ class Store:
 
     # -- sessions --------------------------------------------------------------------------
     def begin_session(self, executor: str, workers: int, batch_size: int) -> int:
-        cur = self.con.execute(
-            "INSERT INTO sessions (started_utc, executor, workers, batch_size, versions) "
-            "VALUES (?, ?, ?, ?, ?)",
-            (_utc(), executor, int(workers), int(batch_size), json.dumps(versions())))
+        try:
+            cur = self.con.execute(
+                "INSERT INTO sessions (started_utc, executor, workers, batch_size, versions) "
+                "VALUES (?, ?, ?, ?, ?)",
+                (_utc(), executor, int(workers), int(batch_size), json.dumps(versions())))
+        except sqlite3.DatabaseError as exc:
+            raise _db_failure(self.path, exc, "writing") from None
         self.session_id = int(cur.lastrowid)
         return self.session_id
 
     def end_session(self, runs_written: int, interrupted: bool) -> None:
+        """Record the session's end (best effort: a full disk must not hide the real error)."""
         if self.session_id is None:
             return
-        self.con.execute(
-            "UPDATE sessions SET ended_utc = ?, runs_written = ?, interrupted = ? WHERE id = ?",
-            (_utc(), int(runs_written), int(bool(interrupted)), self.session_id))
+        try:
+            self.con.execute(
+                "UPDATE sessions SET ended_utc = ?, runs_written = ?, interrupted = ? "
+                "WHERE id = ?",
+                (_utc(), int(runs_written), int(bool(interrupted)), self.session_id))
+        except sqlite3.DatabaseError:
+            pass
 
     # -- writing ---------------------------------------------------------------------------
     def write_batch(self, rows: Iterable[dict], traces: dict[str, bytes] | None = None,
@@ -487,16 +859,20 @@ class Store:
 
         A row is a dict with ``key``, ``status`` ('done' | 'failed'), the metrics, ``wall_time_s``
         and ``error``. A failed row already stored is replaced (``--retry-failed``); a run
-        already stored as done is an error (a run is stored exactly once)."""
+        already stored as done is an error (a run is stored exactly once). A full disk or a
+        damaged file raises StoreError (the batch is not stored; the store stays whole)."""
         rows = list(rows)
         now = _utc()
         con = self.con
-        con.execute("BEGIN IMMEDIATE")
         try:
+            con.execute("BEGIN IMMEDIATE")
             keys = [r["key"] for r in rows]
             con.executemany("DELETE FROM traces WHERE key = ? AND key IN "
                             "(SELECT key FROM runs WHERE status = 'failed')",
                             [(k,) for k in keys])
+            replaced = con.execute(
+                f"SELECT COUNT(*) FROM runs WHERE status = 'failed' AND key IN "
+                f"({','.join('?' * len(keys))})", keys).fetchone()[0] if keys else 0
             con.executemany("DELETE FROM runs WHERE key = ? AND status = 'failed'",
                             [(k,) for k in keys])
             con.executemany(
@@ -512,20 +888,31 @@ class Store:
                 con.executemany("INSERT INTO traces VALUES (?, ?)",
                                 [(k, sqlite3.Binary(v)) for k, v in traces.items()])
             con.execute("COMMIT")
-        except BaseException:
-            con.execute("ROLLBACK")
+        except sqlite3.IntegrityError:
+            self._rollback()
             raise
+        except sqlite3.DatabaseError as exc:
+            self._rollback()
+            raise _db_failure(self.path, exc, "writing") from None
+        except BaseException:
+            self._rollback()
+            raise
+        self._runs += len(rows) - int(replaced)
+        if self._lock is not None:
+            self._lock.record(self._runs)
         return len(rows)
 
     def close(self) -> None:
         try:
             self.con.execute("PRAGMA wal_checkpoint(TRUNCATE)")
-        except sqlite3.DatabaseError:  # pragma: no cover - best effort
+        except sqlite3.DatabaseError:  # best effort (a full disk, a damaged file)
             pass
-        self.con.close()
-        lock, self._lock = getattr(self, "_lock", None), None
-        if lock is not None:
-            lock.close()  # releases the flock
+        try:
+            self.con.close()
+        finally:
+            lock, self._lock = self._lock, None
+            if lock is not None:
+                lock.close()  # releases the flock
 
     def __enter__(self) -> Store:
         return self
