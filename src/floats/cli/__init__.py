@@ -11,15 +11,27 @@ Each command group lives in its own module of this package and registers itself 
 
 from __future__ import annotations
 
-import argparse
 import os
+import signal
 import sys
+import threading
 
-from floats import __version__
-from floats.errors import FloatsError
 
-from . import analysis, experiment, fis, protocol, sail
-from ._base import (
+def _interrupted_early(signum, frame):  # Ctrl-C while the command's modules are imported
+    os.write(2, b"floats: interrupted\n")
+    os._exit(130)
+
+
+if threading.current_thread() is threading.main_thread():
+    signal.signal(signal.SIGINT, _interrupted_early)  # main() puts Python's handler back
+
+import argparse  # noqa: E402 - after the early Ctrl-C handler
+
+from floats import __version__  # noqa: E402
+from floats.errors import FloatsError  # noqa: E402
+
+from . import analysis, experiment, fis, protocol, sail  # noqa: E402
+from ._base import (  # noqa: E402
     EXIT_BROKEN_PIPE,
     EXIT_INTERRUPTED,
     EXIT_RUNTIME,
@@ -66,6 +78,8 @@ def _oserror_line(exc: OSError) -> str:
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``floats`` console script. Each subcommand sets ``args.func``,
     a function ``(args) -> int`` that returns the exit code."""
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGINT, signal.default_int_handler)
     parser = build_parser()
     try:
         args = parser.parse_args(argv)

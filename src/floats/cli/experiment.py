@@ -35,7 +35,6 @@ def _exp_cmd_run(args) -> int:
         spec = load_preset(args.preset)
     elif args.config:
         spec = load_spec(args.config)
-    args.resume_hint = "rerun the same command to resume (every stored run is kept)"
     reporter = ProgressReporter(sys.stderr, enabled=not args.quiet)
 
     def note(text: str) -> None:
@@ -128,7 +127,8 @@ def register(sub) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress output")
     p.add_argument("--worker-timeout", type=float, default=60.0, metavar="S",
                    help="dask: stop (resumable) after S seconds with no live worker (default 60)")
-    p.set_defaults(func=_exp_cmd_run)
+    p.set_defaults(func=_exp_cmd_run,
+                   resume_hint="rerun the same command to resume (every stored run is kept)")
 
     p = sub.add_parser("status", help="counts of an experiment's runs by status")
     p.add_argument("dir", metavar="DIR")
