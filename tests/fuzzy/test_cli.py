@@ -24,7 +24,7 @@ def test_eval_one_row(capsys, reference_system):
     assert rc == 0 and err == ""
     vals = dict(line.split(" = ") for line in out.strip().splitlines())
     y = reference_system.evaluate([10.0, -2.0]).y[0]
-    assert float(vals["y"]) == y and float(vals["yl"]) == y and float(vals["yr"]) == y
+    assert float(vals["u"]) == y and float(vals["yl"]) == y and float(vals["yr"]) == y
 
 
 def test_eval_fou_and_type_reduction(capsys, reference_system):
@@ -33,7 +33,7 @@ def test_eval_fou_and_type_reduction(capsys, reference_system):
     assert rc == 0
     vals = dict(line.split(" = ") for line in out.strip().splitlines())
     r = fou_shift(reference_system, 10).evaluate([10.0, -2.0], "centre_of_sets:km")
-    assert [float(vals[k]) for k in ("y", "yl", "yr")] == [r.y[0], r.yl[0], r.yr[0]]
+    assert [float(vals[k]) for k in ("u", "yl", "yr")] == [r.y[0], r.yl[0], r.yr[0]]
 
 
 def test_eval_csv(capsys, tmp_path, reference_system):

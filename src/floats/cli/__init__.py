@@ -111,6 +111,10 @@ def main(argv: list[str] | None = None) -> int:
         if debug:
             raise
         return fail(prog, f"no such file: {exc.filename}")
+    except RecursionError:
+        if debug:
+            raise
+        return fail(prog, "an input file is nested too deeply (arrays or tables in arrays)")
     except MemoryError:
         if debug:
             raise

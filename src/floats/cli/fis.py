@@ -27,8 +27,9 @@ def register(sub) -> None:
                             "(default: the system's)")
 
     ev = fsub.add_parser("eval", help="evaluate one input row or every row of a CSV",
-                         description="Print y, yl, yr for --input, or write a CSV with the "
-                                     "added columns y, yl, yr for --csv.")
+                         description="Print the output (named after the output variable) and "
+                                     "its type-reduced interval yl, yr for --input, or write a "
+                                     "CSV with the added columns y, yl, yr for --csv.")
     common(ev)
     src = ev.add_mutually_exclusive_group(required=True)
     src.add_argument("--input", metavar="NAME=V,...", help="one row, e.g. e=10,de=-2")
@@ -90,8 +91,8 @@ def _fis_eval(args) -> int:
         if missing:
             raise FloatsError(f"--input: missing {', '.join(missing)} (inputs: {', '.join(names)})")
         r = system.evaluate([[given[n] for n in names]], args.type_reduction)
-        print(f"y = {float(r.y[0])!r}")
-        print(f"yl = {float(r.yl[0])!r}")
+        print(f"{system.output.name} = {float(r.y[0])!r}")  # named after the output variable
+        print(f"yl = {float(r.yl[0])!r}")  # the type-reduced interval (= the output for T1)
         print(f"yr = {float(r.yr[0])!r}")
         return 0
     try:

@@ -4,7 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from .common import add_controller_options, add_world_options, controller_spec_from_args
+from .common import (
+    add_controller_options,
+    add_world_options,
+    controller_spec_from_args,
+    output_path,
+)
 
 
 def _cmd_sail(args) -> int:
@@ -13,6 +18,8 @@ def _cmd_sail(args) -> int:
     from floats.control import TRACE_FIELDS, RunSetup, simulate
     from floats.sim import get_course, get_wind
 
+    output_path(args.plot, "--plot")
+    output_path(args.trace, "--trace")
     spec = controller_spec_from_args(args)
     course = get_course(args.course)
     wind = get_wind(args.wind)

@@ -13,7 +13,14 @@ See docs/gym.md for the observation, action, reward, options and rendering. Only
 imports gymnasium; the core (fuzzy, sim, control) never does.
 """
 
-import gymnasium as _gym
+try:
+    import gymnasium as _gym
+except ModuleNotFoundError as _exc:  # the optional extra is not installed
+    if _exc.name != "gymnasium":
+        raise
+    raise ModuleNotFoundError(
+        "floats.envs needs gymnasium, from the optional extra 'gym': "
+        "pip install 'floats[gym]' (or pip install gymnasium)", name="gymnasium") from None
 
 from ._fleet import METRIC_KEYS, OBS_NAMES
 from .sailing import SailingEnv

@@ -33,6 +33,7 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import math
+import os
 import tomllib
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
@@ -82,6 +83,16 @@ _TOP_KEYS = {
     "model_options": dict,
 }
 _REQUIRED = ("controllers", "courses", "winds", "replicates")
+
+# Bounds on every size a config can ask for (checked before anything is resolved or written;
+# each refusal is one line naming the field and the bound; docs/experiment.md lists them).
+MAX_REPLICATES = 10_000
+MAX_RUNS = 200_000          # runs per experiment (the paper grid has 13,230)
+MAX_ITEMS = 1_000           # entries of controllers, courses, winds, and FOU sizes of one entry
+MAX_SIM_STEPS = 1_000_000   # simulator steps per run: time_limit_s / dt_s
+MAX_DEPTH = 32              # nesting of arrays and tables in a config
+MAX_VALUES = 100_000        # values in a config, all tables and arrays together
+MAX_FILE_BYTES = 4 * 2**20  # a config, course or system file
 _CONTROLLER_KEYS = ("kind", "fou", "type_reduction", "system")
 # Fields that do not change any run's result: free to differ between a store and a config.
 _NOT_IDENTITY = ("name", "description", "batch_size")
@@ -234,12 +245,17 @@ def _resolve_course(entry: Any, where: str, base_dir: Path | None):
     target = entry
     if entry.endswith(".toml") and base_dir is not None and not Path(entry).is_absolute():
         target = str(base_dir / entry)
+    if target.lower().endswith(".toml"):
+        read_bounded(Path(target), where)  # a course file: regular and at most a few MiB
     try:
         return sim.get_course(target)
     except FloatsError as exc:
         raise FloatsError(f"{where}: {exc}") from None
     except (OSError, KeyError, ValueError) as exc:
         raise FloatsError(f"{where}: unknown course {entry!r} ({exc})") from None
+    except RecursionError:
+        raise FloatsError(f"{where}: {entry!r} is nested more than {MAX_DEPTH} levels deep"
+                          ) from None
 
 
 def _resolve_wind(entry: Any, where: str):
@@ -358,10 +374,7 @@ def _typed(value: Any, kind: type, where: str) -> Any:
 
 
 def _sha256_file(path: Path, where: str) -> str:
-    try:
-        return hashlib.sha256(path.read_bytes()).hexdigest()
-    except OSError as exc:
-        raise FloatsError(f"{where}: cannot read {str(path)!r} ({exc.strerror})") from None
+    return hashlib.sha256(read_bounded(path, where)).hexdigest()
 
 
 def _check_type_reduction(name: str, where: str) -> str:
@@ -454,10 +467,12 @@ def parse_spec(data: dict, *, base_dir: Path | str | None = None, check: bool = 
     for k in _REQUIRED:
         if k not in data:
             raise FloatsError(f"{k}: required")
+    check_shape(data, "config")
     v = {k: _typed(data[k], t, k) for k, t in _TOP_KEYS.items() if k in data}
 
     if v["replicates"] < 1:
         raise FloatsError("replicates: must be >= 1")
+    _check_counts(v)
     root_seed = v.get("root_seed", 0)
     if root_seed < 0:
         raise FloatsError("root_seed: must be >= 0")
@@ -466,6 +481,7 @@ def parse_spec(data: dict, *, base_dir: Path | str | None = None, check: bool = 
             raise FloatsError(f"{k}: must be > 0")
     dt_s = v.get("dt_s", 0.1)
     rate_hz = v.get("rate_hz", 1.0)
+    check_steps(v.get("time_limit_s", 600.0), dt_s)
     if 1.0 / rate_hz < dt_s * (1 - 1e-9):
         raise FloatsError(f"rate_hz: control period 1/{rate_hz:g} s is shorter than dt_s {dt_s:g}")
     keep = v.get("keep_trace", "first")
@@ -493,7 +509,7 @@ def parse_spec(data: dict, *, base_dir: Path | str | None = None, check: bool = 
                      dt_s)
         for i, c in enumerate(controllers):
             _check_controller(c, f"controllers[{i}]")
-    return ExperimentSpec(
+    spec = ExperimentSpec(
         controllers=tuple(controllers),
         courses=tuple(courses),
         winds=tuple(winds),
@@ -509,6 +525,95 @@ def parse_spec(data: dict, *, base_dir: Path | str | None = None, check: bool = 
         name=v.get("name", default_name),
         description=v.get("description", ""),
     )
+    check_size(spec)
+    return spec
+
+
+# ------------------------------------------------------------------------------------------
+# Bounds
+# ------------------------------------------------------------------------------------------
+def check_shape(data: Any, where: str) -> None:
+    """Nesting depth and number of values of parsed TOML (iteratively: no recursion)."""
+    stack = [(data, 1)]
+    n = 0
+    while stack:
+        obj, depth = stack.pop()
+        if depth > MAX_DEPTH:
+            raise FloatsError(f"{where}: nested more than {MAX_DEPTH} levels deep")
+        items = obj.values() if isinstance(obj, dict) else obj
+        for x in items:
+            n += 1
+            if n > MAX_VALUES:
+                raise FloatsError(f"{where}: more than {MAX_VALUES:,} values")
+            if isinstance(x, dict | list):
+                stack.append((x, depth + 1))
+
+
+def check_steps(time_limit_s: float, dt_s: float, where: str = "time_limit_s") -> None:
+    """A run may ask for at most MAX_SIM_STEPS simulator steps (time_limit_s / dt_s)."""
+    if not (math.isfinite(time_limit_s) and math.isfinite(dt_s)) or dt_s <= 0:
+        return  # refused elsewhere with its own message
+    if time_limit_s / dt_s > MAX_SIM_STEPS:
+        raise FloatsError(f"{where}: {time_limit_s:g} s at dt_s {dt_s:g} s is "
+                          f"{time_limit_s / dt_s:.3g} simulator steps per run, more than the "
+                          f"{MAX_SIM_STEPS:,} allowed (shorten time_limit_s or raise dt_s)")
+
+
+def _n_entries(item: Any) -> int:
+    fou = item.get("fou") if isinstance(item, dict) else None
+    return len(fou) if isinstance(fou, list) else 1
+
+
+def _check_counts(v: dict) -> None:
+    """Refuse a grid too large from its counts alone, before any of it is built."""
+    if v["replicates"] > MAX_REPLICATES:
+        raise FloatsError(f"replicates: {v['replicates']:,} is more than the {MAX_REPLICATES:,} "
+                          "allowed")
+    for k in ("controllers", "courses", "winds"):
+        if len(v[k]) > MAX_ITEMS:
+            raise FloatsError(f"{k}: {len(v[k]):,} entries, more than the {MAX_ITEMS:,} allowed")
+    for i, item in enumerate(v["controllers"]):
+        if _n_entries(item) > MAX_ITEMS:
+            raise FloatsError(f"controllers[{i}].fou: {_n_entries(item):,} sizes, more than the "
+                              f"{MAX_ITEMS:,} allowed")
+    n_ctrl = sum(_n_entries(item) for item in v["controllers"])
+    _check_runs(n_ctrl * len(v["courses"]) * len(v["winds"]) * v["replicates"])
+
+
+def _check_runs(n: int) -> None:
+    if n > MAX_RUNS:
+        raise FloatsError(f"grid: {n:,} runs, more than the {MAX_RUNS:,} allowed in one "
+                          "experiment (fewer replicates or entries, or split it into several "
+                          "experiments)")
+
+
+def check_size(spec: ExperimentSpec) -> None:
+    """The bounds on a built spec (a stored one, or a grid extended with --add)."""
+    if spec.replicates > MAX_REPLICATES:
+        raise FloatsError(f"replicates: {spec.replicates:,} is more than the "
+                          f"{MAX_REPLICATES:,} allowed")
+    _check_runs(spec.n_runs)
+    check_steps(spec.time_limit_s, spec.dt_s)
+
+
+def read_bounded(path: Path, where: str, limit: int = MAX_FILE_BYTES) -> bytes:
+    """The bytes of a regular file of at most ``limit`` bytes (never more is read)."""
+    import stat
+
+    try:
+        with open(path, "rb") as fh:
+            if not stat.S_ISREG(os.fstat(fh.fileno()).st_mode):
+                raise FloatsError(f"{where}: {str(path)!r} is not a regular file")
+            data = fh.read(limit + 1)
+    except FileNotFoundError:
+        raise FloatsError(f"{where}: no such file: {str(path)!r}") from None
+    except IsADirectoryError:
+        raise FloatsError(f"{where}: {str(path)!r} is a directory, not a file") from None
+    except OSError as exc:
+        raise FloatsError(f"{where}: cannot read {str(path)!r} ({exc.strerror})") from None
+    if len(data) > limit:
+        raise FloatsError(f"{where}: {str(path)!r} is larger than {limit // 2**20} MiB")
+    return data
 
 
 def _model_options(table: dict) -> tuple[tuple[str, Any], ...]:
@@ -535,16 +640,16 @@ def _parse_toml_text(text: str, where: str) -> dict:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise FloatsError(f"{where}: malformed TOML ({exc})") from None
+    except RecursionError:
+        raise FloatsError(f"{where}: nested more than {MAX_DEPTH} levels deep") from None
 
 
 def load_spec(path: str | Path, *, check: bool = True) -> ExperimentSpec:
     """Read and validate a grid TOML file."""
     p = Path(path)
     try:
-        text = p.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise FloatsError(f"config: no such file: {str(p)!r}") from None
-    except (OSError, UnicodeDecodeError) as exc:
+        text = read_bounded(p, "config").decode("utf-8")
+    except UnicodeDecodeError as exc:
         raise FloatsError(f"config: cannot read {str(p)!r} ({exc})") from None
     data = _parse_toml_text(text, str(p))
     return parse_spec(data, base_dir=p.resolve().parent, check=check, default_name=p.stem)
@@ -616,7 +721,7 @@ def spec_from_canonical(canonical: dict, *, check_files: bool = True) -> Experim
     winds = tuple(
         wind_cls(**{k: _tupled(v) for k, v in canonical["wind_defs"][n].items()})
         for n in canonical["winds"])
-    return ExperimentSpec(
+    spec = ExperimentSpec(
         controllers=tuple(controllers), courses=courses, winds=winds,
         replicates=int(canonical["replicates"]), root_seed=int(canonical["root_seed"]),
         model=canonical["model"], rate_hz=float(canonical["rate_hz"]),
@@ -625,6 +730,8 @@ def spec_from_canonical(canonical: dict, *, check_files: bool = True) -> Experim
         model_options=_model_options(canonical.get("model_options", {})),
         name=canonical.get("name", "experiment"), description=canonical.get("description", ""),
     )
+    check_size(spec)
+    return spec
 
 
 _MERGE_EQUAL = ("root_seed", "model", "rate_hz", "time_limit_s", "dt_s", "keep_trace",
@@ -661,7 +768,7 @@ def merge_specs(old: ExperimentSpec, new: ExperimentSpec) -> ExperimentSpec:
                 by_name[x.name] = x
         return tuple(out)
 
-    return dataclasses.replace(
+    merged = dataclasses.replace(
         old,
         controllers=tuple(controllers),
         courses=union(old.courses, new.courses, "courses"),
@@ -669,6 +776,8 @@ def merge_specs(old: ExperimentSpec, new: ExperimentSpec) -> ExperimentSpec:
         replicates=max(old.replicates, new.replicates),
         batch_size=new.batch_size,
     )
+    check_size(merged)
+    return merged
 
 
 def run_identity(spec: ExperimentSpec, controller: ControllerEntry, course: Any, wind: Any,

@@ -38,6 +38,61 @@ _RULE_KEYS = {"if", "then", "weight"}
 _TABLE_KEYS = {"rows", "cols", "row_labels", "col_labels", "cells", "weight"}
 _NPARAMS = {"triangle": 3, "trapezoid": 4, "gaussian": 2}
 
+# Bounds on what a system file may ask for (docs/fuzzy-toml.md lists them): each refusal is one
+# line naming the field, before any array is allocated.
+MAX_FILE_BYTES = 4 * 2**20      # bytes of a system file (never more is read)
+MAX_N_POINTS = 100_001          # n_points (default 601)
+MAX_SET_CENTROID_POINTS = 1_000_001  # set_centroid_points (default 60001)
+MAX_PIECEWISE_POINTS = 10_000   # points of one piecewise set
+MAX_INPUTS = 16
+MAX_SETS = 1_000                # sets of one variable
+MAX_RULES = 100_000             # rules, tables expanded
+MAX_DEPTH = 32                  # nesting of arrays and tables
+
+
+def _check_sizes(doc: dict) -> None:
+    """Refuse the sizes a file asks for beyond the bounds above (cheap: counts only)."""
+    stack = [(doc, 1)]
+    while stack:  # nesting depth, iteratively
+        obj, depth = stack.pop()
+        if depth > MAX_DEPTH:
+            raise FloatsError(f"(top level): nested more than {MAX_DEPTH} levels deep")
+        for x in obj.values() if isinstance(obj, dict) else obj:
+            if isinstance(x, dict | list):
+                stack.append((x, depth + 1))
+    for key, bound in (("n_points", MAX_N_POINTS),
+                       ("set_centroid_points", MAX_SET_CENTROID_POINTS)):
+        v = doc.get(key)
+        if isinstance(v, int) and not isinstance(v, bool) and v > bound:
+            raise FloatsError(f"{key}: {v:,} is more than the {bound:,} allowed")
+    inputs = doc.get("inputs")
+    if isinstance(inputs, list) and len(inputs) > MAX_INPUTS:
+        raise FloatsError(f"inputs: {len(inputs):,} inputs, more than the {MAX_INPUTS} allowed")
+    variables = [(f"inputs[{i}]", v) for i, v in enumerate(inputs or [])] if isinstance(
+        inputs, list) else []
+    variables.append(("output", doc.get("output")))
+    for where, var in variables:
+        sets = var.get("sets") if isinstance(var, dict) else None
+        if not isinstance(sets, list):
+            continue
+        if len(sets) > MAX_SETS:
+            raise FloatsError(f"{where}.sets: {len(sets):,} sets, more than the {MAX_SETS:,} "
+                              "allowed")
+        for j, st in enumerate(sets):
+            for sub in (st, st.get("lower") if isinstance(st, dict) else None):
+                pts = sub.get("points") if isinstance(sub, dict) else None
+                if isinstance(pts, list) and len(pts) > MAX_PIECEWISE_POINTS:
+                    raise FloatsError(f"{where}.sets[{j}].points: {len(pts):,} points, more "
+                                      f"than the {MAX_PIECEWISE_POINTS:,} allowed")
+    n_rules = len(doc["rules"]) if isinstance(doc.get("rules"), list) else 0
+    for tb in doc.get("rule_tables", []) if isinstance(doc.get("rule_tables"), list) else []:
+        if isinstance(tb, dict):
+            rows, cols = tb.get("row_labels"), tb.get("col_labels")
+            n_rules += (len(rows) if isinstance(rows, list) else 0) * (
+                len(cols) if isinstance(cols, list) else 0)
+    if n_rules > MAX_RULES:
+        raise FloatsError(f"rules: {n_rules:,} rules, more than the {MAX_RULES:,} allowed")
+
 
 class _Where:
     """Prefix any FloatsError raised inside with a field path."""
@@ -170,6 +225,7 @@ def _rules_from(doc: dict) -> tuple[Rule, ...]:
 
 def system_from_dict(doc: dict) -> FuzzySystem:
     _unknown("(top level)", doc, _TOP_KEYS)
+    _check_sizes(doc)
     raw_inputs = doc.get("inputs")
     if not isinstance(raw_inputs, list) or not raw_inputs:
         raise FloatsError("inputs: expected a non-empty array of tables ([[inputs]])")
@@ -197,6 +253,8 @@ def loads_system(text: str, source: str = "<string>") -> FuzzySystem:
         doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise FloatsError(f"{source}: invalid TOML: {exc}") from None
+    except RecursionError:
+        raise FloatsError(f"{source}: nested more than {MAX_DEPTH} levels deep") from None
     try:
         return system_from_dict(doc)
     except FloatsError as exc:
@@ -206,13 +264,27 @@ def loads_system(text: str, source: str = "<string>") -> FuzzySystem:
 def load_system(path) -> FuzzySystem:
     """Read a system from a TOML file."""
     p = Path(path)
+    return loads_system(_read_bounded(p), str(p))
+
+
+def _read_bounded(p: Path) -> str:
+    """The text of a regular file of at most MAX_FILE_BYTES (never more is read)."""
+    import os
+    import stat
+
     try:
-        text = p.read_text(encoding="utf-8")
+        with open(p, "rb") as fh:
+            if not stat.S_ISREG(os.fstat(fh.fileno()).st_mode):
+                raise FloatsError(f"{p}: not a regular file")
+            data = fh.read(MAX_FILE_BYTES + 1)
+        if len(data) > MAX_FILE_BYTES:
+            raise FloatsError(f"{p}: larger than {MAX_FILE_BYTES // 2**20} MiB (the most a "
+                              "system file may be)")
+        return data.decode("utf-8")
     except FileNotFoundError:
         raise FloatsError(f"{p}: no such file") from None
     except (OSError, UnicodeDecodeError) as exc:
         raise FloatsError(f"{p}: cannot read ({exc})") from None
-    return loads_system(text, str(p))
 
 
 # ---------------------------------------------------------------------------------------------
