@@ -316,6 +316,7 @@ def connect_scheduler(scheduler: str, timeout_s: float = 10.0):
 
     for name in ("distributed", "distributed.client", "distributed.comm"):
         logging.getLogger(name).setLevel(logging.CRITICAL)  # the one-line error says it all
+    _probe_tcp(scheduler, timeout_s)
     try:
         return distributed.Client(scheduler, timeout=f"{timeout_s:g}s")
     except (OSError, TimeoutError, ValueError) as exc:
@@ -325,9 +326,33 @@ def connect_scheduler(scheduler: str, timeout_s: float = 10.0):
                             "local cluster") from None
 
 
+def _probe_tcp(scheduler: str, timeout_s: float) -> None:
+    """Fail fast (not after the client's whole timeout) when nothing listens at a
+    ``tcp://HOST:PORT`` address."""
+    import socket
+    from urllib.parse import urlsplit
+
+    if not scheduler.startswith("tcp://"):
+        return
+    try:
+        u = urlsplit(scheduler)
+        host, port = u.hostname, u.port
+    except ValueError:
+        host = port = None
+    if not host or not port:
+        raise ExecutorError(f"--scheduler: expected tcp://HOST:PORT, got {scheduler!r}")
+    try:
+        socket.create_connection((host, port), timeout=min(timeout_s, 5.0)).close()
+    except OSError as exc:
+        why = exc.strerror or type(exc).__name__
+        raise ExecutorError(f"--scheduler: cannot reach a Dask scheduler at {scheduler!r} "
+                            f"({why}); start one (`dask scheduler`) or omit --scheduler for a "
+                            "local cluster") from None
+
+
 def _lost(scheduler: str | None, exc: BaseException) -> ExecutorError:
     where = f"at {scheduler!r} " if scheduler else ""
-    why = " ".join(str(exc).split())[:200] or type(exc).__name__
+    why = " ".join(str(exc).split()).split(":")[0][:80] or type(exc).__name__
     return ExecutorError(f"--executor dask: lost the Dask scheduler {where}({why}); every "
                          "finished batch is stored: restart the scheduler and its workers and "
                          "rerun the same command to resume")
