@@ -73,9 +73,15 @@ def _exp_cmd_status(args) -> int:
     from floats.experiment.store import status
 
     st = status(args.dir, check="full" if args.check else "quick")
-    bad = st["bad_traces"]
-    problem = (f"{bad} stored traces do not decode (damaged pages); rerun "
-               f"`floats run --out {args.dir}` to sail those runs again") if bad else None
+    bad, lost = st["bad_traces"], st["lost_runs"]
+    problems = []
+    if bad:
+        problems.append(f"{bad} stored traces do not decode (damaged pages)")
+    if lost:
+        problems.append(f"{lost} runs recorded as stored are missing (the write-ahead log was "
+                        "damaged or deleted)")
+    problem = (f"{'; '.join(problems)}; rerun `floats run --out {args.dir}` to sail those runs "
+               "again") if problems else None
     if args.json:
         print(json.dumps(st, indent=2, sort_keys=True))
         if problem:

@@ -217,8 +217,10 @@ def _db_failure(path: Path, exc: sqlite3.Error, when: str) -> StoreError:
     msg = str(exc)
     low = msg.lower()
     if "full" in low:
+        kept = ("nothing was stored yet" if when == "creating"
+                else "every batch already stored is kept")
         return StoreError(f"disk full while {when} {str(path)!r}; free some space and rerun the "
-                          "same command to resume (every batch already stored is kept)")
+                          f"same command to resume ({kept})")
     if "readonly" in low or "read-only" in low or "unable to open" in low:
         return StoreError(f"cannot write {str(path)!r} while {when} ({msg}); give an --out "
                           "directory floats may write in")
@@ -269,6 +271,27 @@ def _parse_lock(text: str) -> tuple[str, int | None]:
     if len(words) >= 4 and words[2] == "runs" and words[3].isdigit():
         runs = int(words[3])
     return pid, runs
+
+
+def _recorded_runs(exp_dir: Path) -> int | None:
+    """The runs the last writer recorded as committed, read from the lock file (None when a
+    writer is at work now, or nothing is recorded)."""
+    try:
+        import fcntl
+    except ImportError:  # pragma: no cover - not POSIX
+        return None
+    try:
+        fd = os.open(exp_dir / LOCK_NAME, os.O_RDONLY | getattr(os, "O_NOFOLLOW", 0))
+    except OSError:
+        return None
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
+        except OSError:
+            return None  # being written: the count may be ahead of this reader's snapshot
+        return _parse_lock(os.pread(fd, _LOCK_RECORD, 0).decode("ascii", "replace"))[1]
+    finally:
+        os.close(fd)
 
 
 def _acquire_writer_lock(exp_dir: Path) -> _Lock:
@@ -460,7 +483,8 @@ def _check_db(con: sqlite3.Connection, path: Path, check: str) -> None:
     pragma = "integrity_check" if check == "full" else "quick_check"
     rows = [r[0] for r in con.execute(f"PRAGMA {pragma}(5)").fetchall()]
     if rows != ["ok"]:
-        raise _damaged(path, f"{pragma}: {' '.join(str(rows[0]).split())}")
+        detail = " ".join(str(rows[0]).replace("*** in database main ***", "").split())
+        raise _damaged(path, f"{pragma}: {detail[:100]}")
 
 
 def status(exp_dir: str | Path, *, check: str = "none") -> dict:
@@ -469,8 +493,10 @@ def status(exp_dir: str | Path, *, check: str = "none") -> dict:
     of the first failed run's error, or None).
 
     ``check="quick"`` first runs SQLite's ``quick_check`` and decodes every trace (``traces``
-    then counts the readable ones and ``bad_traces`` the others); ``"full"`` runs the slower
-    ``integrity_check`` instead. A damaged database raises StoreError."""
+    then counts the readable ones and ``bad_traces`` the others) and compares the runs stored
+    with those the last writer recorded in ``floats.lock`` (``lost_runs``: runs a damaged or
+    deleted write-ahead log lost); ``"full"`` runs the slower ``integrity_check`` instead. A
+    damaged database raises StoreError."""
     if check not in CHECKS:
         raise FloatsError(f"check: must be one of {' | '.join(CHECKS)}, not {check!r}")
     r = _Reader(exp_dir)
@@ -483,6 +509,7 @@ def status(exp_dir: str | Path, *, check: str = "none") -> dict:
             "ORDER BY MIN(p.idx)").fetchall()
         traces = con.execute("SELECT COUNT(*) FROM traces").fetchone()[0]
         bad = _bad_traces(con) if check != "none" else []
+        n_stored = con.execute("SELECT COUNT(*) FROM runs").fetchone()[0]
         err = con.execute("SELECT r.error FROM runs r JOIN plan p ON p.key = r.key "
                           "WHERE r.status = 'failed' ORDER BY p.idx LIMIT 1").fetchone()
     by = {}
@@ -492,10 +519,12 @@ def status(exp_dir: str | Path, *, check: str = "none") -> dict:
     total = sum(v["total"] for v in by.values())
     done = sum(v["done"] for v in by.values())
     failed = sum(v["failed"] for v in by.values())
+    recorded = _recorded_runs(Path(exp_dir)) if check != "none" else None
     return {
         "experiment": spec.get("name"),
         "total": total, "done": done, "failed": failed, "missing": total - done - failed,
-        "traces": int(traces) - len(bad), "bad_traces": len(bad), "by_controller": by,
+        "traces": int(traces) - len(bad), "bad_traces": len(bad),
+        "lost_runs": max(0, (recorded or 0) - int(n_stored)), "by_controller": by,
         "first_error": (str(err[0] or "")).split("\n", 1)[0] if err else None,
     }
 
