@@ -68,9 +68,8 @@ def _fou_warning(spec) -> str | None:
 
 
 def controller_spec_from_args(args):
-    """ControllerSpec from --controller (t1|it2|pid|FILE), --fou, --type-reduction."""
-    from floats.control import ControllerSpec
-
+    """ControllerSpec from --controller (t1|it2|pid|FILE), --fou, --type-reduction. A system
+    file is read (and its sizes checked) first, before the controllers are imported."""
     name = args.controller
     if name.strip().lower() in CONTROLLER_NAMES:
         kind, path = name.strip().lower(), None
@@ -85,6 +84,15 @@ def controller_spec_from_args(args):
     fou = 0.0 if args.fou is None else args.fou
     if kind in ("t1", "pid") and args.fou not in (None, 0.0):
         raise FloatsError(f"--fou: controller {kind!r} takes no FOU size (use --controller it2)")
+    if path is not None:
+        from floats.fuzzy.io import load_system
+
+        try:
+            load_system(path)
+        except FloatsError as exc:
+            raise FloatsError(f"--controller: {exc}") from None
+    from floats.control import ControllerSpec
+
     spec = ControllerSpec(kind=kind, fou=fou, type_reduction=args.type_reduction,
                           system_path=path)
     warning = _fou_warning(spec)
