@@ -129,6 +129,7 @@ def test_ctrl_c_in_a_real_process_keeps_finished_runs(tmp_path):
         return
     assert p.returncode == 130, err
     assert "Traceback" not in err and "interrupted" in err
+    assert "rerun the same command to resume" in err.strip().splitlines()[-1]
     assert 0 < done < load_spec(cfg).n_runs
     p = _start(cfg, out)
     assert p.wait(timeout=120) == 0

@@ -102,7 +102,7 @@ def test_expansion_and_defaults():
     ({"controllers": [{"kind": "t1", "gain": 5}]}, r"^controllers\[0\]\.gain: unknown key"),
     ({"controllers": [{"kind": "file"}]}, r"^controllers\[0\]\.system: required"),
     ({"controllers": [{"kind": "t1", "system": "/no/such/file.toml"}]},
-     r"^controllers\[0\]\.system: cannot read"),
+     r"^controllers\[0\]\.system: no such file"),
     ({"controllers": [{"kind": "it2", "fou": [5, 5]}]}, r"^controllers\[0\]: duplicate"),
     ({"controllers": [{"kind": "pid"}, {"kind": "pid"}]}, r"^controllers\[1\]: duplicate"),
 ])

@@ -201,6 +201,25 @@ def test_an_undecodable_trace_is_reported_and_sailed_again(tmp_path, capsys, ref
     _same(read_runs(d), reference)
 
 
+def test_a_damaged_value_is_caught_by_its_checksum_and_sailed_again(tmp_path, capsys,
+                                                                     reference):
+    d = tmp_path / "d"
+    _sail(d)
+    with sqlite3.connect(store_path(d)) as con:  # a flipped byte SQLite cannot see
+        con.execute("UPDATE runs SET rmse_deg = rmse_deg + 1e-9 WHERE rowid = 3")
+    con.close()
+    rc, _, err = _cli(capsys, "status", d)
+    assert rc == 1 and "1 stored runs no longer match their checksum" in err
+    s = _sail(d)
+    assert s.written == 1 and any("checksum" in n for n in s.notes)
+    _same(read_runs(d), reference)
+    with sqlite3.connect(store_path(d)) as con:  # a plan row filed under another controller
+        con.execute("UPDATE plan SET label = 'pid' WHERE idx = 0")
+    con.close()
+    rc, _, err = _cli(capsys, "run", "--out", d, "--quiet")
+    assert rc == 1 and "plan table does not match" in _one_line(err, "run")
+
+
 @pytest.mark.parametrize("damage", ["deleted", "random bytes"])
 def test_runs_a_lost_wal_dropped_are_reported_and_sailed_again(tmp_path, capsys, damage,
                                                                 reference):

@@ -75,6 +75,9 @@ def _exp_cmd_status(args) -> int:
     st = status(args.dir, check="full" if args.check else "quick")
     bad, lost = st["bad_traces"], st["lost_runs"]
     problems = []
+    if st["bad_runs"]:
+        problems.append(f"{st['bad_runs']} stored runs no longer match their checksum "
+                        "(damaged pages)")
     if bad:
         problems.append(f"{bad} stored traces do not decode (damaged pages)")
     if lost:

@@ -224,16 +224,20 @@ def prestart_local_pool() -> None:
         from multiprocessing import forkserver
 
         _pool_context()
-        # The forkserver inherits an ignored SIGINT (dispositions survive exec), so a Ctrl-C
-        # while it imports and warms floats reaches only the main process (which stops cleanly)
-        # instead of printing a KeyboardInterrupt traceback from the forkserver.
-        in_main = threading.current_thread() is threading.main_thread()
-        old = signal.signal(signal.SIGINT, signal.SIG_IGN) if in_main else None
+        # The forkserver is started with SIGINT blocked (the mask survives exec, as for the
+        # resource tracker), so a Ctrl-C while it imports and warms floats stays pending there
+        # and is dropped once it ignores SIGINT; workers forked from it inherit the mask. The
+        # main process only delays its own Ctrl-C for the few milliseconds of the spawn.
+        from multiprocessing import resource_tracker
+
+        resource_tracker.ensure_running()  # it unblocks SIGINT when it starts: start it first
+        can_mask = hasattr(signal, "pthread_sigmask")
+        was = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT}) if can_mask else set()
         try:
             forkserver.ensure_running()
         finally:
-            if in_main:
-                signal.signal(signal.SIGINT, old)
+            if can_mask and signal.SIGINT not in was:
+                signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
 
 
 def _never() -> bool:

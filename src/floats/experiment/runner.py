@@ -176,7 +176,7 @@ def run_experiment(
     progress: Callable[[Progress], None] | None = None,
     simulate: Callable | None = None,
     worker_timeout_s: float = WORKER_TIMEOUT_S,
-    check: str = "quick",
+    check: str = "full",
     notify: Callable[[str], None] | None = None,
 ) -> RunSummary:
     """Sail every run of ``spec`` missing from the store in ``exp_dir`` (``spec=None``: the

@@ -23,6 +23,7 @@ stored at most once.
 
 from __future__ import annotations
 
+import hashlib
 import io
 import json
 import os
@@ -113,7 +114,33 @@ CREATE TABLE IF NOT EXISTS sessions (
     id INTEGER PRIMARY KEY, started_utc TEXT NOT NULL, ended_utc TEXT, executor TEXT,
     workers INTEGER, batch_size INTEGER, runs_written INTEGER NOT NULL DEFAULT 0,
     interrupted INTEGER NOT NULL DEFAULT 0, versions TEXT);
+CREATE TABLE IF NOT EXISTS checks (key TEXT PRIMARY KEY, sha TEXT NOT NULL);
 """
+
+# The columns of a runs row, in table order: what a row's checksum (table ``checks``) covers.
+# SQLite checks the structure of its pages, not the values in them; the checksum catches a
+# damaged value (a flipped byte inside a stored metric) that ``integrity_check`` cannot.
+_RUN_FIELDS = ("key", "status", "rmse_deg", "finished", "finish_time_s", "distance_m",
+               "mean_cross_track_m", "rudder_effort_deg", "n_steps", "wall_time_s", "batch_id",
+               "session_id", "finished_utc", "error")
+
+
+def _row_sha(row: Sequence) -> str:
+    return hashlib.sha256(repr(tuple(row)).encode("utf-8", "surrogatepass")).hexdigest()[:24]
+
+
+def _bad_rows(con: sqlite3.Connection) -> list[str]:
+    """Keys of the stored runs whose values no longer match their checksum (runs stored by a
+    floats without checksums are not checked)."""
+    have = {n for (n,) in con.execute("SELECT name FROM sqlite_master WHERE type = 'table'")}
+    if "checks" not in have:
+        return []
+    cols = ", ".join(f"r.{c}" for c in _RUN_FIELDS)
+    bad = []
+    for row in con.execute(f"SELECT {cols}, c.sha FROM runs r JOIN checks c ON c.key = r.key"):
+        if _row_sha(row[:-1]) != row[-1]:
+            bad.append(row[0])
+    return bad
 
 
 def _utc() -> str:
@@ -509,6 +536,7 @@ def status(exp_dir: str | Path, *, check: str = "none") -> dict:
             "ORDER BY MIN(p.idx)").fetchall()
         traces = con.execute("SELECT COUNT(*) FROM traces").fetchone()[0]
         bad = _bad_traces(con) if check != "none" else []
+        bad_rows = _bad_rows(con) if check != "none" else []
         n_stored = con.execute("SELECT COUNT(*) FROM runs").fetchone()[0]
         err = con.execute("SELECT r.error FROM runs r JOIN plan p ON p.key = r.key "
                           "WHERE r.status = 'failed' ORDER BY p.idx LIMIT 1").fetchone()
@@ -523,7 +551,7 @@ def status(exp_dir: str | Path, *, check: str = "none") -> dict:
     return {
         "experiment": spec.get("name"),
         "total": total, "done": done, "failed": failed, "missing": total - done - failed,
-        "traces": int(traces) - len(bad), "bad_traces": len(bad),
+        "traces": int(traces) - len(bad), "bad_traces": len(bad), "bad_runs": len(bad_rows),
         "lost_runs": max(0, (recorded or 0) - int(n_stored)), "by_controller": by,
         "first_error": (str(err[0] or "")).split("\n", 1)[0] if err else None,
     }
@@ -664,7 +692,7 @@ class Store:
     # -- opening ---------------------------------------------------------------------------
     @classmethod
     def open(cls, exp_dir: str | Path, spec: ExperimentSpec | None, *, add: bool = False,
-             check: str = "quick") -> Store:
+             check: str = "full") -> Store:
         """Open (or create) the store in ``exp_dir`` for ``spec``.
 
         New directory: created with ``spec``. Existing store: ``spec`` must describe the same
@@ -674,9 +702,10 @@ class Store:
 
         Create-or-resume is decided under the writer lock. A store left half-created by an
         older floats (a file with no tables) is started fresh, with a note in ``notes``.
-        ``check="quick"`` runs SQLite's ``quick_check`` and decodes every trace (a run whose
-        trace does not decode is removed, so it is sailed again); ``"full"`` runs
-        ``integrity_check``. A damaged store raises StoreError; nothing is written then."""
+        ``check="full"`` runs SQLite's ``integrity_check`` (``"quick"``: ``quick_check``),
+        verifies each run's checksum and decodes every trace (a run whose values or trace are
+        damaged is removed, so it is sailed again), and checks the stored plan against the
+        spec. A damaged store raises StoreError; nothing is written then."""
         exp_dir = Path(exp_dir)
         path = store_path(exp_dir)
         if exp_dir.exists() and not exp_dir.is_dir():
@@ -750,8 +779,10 @@ class Store:
             store.notes = notes
             try:
                 if not created:
+                    con.execute("CREATE TABLE IF NOT EXISTS checks (key TEXT PRIMARY KEY, "
+                                "sha TEXT NOT NULL)")  # a store made before checksums
                     store.warnings = store._code_warnings()
-                    store._heal(check)
+                    store._heal(check, strict=mode is None)
                 if mode is not None:
                     store._write_spec(effective, mode)
             except sqlite3.DatabaseError as exc:
@@ -768,7 +799,7 @@ class Store:
     def _count_runs(self) -> int:
         return int(self.con.execute("SELECT COUNT(*) FROM runs").fetchone()[0])
 
-    def _heal(self, check: str) -> None:
+    def _heal(self, check: str, strict: bool = True) -> None:
         """Notes (and repairs) for what a crash or damage did to the stored runs."""
         n = self._count_runs()
         lost = (self._lock.recorded_runs or 0) - n if self._lock is not None else 0
@@ -783,6 +814,12 @@ class Store:
             self._delete_runs(bad)
             self.notes.append(f"{len(bad)} stored traces of {self.path} do not decode (damaged "
                               "pages); their runs will be sailed again")
+        bad = _bad_rows(self.con)
+        if bad:
+            self._delete_runs(bad)
+            self.notes.append(f"{len(bad)} stored runs of {self.path} no longer match their "
+                              "checksum (damaged pages); they will be sailed again")
+        self._check_plan(strict)
 
     def _delete_runs(self, keys: Sequence[str]) -> None:
         con = self.con
@@ -790,10 +827,26 @@ class Store:
         try:
             con.executemany("DELETE FROM traces WHERE key = ?", [(k,) for k in keys])
             con.executemany("DELETE FROM runs WHERE key = ?", [(k,) for k in keys])
+            con.executemany("DELETE FROM checks WHERE key = ?", [(k,) for k in keys])
             con.execute("COMMIT")
         except BaseException:
             self._rollback()
             raise
+
+    def _check_plan(self, strict: bool) -> None:
+        """The stored plan must be the one the spec implies (a damaged spec or plan row would
+        otherwise file results under the wrong run). ``strict=False`` (--add: the grid grows)
+        only asks that every stored run is in the new plan, under the same label."""
+        stored = {k: (i, lab) for k, i, lab in self.con.execute(
+            "SELECT key, idx, label FROM plan")}
+        planned = {p.key: (p.index, p.controller.label) for p in self.plans}
+        for k, (i, lab) in stored.items():
+            want = planned.get(k)
+            if want is None or want[1] != lab or (strict and want[0] != i):
+                raise _damaged(self.path, f"the plan table does not match the stored spec "
+                                          f"(run {i})")
+        if strict and len(stored) != len(planned):
+            raise _damaged(self.path, "the plan table misses runs of the stored spec")
 
     def _rollback(self) -> None:
         try:
@@ -904,15 +957,19 @@ class Store:
                 f"({','.join('?' * len(keys))})", keys).fetchone()[0] if keys else 0
             con.executemany("DELETE FROM runs WHERE key = ? AND status = 'failed'",
                             [(k,) for k in keys])
+            values = [
+                (r["key"], r["status"],
+                 *(_num(r.get(m)) for m in ("rmse_deg",)),
+                 None if r.get("finished") is None else int(bool(r["finished"])),
+                 *(_num(r.get(m)) for m in METRIC_FLOATS[1:]),
+                 None if r.get("n_steps") is None else int(r["n_steps"]),
+                 _num(r.get("wall_time_s")), batch_id, self.session_id, now, r.get("error"))
+                for r in rows]
             con.executemany(
-                "INSERT INTO runs VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
-                [(r["key"], r["status"],
-                  *(_num(r.get(m)) for m in ("rmse_deg",)),
-                  None if r.get("finished") is None else int(bool(r["finished"])),
-                  *(_num(r.get(m)) for m in METRIC_FLOATS[1:]),
-                  None if r.get("n_steps") is None else int(r["n_steps"]),
-                  _num(r.get("wall_time_s")), batch_id, self.session_id, now, r.get("error"))
-                 for r in rows])
+                f"INSERT INTO runs ({', '.join(_RUN_FIELDS)}) "
+                f"VALUES ({', '.join('?' * len(_RUN_FIELDS))})", values)
+            con.executemany("INSERT OR REPLACE INTO checks VALUES (?, ?)",
+                            [(v[0], _row_sha(v)) for v in values])
             if traces:
                 con.executemany("INSERT INTO traces VALUES (?, ?)",
                                 [(k, sqlite3.Binary(v)) for k, v in traces.items()])
