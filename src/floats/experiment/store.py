@@ -239,15 +239,26 @@ def _os_failure(where: str, path: Path, exc: OSError) -> FloatsError:
     return StoreError(f"{where}: cannot use {str(path)!r} ({why})")
 
 
+def _space_left(path: Path) -> int | None:
+    try:
+        st = os.statvfs(path.parent if not path.is_dir() else path)
+    except OSError:
+        return None
+    return st.f_bavail * st.f_frsize
+
+
 def _db_failure(path: Path, exc: sqlite3.Error, when: str) -> StoreError:
     """One line for an SQLite error, by its kind."""
     msg = str(exc)
     low = msg.lower()
-    if "full" in low:
-        kept = ("nothing was stored yet" if when == "creating"
-                else "every batch already stored is kept")
+    left = _space_left(path)
+    kept = "nothing was stored yet" if when == "creating" else "every batch already stored is kept"
+    if "full" in low or ("i/o error" in low and left is not None and left < 2**20):
         return StoreError(f"disk full while {when} {str(path)!r}; free some space and rerun the "
                           f"same command to resume ({kept})")
+    if "i/o error" in low:
+        return StoreError(f"I/O error while {when} {str(path)!r} ({msg}: a failing disk or file "
+                          f"system); fix it and rerun the same command to resume ({kept})")
     if "readonly" in low or "read-only" in low or "unable to open" in low:
         return StoreError(f"cannot write {str(path)!r} while {when} ({msg}); give an --out "
                           "directory floats may write in")
