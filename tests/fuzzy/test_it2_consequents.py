@@ -274,5 +274,6 @@ def test_cli_consequent_fou(tmp_path, capsys):
     vals = dict(line.split(" = ") for line in out.strip().splitlines())
     from floats.fuzzy import load_system
 
-    r = fou_shift(load_system(ref), 10, consequents=3).evaluate([[10.0, -2.0]])
-    assert float(vals["y"]) == r.y[0] and float(vals["yl"]) == r.yl[0]
+    system = load_system(ref)
+    r = fou_shift(system, 10, consequents=3).evaluate([[10.0, -2.0]])
+    assert float(vals[system.output.name]) == r.y[0] and float(vals["yl"]) == r.yl[0]
