@@ -174,3 +174,38 @@ def test_serve_view_port_in_use_is_one_line_exit_2():
     errors = [ln for ln in p.stderr.splitlines() if "error" in ln]
     assert errors == [f"floats serve: error: --view-port: cannot listen on 127.0.0.1:{port}: "
                       "Address already in use"], p.stderr
+
+
+@needs_chromium
+def test_per_client_boats_each_in_its_colour_with_its_clients_name():
+    srv = Served("--boats", "per-client", "--course", "single-25", "--wind", "D", "--speed",
+                 "20", "--linger", "5")
+    ctls = []
+    try:
+        with Browser() as br:
+            br.goto(srv.url)
+            br.wait_for("window.floatsView && floatsView.frames > 2")
+            ctls = [_control(srv.port, "--controller", "t1"),
+                    _control(srv.port, "--controller", "it2", "--fou", "20")]
+            br.wait_for("document.querySelectorAll('#boats tbody tr').length === 2 && "
+                        "Array.from(document.querySelectorAll('#boats tbody tr')).every("
+                        "r => +r.dataset.y > 30)", timeout=60)
+            rows = br.eval("""Array.from(document.querySelectorAll('#boats tbody tr')).map(
+                r => ({name: r.cells[0].textContent, y: +r.dataset.y, status: r.dataset.status,
+                       colour: r.querySelector('.swatch').style.background}))""")
+            labels = br.eval("floatsView.labels.length")
+            for c in ctls:
+                c.communicate(timeout=120)
+            console = list(br.console)
+    finally:
+        for c in ctls:
+            if c.poll() is None:
+                c.kill()
+        srv.close()
+    assert all(c.returncode == 0 for c in ctls)
+    names = [r["name"] for r in rows]
+    assert all(re.fullmatch(r"127\.0\.0\.1:\d+", n) for n in names) and len(set(names)) == 2
+    assert len({r["colour"] for r in rows}) == 2
+    assert all(r["status"] == "sailing" for r in rows)
+    assert labels == 2
+    assert not console, console
