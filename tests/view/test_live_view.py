@@ -137,6 +137,7 @@ def test_serve_view_shows_the_run_in_headless_chromium(tmp_path):
                                  " c.height).data; let n = 0; for (let i = 0; i < d.length;"
                                  " i += 4) if (d[i + 3] > 0) n++; return n; })()")
             track = br.eval("Object.values(floatsView.tracks)[0].length")
+            errors = br.eval("Object.values(floatsView.errors)[0]")
             console = list(br.console)
     finally:
         if ctl is not None and ctl.poll() is None:
@@ -151,6 +152,8 @@ def test_serve_view_shows_the_run_in_headless_chromium(tmp_path):
     assert len(seen_wind) >= 3, f"the wind readout did not change: {seen_wind}"
     assert float(last["rmse"]) > 0 and abs(float(last["rmse"]) - result["rmse_deg"]) < 5.0
     assert track > 20 and canvas_ink > 1000
+    # the e(t) chart: one point per simulated second or so, up to the finish
+    assert len(errors) > 30 and errors[-1][0] > 0.8 * result["finish_time_s"]
     # at least 10 frames per wall second while the run was watched
     (t0, f0), (t1, f1) = frames[0], frames[-1]
     assert (f1 - f0) / (t1 - t0) >= 10.0
