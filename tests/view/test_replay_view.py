@@ -198,3 +198,30 @@ def test_serving_replay_answers_http_and_stops_on_sigterm(traces):
         proc.terminate()
         proc.wait(20)
     assert proc.returncode == 0 and time.monotonic() - t0 < 5
+
+
+def test_a_serve_log_replays_with_its_status(tmp_path):
+    """A `floats serve --log` CSV (more columns, a status column, a row at the finish)."""
+    log = tmp_path / "served.csv"
+    srv = subprocess.Popen([sys.executable, "-m", "floats.cli", "serve", "--port", "0",
+                            "--course", "single-25", "--wind", "D", "--speed", "40",
+                            "--log", str(log)], stdout=subprocess.PIPE,
+                           stderr=subprocess.PIPE, text=True)
+    try:
+        line = srv.stderr.readline()
+        port = int(re.search(r"listening on [\d.]+:(\d+)", line).group(1))
+        ctl = subprocess.run([sys.executable, "-m", "floats.cli", "control", "--port", str(port),
+                              "--json"], capture_output=True, text=True, timeout=120)
+        assert ctl.returncode == 0, ctl.stderr
+        srv.communicate(timeout=60)
+    finally:
+        if srv.poll() is None:
+            srv.kill()
+    from floats.sim import get_course
+    from floats.view.replay import replay_from_csv
+
+    entry = replay_from_csv(log, get_course("single-25"))
+    assert entry["final_status"] == "finished" and entry["series"]["wp"][-1] == 2
+    page = tmp_path / "served.html"
+    assert main(["view", str(log), "--course", "single-25", "--html", str(page)]) == 0
+    assert '"final_status":"finished"' in page.read_text()
