@@ -119,7 +119,7 @@ def test_stored_runs_replayed_to_the_end_show_the_finish(store, capsys):
 
 
 @needs_chromium
-def test_trace_csvs_as_one_standalone_page(traces, tmp_path):
+def test_trace_csvs_as_one_standalone_page(traces, tmp_path, capsys):
     page = tmp_path / "replay.html"
     assert main(["view", str(traces["t1"]), "--course", "double-50", "--compare",
                  str(traces["it2"]), "--html", str(page)]) == 0
@@ -130,11 +130,11 @@ def test_trace_csvs_as_one_standalone_page(traces, tmp_path):
         t1, it2 = _at_the_end(br)
         console = list(br.console)
     assert [t1["name"], it2["name"]] == ["t1", "it2"]
+    capsys.readouterr()
     for row, name in ((t1, "t1"), (it2, "it2")):
-        out = subprocess.run([sys.executable, "-m", "floats.cli", "sail", "--course",
-                              "double-50", "--wind", "D", "--seed", "4", "--json"]
-                             + (["--controller", "it2", "--fou", "20"] if name == "it2" else []),
-                             capture_output=True, text=True, check=True).stdout
+        assert main(["sail", "--course", "double-50", "--wind", "D", "--seed", "4", "--json"]
+                    + (["--controller", "it2", "--fou", "20"] if name == "it2" else [])) == 0
+        out = capsys.readouterr().out
         assert row["rmse"] == pytest.approx(json.loads(out)["rmse_deg"], abs=1e-3)
         assert row["status"] == "finished" and row["wp"] == 3
     assert not console, console
