@@ -119,7 +119,7 @@ def test_stored_runs_replayed_to_the_end_show_the_finish(store, capsys):
 
 
 @needs_chromium
-def test_trace_csvs_as_one_standalone_page(traces, tmp_path):
+def test_trace_csvs_as_one_standalone_page(traces, tmp_path, capsys):
     page = tmp_path / "replay.html"
     assert main(["view", str(traces["t1"]), "--course", "double-50", "--compare",
                  str(traces["it2"]), "--html", str(page)]) == 0
@@ -130,11 +130,11 @@ def test_trace_csvs_as_one_standalone_page(traces, tmp_path):
         t1, it2 = _at_the_end(br)
         console = list(br.console)
     assert [t1["name"], it2["name"]] == ["t1", "it2"]
+    capsys.readouterr()
     for row, name in ((t1, "t1"), (it2, "it2")):
-        out = subprocess.run([sys.executable, "-m", "floats.cli", "sail", "--course",
-                              "double-50", "--wind", "D", "--seed", "4", "--json"]
-                             + (["--controller", "it2", "--fou", "20"] if name == "it2" else []),
-                             capture_output=True, text=True, check=True).stdout
+        assert main(["sail", "--course", "double-50", "--wind", "D", "--seed", "4", "--json"]
+                    + (["--controller", "it2", "--fou", "20"] if name == "it2" else [])) == 0
+        out = capsys.readouterr().out
         assert row["rmse"] == pytest.approx(json.loads(out)["rmse_deg"], abs=1e-3)
         assert row["status"] == "finished" and row["wp"] == 3
     assert not console, console
@@ -198,3 +198,30 @@ def test_serving_replay_answers_http_and_stops_on_sigterm(traces):
         proc.terminate()
         proc.wait(20)
     assert proc.returncode == 0 and time.monotonic() - t0 < 5
+
+
+def test_a_serve_log_replays_with_its_status(tmp_path):
+    """A `floats serve --log` CSV (more columns, a status column, a row at the finish)."""
+    log = tmp_path / "served.csv"
+    srv = subprocess.Popen([sys.executable, "-m", "floats.cli", "serve", "--port", "0",
+                            "--course", "single-25", "--wind", "D", "--speed", "40",
+                            "--log", str(log)], stdout=subprocess.PIPE,
+                           stderr=subprocess.PIPE, text=True)
+    try:
+        line = srv.stderr.readline()
+        port = int(re.search(r"listening on [\d.]+:(\d+)", line).group(1))
+        ctl = subprocess.run([sys.executable, "-m", "floats.cli", "control", "--port", str(port),
+                              "--json"], capture_output=True, text=True, timeout=120)
+        assert ctl.returncode == 0, ctl.stderr
+        srv.communicate(timeout=60)
+    finally:
+        if srv.poll() is None:
+            srv.kill()
+    from floats.sim import get_course
+    from floats.view.replay import replay_from_csv
+
+    entry = replay_from_csv(log, get_course("single-25"))
+    assert entry["final_status"] == "finished" and entry["series"]["wp"][-1] == 2
+    page = tmp_path / "served.html"
+    assert main(["view", str(log), "--course", "single-25", "--html", str(page)]) == 0
+    assert '"final_status":"finished"' in page.read_text()
