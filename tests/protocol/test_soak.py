@@ -33,3 +33,13 @@ def test_small_soak_loses_no_reply():
         assert res["lost"] == 0 and res["wrong"] == 0
         assert res["replies"] == 8 * 150
         assert srv.requests_served >= 8 * 150
+
+
+def test_small_fleet_soak_every_boat_agrees_and_idle_clients_starve_nobody():
+    """benchmarks/soak_protocol.py --fleet, small: 3 per-client boats at --speed 50 with
+    --sync 1 each finish with floats sail's RMSE on their seed; then, with 100 idle connections
+    open, new clients are answered within 1 s and the server's memory stays flat."""
+    res = _soak_module().fleet_soak(3, 50.0, idle=100, probes=3, procs=1, sync=1.0)
+    assert res["server_alive"] and res["within_tolerance"] == 3, res["rows"]
+    assert res["probe_max_s"] < 1.0
+    assert res["rss_max_kb"] - res["rss_start_kb"] < 20_000
