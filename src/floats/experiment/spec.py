@@ -16,13 +16,19 @@ A grid is a full factorial ``controllers × courses × winds × replicates``. Th
     batch_size = 0               # runs per batch; 0 = automatic
 
     [[controllers]]
-    kind = "t1"                  # "t1" | "it2" | "pid" | "file"
+    kind = "t1"                  # "t1" | "it2" | "gt2" | "pid" | "file"
 
     [[controllers]]
     kind = "it2"
     fou = [0, 5, 10, 15, 20, 25] # one controller per size
     type_reduction = "exact"
     system = "my_rudder.toml"    # optional: base T1 system (required for kind = "file")
+    # consequent_fou = 5         # it2 / gt2: move the output sets too (a number or a list)
+
+    [[controllers]]
+    kind = "gt2"                 # general type-2: zSlices of the FOU (triangular secondary MF)
+    fou = 20
+    zslices = [1, 4]             # K (a number or a list; K = 1 is the it2 controller)
 
 Every problem raises :class:`floats.errors.FloatsError` with a one-line message naming the field
 (``controllers[1].fou: must be >= 0``); nothing is written before a spec is valid.
@@ -33,6 +39,7 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import math
+import os
 import tomllib
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
@@ -63,7 +70,8 @@ __all__ = [
 ]
 
 KEEP_TRACE = ("none", "first", "all")
-CONTROLLER_KINDS = ("t1", "it2", "pid", "file")
+CONTROLLER_KINDS = ("t1", "it2", "gt2", "pid", "file")
+_DESIGN_KINDS = ("t1", "it2", "gt2")
 
 _TOP_KEYS = {
     "name": str,
@@ -80,9 +88,26 @@ _TOP_KEYS = {
     "batch_size": int,
     "controllers": list,
     "model_options": dict,
+    "designs": object,
+    "gains": object,
+    "de": object,
+    "readings": object,
 }
 _REQUIRED = ("controllers", "courses", "winds", "replicates")
-_CONTROLLER_KEYS = ("kind", "fou", "type_reduction", "system")
+_CONTROLLER_KEYS = ("kind", "fou", "type_reduction", "system", "design", "gain", "de",
+                    "readings", "zslices", "consequent_fou")
+# Variant axes: a top-level list applies to every fuzzy controller that does not set its own.
+_AXES = {"design": "designs", "gain": "gains", "de": "de", "readings": "readings"}
+
+# Bounds on every size a config can ask for (checked before anything is resolved or written;
+# each refusal is one line naming the field and the bound; docs/experiment.md lists them).
+MAX_REPLICATES = 10_000
+MAX_RUNS = 200_000          # runs per experiment (the paper grid has 13,230)
+MAX_ITEMS = 1_000           # entries of controllers, courses, winds, and FOU sizes of one entry
+MAX_SIM_STEPS = 1_000_000   # simulator steps per run: time_limit_s / dt_s
+MAX_DEPTH = 32              # nesting of arrays and tables in a config
+MAX_VALUES = 100_000        # values in a config, all tables and arrays together
+MAX_FILE_BYTES = 4 * 2**20  # a config, course or system file
 # Fields that do not change any run's result: free to differ between a store and a config.
 _NOT_IDENTITY = ("name", "description", "batch_size")
 
@@ -92,52 +117,97 @@ _NOT_IDENTITY = ("name", "description", "batch_size")
 # ------------------------------------------------------------------------------------------
 @dataclass(frozen=True)
 class ControllerEntry:
-    """One controller of the grid (an ``it2`` group with n FOU sizes expands to n entries).
+    """One controller of the grid (an ``it2`` group with n FOU sizes, or a list of designs,
+    gains, de definitions or readings, expands to one entry per combination).
 
-    ``fou`` is the FOU size in each input's units (0.0 for kinds other than ``it2``);
-    ``system`` the absolute path of the system file or None, ``system_sha256`` its content hash.
+    ``fou`` is the FOU size in each input's units (0.0 for kinds other than ``it2``), or a
+    sorted tuple of (input, size) pairs for a per-input FOU; ``system`` the absolute path of the
+    system file or None, ``system_sha256`` its content hash. ``design`` is a shipped design name
+    or the absolute path of a design file (``design_sha256`` its content hash), ``gain`` scales
+    the design's output, ``de`` is ``error`` | ``heading``, ``readings`` ``exact`` |
+    ``tracksail`` (how the controller reads its sensors).
     """
 
     kind: str
-    fou: float = 0.0
+    fou: float | tuple = 0.0
     type_reduction: str = "exact"
     system: str | None = None
     system_sha256: str | None = None
+    design: str = "tuned"
+    design_sha256: str | None = None
+    gain: float = 1.0
+    de: str = "error"
+    readings: str = "exact"
+    zslices: int = 0
+    consequent_fou: float = 0.0
+
+    @property
+    def variant(self) -> tuple:
+        """(design, gain, de, readings): what T1 and IT2 arms must share to be compared."""
+        return (self.design, float(self.gain), self.de, self.readings)
 
     @property
     def label(self) -> str:
-        """Short human name: ``t1``, ``it2-fou10``, ``pid``, ``file:rudder.toml``."""
+        """Short human name: ``t1``, ``it2-fou10``, ``pid``, ``file:rudder.toml``, with the
+        non-default design, gain, de and readings in brackets (``t1[weaving,g2,tracksail]``)."""
+        from floats.control.episode import fou_label, variant_suffix
+
         base = self.kind
-        if self.kind == "it2" or (self.kind == "file" and self.fou):
-            base = f"{self.kind}-fou{self.fou:g}"
+        if self.kind in ("it2", "gt2") or (self.kind == "file" and self.fou):
+            base = f"{self.kind}-fou{fou_label(self.fou)}"
+        if self.kind == "gt2":
+            base += f"-z{self.zslices}"
+        if self.consequent_fou:
+            base += f"-cfou{self.consequent_fou:g}"
         if self.system is not None:
             base += f"[{Path(self.system).name}]"
-        if self.kind == "it2" and self.type_reduction != "exact":
+        if self.kind in ("it2", "gt2") and self.type_reduction != "exact":
             base += f"/{self.type_reduction}"
-        return base
+        design = self.design if self.kind in _DESIGN_KINDS and self.system is None else "tuned"
+        return base + variant_suffix(design, self.gain, self.de, self.readings)
 
     def identity(self) -> dict:
-        """What of the controller changes results (the file's content, not its path)."""
-        return {
+        """What of the controller changes results (the file's content, not its path). The
+        variant settings enter only when they differ from the defaults, so stores made before
+        they existed keep their run keys."""
+        out = {
             "kind": self.kind,
-            "fou": float(self.fou),
+            "fou": dict(self.fou) if isinstance(self.fou, tuple) else float(self.fou),
             "type_reduction": self.type_reduction,
             "system_sha256": self.system_sha256,
         }
+        if self.design != "tuned":
+            out["design_sha256"] = self.design_sha256
+        if self.gain != 1.0:
+            out["gain"] = float(self.gain)
+        if self.de != "error":
+            out["de"] = self.de
+        if self.readings != "exact":
+            out["readings"] = self.readings
+        if self.zslices:
+            out["zslices"] = int(self.zslices)
+        if self.consequent_fou:
+            out["consequent_fou"] = float(self.consequent_fou)
+        return out
 
     def canonical(self) -> dict:
-        return {**self.identity(), "system": self.system}
+        return {**self.identity(), "system": self.system, "design": self.design,
+                "design_sha256": self.design_sha256, "gain": float(self.gain), "de": self.de,
+                "readings": self.readings, "zslices": int(self.zslices),
+                "consequent_fou": float(self.consequent_fou)}
 
     def to_controller_spec(self):
         """The :class:`floats.control.ControllerSpec` that ``simulate`` takes. A ``t1`` or
-        ``it2`` entry with its own system file becomes ``kind="file"`` (the file's type-1 system,
-        moved by ``fou``); the store still records it as ``t1`` / ``it2``."""
+        ``it2`` entry with its own system file sails that file as its design; the store still
+        records it as ``t1`` / ``it2``. (``readings`` is a run option: ``simulate(readings=)``.)"""
         from floats.control import ControllerSpec
 
-        kind = "file" if self.system is not None else self.kind
+        design = self.design if self.kind in _DESIGN_KINDS else "tuned"
         return ControllerSpec(
-            kind=kind, fou=float(self.fou), type_reduction=self.type_reduction,
-            system_path=self.system,
+            kind=self.kind, fou=self.fou, type_reduction=self.type_reduction,
+            system_path=self.system, design=design if self.system is None else "tuned",
+            gain=self.gain, de=self.de, zslices=self.zslices,
+            consequent_fou=self.consequent_fou,
         )
 
 
@@ -234,12 +304,17 @@ def _resolve_course(entry: Any, where: str, base_dir: Path | None):
     target = entry
     if entry.endswith(".toml") and base_dir is not None and not Path(entry).is_absolute():
         target = str(base_dir / entry)
+    if target.lower().endswith(".toml"):
+        read_bounded(Path(target), where)  # a course file: regular and at most a few MiB
     try:
         return sim.get_course(target)
     except FloatsError as exc:
         raise FloatsError(f"{where}: {exc}") from None
     except (OSError, KeyError, ValueError) as exc:
         raise FloatsError(f"{where}: unknown course {entry!r} ({exc})") from None
+    except RecursionError:
+        raise FloatsError(f"{where}: {entry!r} is nested more than {MAX_DEPTH} levels deep"
+                          ) from None
 
 
 def _resolve_wind(entry: Any, where: str):
@@ -324,10 +399,10 @@ def _check_controller(entry: ControllerEntry, where: str) -> None:
         return
     try:
         spec = entry.to_controller_spec()
-        if entry.system is not None and entry.kind in ("t1", "it2"):
-            from floats.control import fuzzy_system_for
+        if entry.system is not None and entry.kind in _DESIGN_KINDS:
+            from floats.fuzzy import load_system
 
-            if fuzzy_system_for(dataclasses.replace(spec, fou=0.0)).is_type2:
+            if load_system(entry.system).is_type2:
                 raise FloatsError(f"system: {entry.system!r} is type-2; kind {entry.kind!r} "
                                   "needs a type-1 system (use kind = 'file' for a type-2 one)")
         make_rudder(spec)
@@ -341,6 +416,8 @@ def _check_controller(entry: ControllerEntry, where: str) -> None:
 # Parsing
 # ------------------------------------------------------------------------------------------
 def _typed(value: Any, kind: type, where: str) -> Any:
+    if kind is object:
+        return value
     if kind is float:
         if isinstance(value, bool) or not isinstance(value, int | float):
             raise FloatsError(f"{where}: must be a number, not {type(value).__name__}")
@@ -358,10 +435,7 @@ def _typed(value: Any, kind: type, where: str) -> Any:
 
 
 def _sha256_file(path: Path, where: str) -> str:
-    try:
-        return hashlib.sha256(path.read_bytes()).hexdigest()
-    except OSError as exc:
-        raise FloatsError(f"{where}: cannot read {str(path)!r} ({exc.strerror})") from None
+    return hashlib.sha256(read_bounded(path, where)).hexdigest()
 
 
 def _check_type_reduction(name: str, where: str) -> str:
@@ -378,11 +452,155 @@ def _check_type_reduction(name: str, where: str) -> str:
     return alg if form == "centroid" else f"{form}:{alg}"
 
 
-def _parse_controllers(items: list, base_dir: Path | None) -> list[ControllerEntry]:
+def _parse_fou(value: Any, where: str):
+    """One FOU size: a number >= 0, or a table input name -> size (a per-input FOU)."""
+    if isinstance(value, dict):
+        if not value:
+            raise FloatsError(f"{where}: an empty table (give a size per input, e.g. "
+                              "{ e = 20, de = 10 })")
+        pairs = []
+        for name in sorted(value):
+            v = _typed(value[name], float, f"{where}.{name}")
+            if v < 0:
+                raise FloatsError(f"{where}.{name}: must be >= 0")
+            pairs.append((name, v))
+        return tuple(pairs)
+    v = _typed(value, float, where)
+    if v < 0:
+        raise FloatsError(f"{where}: must be >= 0")
+    return v
+
+
+def _axis_values(value: Any, where: str) -> list:
+    values = value if isinstance(value, list) else [value]
+    if not values:
+        raise FloatsError(f"{where}: must list at least one value")
+    return values
+
+
+def _gt2_values(item: dict, kind: str, where: str) -> tuple[list[int], list[float]]:
+    """The zslices (gt2: an integer K >= 1 or a list of them, one controller each) and
+    consequent_fou (it2 / gt2: a size >= 0 or a list) values of one [[controllers]] entry."""
+    if kind == "gt2":
+        if "zslices" not in item:
+            raise FloatsError(f"{where}.zslices: required for kind 'gt2' (an integer K >= 1 "
+                              "or a list)")
+        raw = item["zslices"]
+        zs = raw if isinstance(raw, list) else [raw]
+        if not zs:
+            raise FloatsError(f"{where}.zslices: must list at least one K")
+        for j, z in enumerate(zs):
+            w = f"{where}.zslices" if not isinstance(raw, list) else f"{where}.zslices[{j}]"
+            if isinstance(z, bool) or not isinstance(z, int) or z < 1:
+                raise FloatsError(f"{w}: must be an integer >= 1, got {z!r}")
+    else:
+        if "zslices" in item:
+            raise FloatsError(f"{where}.zslices: only kind 'gt2' takes zslices")
+        zs = [0]
+    cfs = [0.0]
+    if "consequent_fou" in item:
+        if kind not in ("it2", "gt2"):
+            raise FloatsError(f"{where}.consequent_fou: only kinds 'it2' and 'gt2' take it")
+        raw = item["consequent_fou"]
+        vals = raw if isinstance(raw, list) else [raw]
+        if not vals:
+            raise FloatsError(f"{where}.consequent_fou: must list at least one size")
+        cfs = []
+        for j, c in enumerate(vals):
+            w = (f"{where}.consequent_fou" if not isinstance(raw, list)
+                 else f"{where}.consequent_fou[{j}]")
+            if isinstance(c, bool) or not isinstance(c, (int, float)) or not math.isfinite(c) \
+                    or c < 0:
+                raise FloatsError(f"{w}: must be a finite number >= 0, got {c!r}")
+            cfs.append(float(c))
+    return zs, cfs
+
+
+def _variant_values(item: dict, kind: str, where: str, axes: dict, base_dir: Path | None,
+                    has_system: bool) -> list[tuple]:
+    """Every (design, design_sha256, gain, de, readings) combination of one [[controllers]]
+    entry: its own keys, else the grid's top-level axes, else the defaults."""
+    from floats.control.designs import DESIGNS, check_gain
+    from floats.control.episode import READINGS
+    from floats.control.rudder import DE_DEFINITIONS
+
+    def values(key: str) -> tuple[list, str]:
+        if key in item:
+            return _axis_values(item[key], f"{where}.{key}"), f"{where}.{key}"
+        top = _AXES[key]
+        if top in axes:
+            return _axis_values(axes[top], top), top
+        return [None], key
+
+    designs, dw = values("design")
+    gains, gw = values("gain")
+    des, ew = values("de")
+    readings, rw = values("readings")
+    if kind == "pid":
+        if "design" in item or "gain" in item:
+            raise FloatsError(f"{where}: a pid controller takes no design or gain")
+        designs, gains = [None], [None]
+    if (kind == "file" or has_system) and "design" in item:
+        raise FloatsError(f"{where}.design: a controller with a system file takes no design "
+                          "(the file is its design)")
+    if kind == "file" or has_system:
+        designs = [None]
+    resolved_designs = []
+    for j, d in enumerate(designs):
+        w = dw if len(designs) == 1 else f"{dw}[{j}]"
+        if d is None:
+            resolved_designs.append(("tuned", None))
+            continue
+        d = _typed(d, str, w)
+        if d in DESIGNS:
+            from floats.control.designs import design_sha256
+
+            resolved_designs.append((d, design_sha256(d)) if d != "tuned" else ("tuned", None))
+            continue
+        p = Path(d).expanduser()
+        if not p.is_absolute() and base_dir is not None:
+            p = base_dir / p
+        p = p.resolve()
+        if not p.exists():
+            raise FloatsError(f"{w}: unknown design {d!r} (shipped: {', '.join(DESIGNS)}; or "
+                              "a path to a type-1 rudder system TOML file)")
+        resolved_designs.append((str(p), _sha256_file(p, w)))
+    resolved_gains = []
+    for j, g in enumerate(gains):
+        w = gw if len(gains) == 1 else f"{gw}[{j}]"
+        if g is None:
+            resolved_gains.append(1.0)
+            continue
+        _typed(g, float, w)
+        try:
+            resolved_gains.append(check_gain(g))
+        except FloatsError as exc:
+            raise FloatsError(f"{w}: {str(exc).split(':', 1)[1].strip()}") from None
+    resolved_de = []
+    for j, d in enumerate(des):
+        w = ew if len(des) == 1 else f"{ew}[{j}]"
+        d = "error" if d is None else _typed(d, str, w)
+        if d not in DE_DEFINITIONS:
+            raise FloatsError(f"{w}: must be one of {' | '.join(DE_DEFINITIONS)}, not {d!r}")
+        resolved_de.append(d)
+    resolved_readings = []
+    for j, r in enumerate(readings):
+        w = rw if len(readings) == 1 else f"{rw}[{j}]"
+        r = "exact" if r is None else _typed(r, str, w)
+        if r not in READINGS:
+            raise FloatsError(f"{w}: must be one of {' | '.join(READINGS)}, not {r!r}")
+        resolved_readings.append(r)
+    return [(d, sha, g, e, r) for d, sha in resolved_designs for g in resolved_gains
+            for e in resolved_de for r in resolved_readings]
+
+
+def _parse_controllers(items: list, base_dir: Path | None,
+                       axes: dict | None = None) -> list[ControllerEntry]:
+    axes = axes or {}
     if not items:
         raise FloatsError("controllers: at least one controller is required")
     out: list[ControllerEntry] = []
-    seen: dict[tuple, str] = {}
+    seen: dict[str, str] = {}
     for i, item in enumerate(items):
         where = f"controllers[{i}]"
         if not isinstance(item, dict):
@@ -412,9 +630,9 @@ def _parse_controllers(items: list, base_dir: Path | None) -> list[ControllerEnt
             system = str(p)
         elif kind == "file":
             raise FloatsError(f"{where}.system: required for kind 'file'")
-        if kind == "it2" and "fou" not in item:
-            raise FloatsError(f"{where}.fou: required for kind 'it2' (a number or a list)")
-        if kind in ("it2", "file") and "fou" in item:
+        if kind in ("it2", "gt2") and "fou" not in item:
+            raise FloatsError(f"{where}.fou: required for kind {kind!r} (a number or a list)")
+        if kind in ("it2", "gt2", "file") and "fou" in item:
             raw_fou = item["fou"]
             fous = raw_fou if isinstance(raw_fou, list) else [raw_fou]
             if not fous:
@@ -422,22 +640,26 @@ def _parse_controllers(items: list, base_dir: Path | None) -> list[ControllerEnt
             values = []
             for j, f in enumerate(fous):
                 fw = f"{where}.fou" if not isinstance(raw_fou, list) else f"{where}.fou[{j}]"
-                v = _typed(f, float, fw)
-                if v < 0:
-                    raise FloatsError(f"{fw}: must be >= 0")
-                values.append(v)
+                values.append(_parse_fou(f, fw))
         else:
             if "fou" in item:
                 raise FloatsError(f"{where}.fou: a {kind!r} controller has no FOU size "
-                                  "(only 'it2' and 'file')")
+                                  "(only 'it2', 'gt2' and 'file')")
             values = [0.0]
+        zs, cfs = _gt2_values(item, kind, where)
+        variants = _variant_values(item, kind, where, axes, base_dir, system is not None)
         for v in values:
-            entry = ControllerEntry(kind, v, tr, system, sha)
-            ident = tuple(sorted(entry.identity().items()))
-            if ident in seen:
-                raise FloatsError(f"{where}: duplicate of {seen[ident]} ({entry.label})")
-            seen[ident] = where
-            out.append(entry)
+            for z in zs:
+                for cf in cfs:
+                    for design, design_sha, gain, de, readings in variants:
+                        entry = ControllerEntry(kind, v, tr, system, sha, design, design_sha,
+                                                gain, de, readings, z, cf)
+                        ident = repr(sorted(entry.identity().items()))
+                        if ident in seen:
+                            raise FloatsError(f"{where}: duplicate of {seen[ident]} "
+                                              f"({entry.label})")
+                        seen[ident] = where
+                        out.append(entry)
     return out
 
 
@@ -454,10 +676,12 @@ def parse_spec(data: dict, *, base_dir: Path | str | None = None, check: bool = 
     for k in _REQUIRED:
         if k not in data:
             raise FloatsError(f"{k}: required")
+    check_shape(data, "config")
     v = {k: _typed(data[k], t, k) for k, t in _TOP_KEYS.items() if k in data}
 
     if v["replicates"] < 1:
         raise FloatsError("replicates: must be >= 1")
+    _check_counts(v)
     root_seed = v.get("root_seed", 0)
     if root_seed < 0:
         raise FloatsError("root_seed: must be >= 0")
@@ -466,6 +690,7 @@ def parse_spec(data: dict, *, base_dir: Path | str | None = None, check: bool = 
             raise FloatsError(f"{k}: must be > 0")
     dt_s = v.get("dt_s", 0.1)
     rate_hz = v.get("rate_hz", 1.0)
+    check_steps(v.get("time_limit_s", 600.0), dt_s)
     if 1.0 / rate_hz < dt_s * (1 - 1e-9):
         raise FloatsError(f"rate_hz: control period 1/{rate_hz:g} s is shorter than dt_s {dt_s:g}")
     keep = v.get("keep_trace", "first")
@@ -476,7 +701,8 @@ def parse_spec(data: dict, *, base_dir: Path | str | None = None, check: bool = 
         raise FloatsError("batch_size: must be >= 0 (0 = automatic)")
     model = v.get("model", "tracksail")
 
-    controllers = _parse_controllers(v["controllers"], base)
+    axes = {k: v[k] for k in _AXES.values() if k in v}
+    controllers = _parse_controllers(v["controllers"], base, axes)
     if not v["courses"]:
         raise FloatsError("courses: at least one course is required")
     if not v["winds"]:
@@ -493,7 +719,7 @@ def parse_spec(data: dict, *, base_dir: Path | str | None = None, check: bool = 
                      dt_s)
         for i, c in enumerate(controllers):
             _check_controller(c, f"controllers[{i}]")
-    return ExperimentSpec(
+    spec = ExperimentSpec(
         controllers=tuple(controllers),
         courses=tuple(courses),
         winds=tuple(winds),
@@ -509,6 +735,108 @@ def parse_spec(data: dict, *, base_dir: Path | str | None = None, check: bool = 
         name=v.get("name", default_name),
         description=v.get("description", ""),
     )
+    check_size(spec)
+    return spec
+
+
+# ------------------------------------------------------------------------------------------
+# Bounds
+# ------------------------------------------------------------------------------------------
+def check_shape(data: Any, where: str) -> None:
+    """Nesting depth and number of values of parsed TOML (iteratively: no recursion)."""
+    stack = [(data, 1)]
+    n = 0
+    while stack:
+        obj, depth = stack.pop()
+        if depth > MAX_DEPTH:
+            raise FloatsError(f"{where}: nested more than {MAX_DEPTH} levels deep")
+        items = obj.values() if isinstance(obj, dict) else obj
+        for x in items:
+            n += 1
+            if n > MAX_VALUES:
+                raise FloatsError(f"{where}: more than {MAX_VALUES:,} values")
+            if isinstance(x, dict | list):
+                stack.append((x, depth + 1))
+
+
+def check_steps(time_limit_s: float, dt_s: float, where: str = "time_limit_s") -> None:
+    """A run may ask for at most MAX_SIM_STEPS simulator steps (time_limit_s / dt_s)."""
+    if not (math.isfinite(time_limit_s) and math.isfinite(dt_s)) or dt_s <= 0:
+        return  # refused elsewhere with its own message
+    if time_limit_s / dt_s > MAX_SIM_STEPS:
+        raise FloatsError(f"{where}: {time_limit_s:g} s at dt_s {dt_s:g} s is "
+                          f"{time_limit_s / dt_s:.3g} simulator steps per run, more than the "
+                          f"{MAX_SIM_STEPS:,} allowed (shorten time_limit_s or raise dt_s)")
+
+
+def _n_entries(item: Any) -> int:
+    fou = item.get("fou") if isinstance(item, dict) else None
+    return len(fou) if isinstance(fou, list) else 1
+
+
+def _n_axes(item: Any, v: dict) -> int:
+    """How many controllers the variant axes (design, gain, de, readings, and zslices /
+    consequent_fou lists) make of one [[controllers]] entry."""
+    n = 1
+    if not isinstance(item, dict):
+        return n
+    for key, top in (*_AXES.items(), ("zslices", None), ("consequent_fou", None)):
+        val = item.get(key, v.get(top) if top else None)
+        if isinstance(val, list):
+            n *= max(len(val), 1)
+    return n
+
+
+def _check_counts(v: dict) -> None:
+    """Refuse a grid too large from its counts alone, before any of it is built."""
+    if v["replicates"] > MAX_REPLICATES:
+        raise FloatsError(f"replicates: {v['replicates']:,} is more than the {MAX_REPLICATES:,} "
+                          "allowed")
+    for k in ("controllers", "courses", "winds"):
+        if len(v[k]) > MAX_ITEMS:
+            raise FloatsError(f"{k}: {len(v[k]):,} entries, more than the {MAX_ITEMS:,} allowed")
+    for i, item in enumerate(v["controllers"]):
+        if _n_entries(item) > MAX_ITEMS:
+            raise FloatsError(f"controllers[{i}].fou: {_n_entries(item):,} sizes, more than the "
+                              f"{MAX_ITEMS:,} allowed")
+    n_ctrl = sum(_n_entries(item) * _n_axes(item, v) for item in v["controllers"])
+    _check_runs(n_ctrl * len(v["courses"]) * len(v["winds"]) * v["replicates"])
+
+
+def _check_runs(n: int) -> None:
+    if n > MAX_RUNS:
+        raise FloatsError(f"grid: {n:,} runs, more than the {MAX_RUNS:,} allowed in one "
+                          "experiment (fewer replicates or entries, or split it into several "
+                          "experiments)")
+
+
+def check_size(spec: ExperimentSpec) -> None:
+    """The bounds on a built spec (a stored one, or a grid extended with --add)."""
+    if spec.replicates > MAX_REPLICATES:
+        raise FloatsError(f"replicates: {spec.replicates:,} is more than the "
+                          f"{MAX_REPLICATES:,} allowed")
+    _check_runs(spec.n_runs)
+    check_steps(spec.time_limit_s, spec.dt_s)
+
+
+def read_bounded(path: Path, where: str, limit: int = MAX_FILE_BYTES) -> bytes:
+    """The bytes of a regular file of at most ``limit`` bytes (never more is read)."""
+    import stat
+
+    try:
+        with open(path, "rb") as fh:
+            if not stat.S_ISREG(os.fstat(fh.fileno()).st_mode):
+                raise FloatsError(f"{where}: {str(path)!r} is not a regular file")
+            data = fh.read(limit + 1)
+    except FileNotFoundError:
+        raise FloatsError(f"{where}: no such file: {str(path)!r}") from None
+    except IsADirectoryError:
+        raise FloatsError(f"{where}: {str(path)!r} is a directory, not a file") from None
+    except OSError as exc:
+        raise FloatsError(f"{where}: cannot read {str(path)!r} ({exc.strerror})") from None
+    if len(data) > limit:
+        raise FloatsError(f"{where}: {str(path)!r} is larger than {limit // 2**20} MiB")
+    return data
 
 
 def _model_options(table: dict) -> tuple[tuple[str, Any], ...]:
@@ -535,16 +863,16 @@ def _parse_toml_text(text: str, where: str) -> dict:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise FloatsError(f"{where}: malformed TOML ({exc})") from None
+    except RecursionError:
+        raise FloatsError(f"{where}: nested more than {MAX_DEPTH} levels deep") from None
 
 
 def load_spec(path: str | Path, *, check: bool = True) -> ExperimentSpec:
     """Read and validate a grid TOML file."""
     p = Path(path)
     try:
-        text = p.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise FloatsError(f"config: no such file: {str(p)!r}") from None
-    except (OSError, UnicodeDecodeError) as exc:
+        text = read_bounded(p, "config").decode("utf-8")
+    except UnicodeDecodeError as exc:
         raise FloatsError(f"config: cannot read {str(p)!r} ({exc})") from None
     data = _parse_toml_text(text, str(p))
     return parse_spec(data, base_dir=p.resolve().parent, check=check, default_name=p.stem)
@@ -572,9 +900,20 @@ def preset_info(name: str) -> dict:
     courses or building controllers (cheap: for ``floats presets``)."""
     data = _parse_toml_text(preset_text(name), f"preset {name}")
     n_ctrl = 0
+
+    def count(c: dict, key: str) -> int:
+        v = c.get(key, data.get(_AXES[key], None))
+        return len(v) if isinstance(v, list) else 1
+
     for c in data.get("controllers", []):
         fou = c.get("fou", [0])
-        n_ctrl += len(fou) if isinstance(fou, list) else 1
+        n = len(fou) if isinstance(fou, list) else 1
+        n *= count(c, "de") * count(c, "readings")
+        if c.get("kind") != "pid":
+            n *= count(c, "gain")
+            if c.get("kind") != "file" and "system" not in c:
+                n *= count(c, "design")
+        n_ctrl += n
     runs = n_ctrl * len(data.get("courses", [])) * len(data.get("winds", [])) * int(
         data.get("replicates", 0))
     return {"name": name, "description": data.get("description", ""), "runs": runs}
@@ -601,14 +940,28 @@ def spec_from_canonical(canonical: dict, *, check_files: bool = True) -> Experim
 
     controllers = []
     for i, c in enumerate(canonical["controllers"]):
-        entry = ControllerEntry(c["kind"], float(c["fou"]), c["type_reduction"], c.get("system"),
-                                c.get("system_sha256"))
-        if check_files and entry.system is not None:
-            sha = _sha256_file(Path(entry.system), f"controllers[{i}].system")
-            if sha != entry.system_sha256:
-                raise FloatsError(
-                    f"controllers[{i}].system: {entry.system!r} changed since the experiment "
-                    "started (its SHA-256 differs)")
+        fou = c["fou"]
+        fou = tuple(sorted((k, float(v)) for k, v in fou.items())) if isinstance(fou, dict) \
+            else float(fou)
+        entry = ControllerEntry(c["kind"], fou, c["type_reduction"], c.get("system"),
+                                c.get("system_sha256"), c.get("design", "tuned"),
+                                c.get("design_sha256"), float(c.get("gain", 1.0)),
+                                c.get("de", "error"), c.get("readings", "exact"),
+                                int(c.get("zslices", 0)), float(c.get("consequent_fou", 0.0)))
+        if check_files:
+            for field_name, path, want in (("system", entry.system, entry.system_sha256),
+                                           ("design", entry.design, entry.design_sha256)):
+                if path is None or want is None:
+                    continue
+                if field_name == "design":
+                    from floats.control.designs import design_path
+
+                    path = design_path(path)
+                sha = _sha256_file(Path(path), f"controllers[{i}].{field_name}")
+                if sha != want:
+                    raise FloatsError(
+                        f"controllers[{i}].{field_name}: {path!r} changed since the experiment "
+                        "started (its SHA-256 differs)")
         controllers.append(entry)
     courses = tuple(
         course_cls(**{k: _tupled(v) for k, v in canonical["course_defs"][n].items()})
@@ -616,7 +969,7 @@ def spec_from_canonical(canonical: dict, *, check_files: bool = True) -> Experim
     winds = tuple(
         wind_cls(**{k: _tupled(v) for k, v in canonical["wind_defs"][n].items()})
         for n in canonical["winds"])
-    return ExperimentSpec(
+    spec = ExperimentSpec(
         controllers=tuple(controllers), courses=courses, winds=winds,
         replicates=int(canonical["replicates"]), root_seed=int(canonical["root_seed"]),
         model=canonical["model"], rate_hz=float(canonical["rate_hz"]),
@@ -625,6 +978,8 @@ def spec_from_canonical(canonical: dict, *, check_files: bool = True) -> Experim
         model_options=_model_options(canonical.get("model_options", {})),
         name=canonical.get("name", "experiment"), description=canonical.get("description", ""),
     )
+    check_size(spec)
+    return spec
 
 
 _MERGE_EQUAL = ("root_seed", "model", "rate_hz", "time_limit_s", "dt_s", "keep_trace",
@@ -661,7 +1016,7 @@ def merge_specs(old: ExperimentSpec, new: ExperimentSpec) -> ExperimentSpec:
                 by_name[x.name] = x
         return tuple(out)
 
-    return dataclasses.replace(
+    merged = dataclasses.replace(
         old,
         controllers=tuple(controllers),
         courses=union(old.courses, new.courses, "courses"),
@@ -669,6 +1024,8 @@ def merge_specs(old: ExperimentSpec, new: ExperimentSpec) -> ExperimentSpec:
         replicates=max(old.replicates, new.replicates),
         batch_size=new.batch_size,
     )
+    check_size(merged)
+    return merged
 
 
 def run_identity(spec: ExperimentSpec, controller: ControllerEntry, course: Any, wind: Any,

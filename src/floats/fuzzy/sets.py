@@ -9,6 +9,9 @@ Type-1 shapes (frozen dataclasses, all parameters in the variable's own units):
   ``Trapezoid(a, b, inf, inf)`` a right shoulder. An infinite foot needs the matching shoulder
   infinite too.
 * :class:`Gaussian` ``(mean, sigma)``: ``height * exp(-(x - mean)^2 / (2 sigma^2))``.
+* :class:`Gauss2` ``(sigma1, c1, sigma2, c2)``: MATLAB's gauss2mf (left Gaussian side for
+  x < c1, right side for x > c2, flat top between when c1 <= c2).
+* :class:`Bell` ``(a, b, c)``: MATLAB's gbellmf ``1 / (1 + |(x - c) / a|^(2 b))``.
 * :class:`PiecewiseLinear` ``(points)``: straight lines between (x, y) points with
   non-decreasing x; constant (first / last y) outside the points. Equal x give a vertical jump.
 
@@ -29,6 +32,11 @@ Interval type-2 sets (an upper and a lower MF, lower <= upper everywhere):
   of its height) and peaks at ``scale`` times the upper's height. For triangles and trapezoids
   the lower MF is again a triangle / trapezoid.
 
+General type-2 sets (:class:`ZSlices`): a stack of K IT2 slices at secondary grades
+z = 1/K, 2/K, ..., 1 (Wagner & Hagras' zSlices); ``ZSlices.from_fou(base, s, K)`` is the set
+whose position is uncertain by s units with a triangular secondary MF (slice k has FOU
+s (1 - k/K)).
+
 Membership values are evaluated by the engine's compiled kernels, so what a plot or a test
 sees is exactly what inference uses: ``upper_lower(term, x)``.
 """
@@ -47,10 +55,13 @@ __all__ = [
     "Triangle",
     "Trapezoid",
     "Gaussian",
+    "Gauss2",
+    "Bell",
     "PiecewiseLinear",
     "IntervalSet",
     "ShiftedSet",
     "LagSet",
+    "ZSlices",
     "Term",
     "T1_KINDS",
     "is_type1_mf",
@@ -177,6 +188,80 @@ class Gaussian:
 
 
 @dataclass(frozen=True)
+class Gauss2:
+    """Two-sided Gaussian (MATLAB ``gauss2mf``): the left side is the Gaussian (sigma1, c1) for
+    x < c1, the right side the Gaussian (sigma2, c2) for x > c2, multiplied; 1 (times height)
+    between c1 and c2 when c1 <= c2."""
+
+    sigma1: float
+    c1: float
+    sigma2: float
+    c2: float
+    height: float = 1.0
+    kind: ClassVar[str] = "gauss2"
+
+    def __post_init__(self):
+        for k in ("sigma1", "c1", "sigma2", "c2"):
+            v = _num(k, getattr(self, k))
+            if not math.isfinite(v):
+                raise FloatsError(f"params: gauss2 {k} must be finite, got {v}")
+            if k.startswith("sigma") and not v > 0:
+                raise FloatsError(f"params: gauss2 {k} must be > 0, got {v}")
+            object.__setattr__(self, k, v)
+        object.__setattr__(self, "height", _height(self.height))
+
+    @property
+    def params(self) -> tuple[float, ...]:
+        return (self.sigma1, self.c1, self.sigma2, self.c2)
+
+    @property
+    def core(self) -> tuple[float, float]:
+        if self.c1 <= self.c2:
+            return (self.c1, self.c2)
+        s1, s2 = self.sigma1 ** 2, self.sigma2 ** 2
+        pk = (self.c1 * s2 + self.c2 * s1) / (s1 + s2)
+        return (pk, pk)
+
+    def _encode(self, points: list) -> tuple[int, list[float]]:
+        return 3, [self.sigma1, self.c1, self.sigma2, self.c2, self.height]
+
+
+@dataclass(frozen=True)
+class Bell:
+    """Generalised bell (MATLAB ``gbellmf``): ``height / (1 + |(x - c) / a|^(2 b))``, a != 0,
+    b > 0."""
+
+    a: float
+    b: float
+    c: float
+    height: float = 1.0
+    kind: ClassVar[str] = "bell"
+
+    def __post_init__(self):
+        for k in ("a", "b", "c"):
+            v = _num(k, getattr(self, k))
+            if not math.isfinite(v):
+                raise FloatsError(f"params: bell {k} must be finite, got {v}")
+            object.__setattr__(self, k, v)
+        if self.a == 0.0:
+            raise FloatsError("params: bell width a must be non-zero")
+        if not self.b > 0.0:
+            raise FloatsError(f"params: bell slope b must be > 0, got {self.b}")
+        object.__setattr__(self, "height", _height(self.height))
+
+    @property
+    def params(self) -> tuple[float, ...]:
+        return (self.a, self.b, self.c)
+
+    @property
+    def core(self) -> tuple[float, float]:
+        return (self.c, self.c)
+
+    def _encode(self, points: list) -> tuple[int, list[float]]:
+        return 4, [self.a, self.b, self.c, 0.0, self.height]
+
+
+@dataclass(frozen=True)
 class PiecewiseLinear:
     points: tuple[tuple[float, float], ...]
     kind: ClassVar[str] = "piecewise"
@@ -222,12 +307,12 @@ class PiecewiseLinear:
 
 
 T1_KINDS = {"triangle": Triangle, "trapezoid": Trapezoid, "gaussian": Gaussian,
-            "piecewise": PiecewiseLinear}
-T1MF = Triangle | Trapezoid | Gaussian | PiecewiseLinear
+            "gauss2": Gauss2, "bell": Bell, "piecewise": PiecewiseLinear}
+T1MF = Triangle | Trapezoid | Gaussian | Gauss2 | Bell | PiecewiseLinear
 
 
 def is_type1_mf(mf) -> bool:
-    return isinstance(mf, (Triangle, Trapezoid, Gaussian, PiecewiseLinear))
+    return isinstance(mf, (Triangle, Trapezoid, Gaussian, Gauss2, Bell, PiecewiseLinear))
 
 
 def _check_t1(name: str, mf) -> None:
@@ -297,6 +382,68 @@ class LagSet:
 IT2_TYPES = (IntervalSet, ShiftedSet, LagSet)
 
 
+def zslice_fou(fou: float, k: int, n: int) -> float:
+    """FOU of slice k (0-based, at z = (k + 1) / n) of the triangular-secondary construction:
+    s * (1 - k / n), the cut of the secondary MF at the bottom z_k-1 = k / n of its band."""
+    return fou * (1.0 - k / n)
+
+
+@dataclass(frozen=True)
+class ZSlices:
+    """A general type-2 set as zSlices (Wagner & Hagras 2010): ``slices[k]`` is an IT2 (or
+    type-1) set raised to the secondary grade z_k = (k + 1) / K, k = 0..K-1, so the widest
+    slice sits at z = 1/K and the narrowest at z = 1. Slices should be nested (each inside the
+    one below). ``ZSlices.from_fou(base, s, K)`` is the set whose position is uncertain by s
+    units with a triangular secondary MF: slice k is ``ShiftedSet(base, s (1 - k / K))`` (see
+    docs/fuzzy-toml.md); K = 1 is the IT2 set ``ShiftedSet(base, s)``."""
+
+    slices: tuple
+
+    def __post_init__(self):
+        sl = self.slices
+        if isinstance(sl, (list, tuple)):
+            sl = tuple(sl)
+        else:
+            raise FloatsError("zslices: expected a list of slices")
+        if not sl:
+            raise FloatsError("zslices: at least one slice")
+        for i, m in enumerate(sl):
+            if isinstance(m, ZSlices) or not (is_type1_mf(m) or isinstance(m, IT2_TYPES)):
+                raise FloatsError(f"zslices[{i}]: expected a type-1 or IT2 set, got {m!r}")
+        object.__setattr__(self, "slices", sl)
+
+    @classmethod
+    def from_fou(cls, base, fou: float, n: int) -> ZSlices:
+        _check_t1("base", base)
+        if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
+            raise FloatsError(f"zslices: the number of slices must be an integer >= 1, got {n!r}")
+        s = _num("fou", fou)
+        if not (math.isfinite(s) and s >= 0):
+            raise FloatsError(f"fou: must be a finite number >= 0, got {s}")
+        return cls(tuple(ShiftedSet(base, zslice_fou(s, k, int(n))) for k in range(int(n))))
+
+    @property
+    def n(self) -> int:
+        return len(self.slices)
+
+    @property
+    def z(self) -> tuple[float, ...]:
+        return tuple((k + 1) / self.n for k in range(self.n))
+
+    def shift_origin(self) -> tuple[object, float] | None:
+        """(base, s) if this is exactly ``from_fou(base, s, K)``, else None."""
+        first = self.slices[0]
+        if not isinstance(first, ShiftedSet):
+            return None
+        if self != ZSlices.from_fou(first.base, first.fou, self.n):
+            return None
+        return first.base, first.fou
+
+    @property
+    def upper(self):
+        return self.slices[0].upper if not is_type1_mf(self.slices[0]) else self.slices[0]
+
+
 @dataclass(frozen=True)
 class Term:
     """A linguistic term: a label and its set (a type-1 MF or an IT2 set)."""
@@ -307,12 +454,12 @@ class Term:
     def __post_init__(self):
         if not isinstance(self.label, str) or not self.label.strip():
             raise FloatsError(f"label: expected a non-empty string, got {self.label!r}")
-        if not (is_type1_mf(self.mf) or isinstance(self.mf, IT2_TYPES)):
+        if not (is_type1_mf(self.mf) or isinstance(self.mf, IT2_TYPES + (ZSlices,))):
             raise FloatsError(f"sets.{self.label}: not a membership function: {self.mf!r}")
 
     @property
     def is_type2(self) -> bool:
-        return isinstance(self.mf, IT2_TYPES)
+        return isinstance(self.mf, IT2_TYPES + (ZSlices,))
 
 
 def _pad(vals: list[float]) -> list[float]:
@@ -354,6 +501,8 @@ def encode_term(mf, points: list) -> tuple[tuple[int, int, list[float]], tuple[i
         code, par = mf._encode(points)
         enc = (code, 0, _pad(par))
         return enc, enc
+    if isinstance(mf, ZSlices):  # its footprint: the widest (lowest) slice
+        return encode_term(mf.slices[0], points)
     if isinstance(mf, IntervalSet):
         cu, pu = mf.upper._encode(points)
         cl, pl = mf.lower._encode(points)
@@ -401,6 +550,10 @@ def breakpoints(mf) -> list[float]:
         return [v for v in mf.params if math.isfinite(v)]
     if isinstance(mf, Gaussian):
         return [mf.mean]
+    if isinstance(mf, Gauss2):
+        return [mf.c1, mf.c2, *mf.core]
+    if isinstance(mf, Bell):
+        return [mf.c, mf.c - abs(mf.a), mf.c + abs(mf.a)]
     if isinstance(mf, PiecewiseLinear):
         return [p[0] for p in mf.points]
     if isinstance(mf, IntervalSet):
@@ -410,4 +563,6 @@ def breakpoints(mf) -> list[float]:
         return b + [v - mf.fou for v in b] + [v + mf.fou for v in b]
     if isinstance(mf, LagSet):
         return breakpoints(mf.upper)
+    if isinstance(mf, ZSlices):
+        return [v for m in mf.slices for v in breakpoints(m)]
     return []
