@@ -98,7 +98,8 @@ def test_sail_commands_reach_the_world():
     boat = SimBoat(ServeConfig(speed=100, start="now", wind="A")).start()
     try:
         assert respond(b"set sail 300", boat) == "OK"  # sheet 60, out to starboard
-        _wait(lambda: boat.state().time_s >= 1.0)
+        t_set = boat.state().time_s  # (a loaded machine may have sailed a while already)
+        _wait(lambda: boat.state().time_s >= t_set + 1.0)
         st = boat.state()
         assert st.sheet_deg == 60.0
         # wind from dead astern: the boom goes out as far as the sheet lets it
