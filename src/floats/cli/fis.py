@@ -12,13 +12,15 @@ from ._base import EXIT_USAGE, Parser
 
 
 def register(sub) -> None:
-    fis = sub.add_parser("fis", help="evaluate or plot a fuzzy system (TOML)",
-                         description="Fuzzy systems as TOML files (format: docs/fuzzy-toml.md).")
+    fis = sub.add_parser("fis", help="evaluate, plot, import or export a fuzzy system (TOML, "
+                                     ".fis)",
+                         description="Fuzzy systems as TOML files (format: docs/fuzzy-toml.md) "
+                                     "or MATLAB .fis files (docs/fuzzy-fis.md).")
     fsub = fis.add_subparsers(dest="fis_command", metavar="SUBCOMMAND", parser_class=Parser)
     fis.set_defaults(func=lambda args: (fis.print_help(), EXIT_USAGE)[1])
 
     def common(p):
-        p.add_argument("system", metavar="SYSTEM.toml", help="the fuzzy system")
+        p.add_argument("system", metavar="SYSTEM.toml", help="the fuzzy system (TOML or .fis)")
         p.add_argument("--fou", type=float, default=None, metavar="S",
                        help="make it IT2 first: move every input set by up to S units each way")
         p.add_argument("--consequent-fou", type=float, default=None, metavar="C",

@@ -4,11 +4,14 @@ Public API::
 
     Triangle, Trapezoid, Gaussian, Gauss2, Bell,
     PiecewiseLinear                                    type-1 membership functions
-    IntervalSet, ShiftedSet, LagSet                    interval type-2 sets
+    IntervalSet, ShiftedSet, LagSet                    interval type-2 sets (inputs and outputs)
+    ZSlices                                            general type-2 sets (zSlices)
     Term, Variable, Rule, rule_table, FuzzySystem      building systems
     fou_shift(system, fou, consequents=False)          IT2 by moving sets sideways
     system.evaluate(x, type_reduction=None) -> Inference(y, yl, yr)
-    load_system(path), save_system(system, path)       TOML (docs/fuzzy-toml.md)
+    fou_shift(system, fou, zslices=K)                  general type-2 (triangular secondary MF)
+    load_system(path), save_system(system, path)       TOML (docs/fuzzy-toml.md); .fis too
+    floats.fuzzy.fis: load_fis, dumps_fis, save_fis     MATLAB .fis files (docs/fuzzy-fis.md)
     centroid_interval(x, lower, upper, algorithm)      type-reduce one IT2 set on points x
 
 The numba kernels are compiled on first use (and cached on disk), not at import.
@@ -26,6 +29,7 @@ from floats.fuzzy.sets import (
     Term,
     Trapezoid,
     Triangle,
+    ZSlices,
     upper_lower,
 )
 from floats.fuzzy.system import (
@@ -59,6 +63,7 @@ __all__ = [
     "Trapezoid",
     "Triangle",
     "Variable",
+    "ZSlices",
     "centroid_interval",
     "dumps_system",
     "fou_shift",
