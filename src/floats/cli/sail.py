@@ -9,6 +9,7 @@ from .common import (
     add_readings_option,
     add_world_options,
     controller_spec_from_args,
+    output_path,
 )
 
 
@@ -18,6 +19,8 @@ def _cmd_sail(args) -> int:
     from floats.control import TRACE_FIELDS, RunSetup, simulate
     from floats.sim import get_course, get_wind
 
+    output_path(args.plot, "--plot")
+    output_path(args.trace, "--trace")
     spec = controller_spec_from_args(args)
     course = get_course(args.course)
     wind = get_wind(args.wind)

@@ -9,6 +9,12 @@ Each control step (1 Hz by default; any rate whose period is a whole number of s
     sheet   = sail_trim(wind angle to the bow)             same for every controller
     world.step(rudder, sheet) × ticks_per_step
 
+``readings="tracksail"`` runs the same loop on what Tracksail's protocol would report: the
+heading, waypoint bearing and wind angle to the bow rounded to whole degrees (half up, 0..359),
+the true wind reckoned as compass + wind angle; the rudder sent truncated towards zero and the
+sheet rounded to whole degrees, as ``floats control`` sends them. The metrics always use the
+true heading error (``observed_rmse_deg``: the RMSE of the error the controller saw).
+
 Metrics per run, sampled at every control step from the start until the boat finishes (or the
 time limit, a DNF):
     rmse_deg            sqrt(mean e²), the study's metric
@@ -107,6 +113,11 @@ def fou_text(fou) -> str:
     return f"{fou:g}"
 
 
+def fou_label(fou) -> str:
+    """A FOU size for labels: ``10`` or ``(de=10,e=20)``."""
+    return f"({fou_text(fou)})" if isinstance(fou, tuple) else fou_text(fou)
+
+
 def fou_is_zero(fou) -> bool:
     """True for FOU 0 (one number, or every per-input size 0)."""
     return all(v == 0.0 for _, v in fou) if isinstance(fou, tuple) else fou == 0.0
@@ -122,7 +133,8 @@ class ControllerSpec:
     """Which rudder controller.
 
     ``kind``: ``t1`` (the design), ``it2`` (the design with every input set moved by ``fou``),
-    ``gt2`` (general type-2, below), ``pid``, or ``file`` (any fuzzy system TOML at ``system_path``, moved by ``fou`` if type-1).
+    ``gt2`` (general type-2, below), ``pid``, or ``file`` (any fuzzy system TOML at
+    ``system_path``, moved by ``fou`` if type-1).
     ``fou``: one number for every input, or a mapping input name -> size (e.g.
     ``{"e": 20, "de": 10}``; inputs not named keep their type-1 sets); stored as a float or a
     sorted tuple of pairs.
@@ -199,9 +211,9 @@ class ControllerSpec:
         """Short name: ``t1``, ``it2-fou10``, ``pid``, ``file:NAME``, with the non-default
         design, gain and de in brackets (``it2-fou10[weaving,g2,de=heading]``)."""
         if self.kind == "it2":
-            base = f"it2-fou{fou_text(self.fou)}"
+            base = f"it2-fou{fou_label(self.fou)}"
         elif self.kind == "gt2":
-            base = f"gt2-fou{fou_text(self.fou)}-z{self.zslices}"
+            base = f"gt2-fou{fou_label(self.fou)}-z{self.zslices}"
         elif self.kind == "file":
             base = f"file:{self.system_path}"
         else:
