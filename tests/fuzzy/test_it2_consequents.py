@@ -275,4 +275,5 @@ def test_cli_consequent_fou(tmp_path, capsys):
     from floats.fuzzy import load_system
 
     r = fou_shift(load_system(ref), 10, consequents=3).evaluate([[10.0, -2.0]])
-    assert float(vals["y"]) == r.y[0] and float(vals["yl"]) == r.yl[0]
+    y = vals.get("y", vals.get("u"))  # printed under the output's name
+    assert float(y) == r.y[0] and float(vals["yl"]) == r.yl[0]
