@@ -428,15 +428,33 @@ def _wu_mendel(x, l, u, lo, hi, cu, sxl, sl):
         ub += u[i] * (xm - x[i])
         ua += u[i] * (x[i] - x1)
         lb += l[i] * (xm - x[i])
-    # spread / (su sl) * la ub / (la + ub), as products of O(1) ratios: the plain products
-    # underflow when every firing is tiny (the bounds are invariant to scaling the weights)
-    f = spread / su
-    dl = 0.0
+    # dl = spread / (su sl) * la ub / (la + ub) (and dr alike); when every firing is tiny the
+    # plain products underflow, and the same value is then taken as products of O(1) ratios
+    # (the bounds are invariant to scaling the weights)
+    p = su * sl
+    ok = p >= TINY
+    tl = 0.0
     if la + ub > 0.0:
-        dl = f * (la / sl) * (ub / (la + ub))
-    dr = 0.0
+        q = la * ub
+        ok = ok and (q >= TINY or la == 0.0 or ub == 0.0)
+        tl = q / (la + ub)
+    tr = 0.0
     if ua + lb > 0.0:
-        dr = f * (lb / sl) * (ua / (ua + lb))
+        q = ua * lb
+        ok = ok and (q >= TINY or ua == 0.0 or lb == 0.0)
+        tr = q / (ua + lb)
+    if ok:
+        factor = spread / p
+        dl = factor * tl
+        dr = factor * tr
+    else:
+        f = spread / su
+        dl = 0.0
+        if la + ub > 0.0:
+            dl = f * (la / sl) * (ub / (la + ub))
+        dr = 0.0
+        if ua + lb > 0.0:
+            dr = f * (lb / sl) * (ua / (ua + lb))
     # the true yl, yr lie in [x1, xm]: clipping the outer bounds there keeps them bounds
     yl_in = max(yl_out - dl, x1)
     yr_out = min(yr_in + dr, xm)
