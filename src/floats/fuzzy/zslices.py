@@ -174,6 +174,12 @@ class ZSliceSystem:
         ys = np.empty((self.n_slices, n))
         yls = np.empty((self.n_slices, n))
         yrs = np.empty((self.n_slices, n))
+        if self.n_slices == 1:
+            # the IT2 system's own kernel call: K = 1 is the IT2 answer bit for bit (the same
+            # code compiled inside _infer_slices may round the last bit differently, e.g.
+            # where LLVM fuses a multiply-add)
+            p0.run(x, form, alg, np.nan, ys[0], yls[0], yrs[0])
+            return ys, yls, yrs
         st = self.stacked
         ulo, uhi, set_var = self.shared
         # no_fire = NaN inside: it marks a slice in which no rule fired
