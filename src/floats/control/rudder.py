@@ -3,7 +3,7 @@
 Every controller is called once per control step with the heading error ``e_deg`` of each boat
 (shape (n,), degrees, positive = turn right) and returns the rudder position in [−90, 90] degrees.
 
-Fuzzy rudder (the study's controller, SPEC):
+Fuzzy rudder (the study's controller, docs/study.md):
     de_k  = e_k − e_{k−1}              change of heading error per control step (0 at the first)
     Δr_k  = FLC(e_k, de_k)             Mamdani T1 or IT2 system, output the rudder *change*
     r_k   = clip(r_{k−1} + Δr_k, −90, 90)

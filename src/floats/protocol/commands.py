@@ -148,7 +148,7 @@ def sheet_deg_to_robot(sheet_deg: float, wind_angle_deg: float) -> int:
 
 def boom_deg(sheet_deg: float, wind_angle_deg: float) -> float:
     """Where the boom actually is (signed, + out to port): it streams at the angle off the wind
-    on the leeward side, limited by the sheet (SPEC: Tracksail's sail model)."""
+    on the leeward side, limited by the sheet (Tracksail's sail model)."""
     if not math.isfinite(wind_angle_deg):
         return 0.0
     a = wind_angle_deg % 360.0

@@ -69,7 +69,7 @@ WIND_LEVELS: dict[str, tuple[tuple[float, float], tuple[float, float]]] = {
     "high": ((140.0, 220.0), (1.0, 13.0)),
 }
 
-# config -> (speed level, direction level), SPEC's table.
+# config -> (speed level, direction level), the study's table (docs/study.md).
 _STUDY = {
     "A": ("none", "none"),
     "B": ("low", "none"),
