@@ -18,7 +18,7 @@ Interval type-2 sets (an upper and a lower MF, lower <= upper everywhere):
 
 * :class:`IntervalSet` ``(upper, lower)``: both MFs given explicitly.
 * :class:`ShiftedSet` ``(base, fou)``: the set's position is uncertain by ``fou`` units either
-  way (the study's construction: centre uncertain in [c - fou, c + fou]). Upper MF = union of all moved copies
+  way (its centre is uncertain in [c - fou, c + fou]). Upper MF = union of all moved copies
   (for a triangle of half-width w: the trapezoid (c-w-fou, c-fou, c+fou, c+w+fou)), lower MF =
   their intersection (a triangle with feet c-w+fou, c+w-fou and apex height (w-fou)/w; empty
   when fou >= w). ``fou = 0`` gives lower == upper == base, bit for bit.
