@@ -429,7 +429,7 @@ def test_a_dask_run_without_live_workers_stops_and_resumes(tmp_path, reference):
 
     d = tmp_path / "d"
     with distributed.LocalCluster(n_workers=0, processes=False, protocol="tcp", host="127.0.0.1",
-                                  dashboard_address=None) as cluster:
+                                  dashboard_address=":0") as cluster:
         t0 = time.monotonic()
         with pytest.raises(ExecutorError, match=r"no live Dask worker for 1 s"):
             run_experiment(_spec(), d, executor="dask", scheduler=cluster.scheduler_address,
