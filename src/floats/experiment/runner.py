@@ -33,7 +33,7 @@ from floats.experiment.executors import (
     prestart_local_pool,
 )
 from floats.experiment.spec import ExperimentSpec, RunPlan
-from floats.experiment.store import Store
+from floats.experiment.store import Store, count_missing
 
 __all__ = ["RunSummary", "Progress", "run_experiment", "make_batches", "auto_batch_size"]
 
@@ -201,7 +201,8 @@ def run_experiment(
     n_workers = workers or default_workers()
     client = connect_scheduler(scheduler) if executor == "dask" and scheduler else None
     try:
-        if executor == "local" and n_workers > 1 and simulate is None:
+        if (executor == "local" and n_workers > 1 and simulate is None
+                and (add or retry_failed or count_missing(exp_dir) != 0)):
             prestart_local_pool()  # warms up in the background while the grid is planned
         store = Store.open(exp_dir, spec, add=add, check=check)
     except BaseException:

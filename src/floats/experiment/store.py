@@ -512,6 +512,17 @@ def _bad_traces(con: sqlite3.Connection) -> list[str]:
     return bad
 
 
+def count_missing(exp_dir: str | Path) -> int | None:
+    """Runs of the stored plan not yet stored (None when there is no readable store): a cheap
+    look before a run decides whether to start its worker pool early."""
+    try:
+        with _Reader(exp_dir) as con:
+            return int(con.execute("SELECT (SELECT COUNT(*) FROM plan) - "
+                                   "(SELECT COUNT(*) FROM runs)").fetchone()[0])
+    except (FloatsError, sqlite3.Error):
+        return None
+
+
 CHECKS = ("none", "quick", "full")
 
 
