@@ -181,8 +181,9 @@ def test_random_bytes_in_the_database_are_detected(tmp_path, capsys):
     before = path.read_bytes()
     rc, out, err = _cli(capsys, "run", "--out", d, "--quiet")
     assert rc == 1 and "is damaged" in _one_line(err, "run") and "stored" not in out
-    rc, _, err = _cli(capsys, "status", d)
-    assert rc == 1 and "is damaged" in _one_line(err, "status")
+    for cmd in (["status", d], ["export", d, "-o", "-"]):
+        rc, out, err = _cli(capsys, *cmd)
+        assert rc == 1 and "is damaged" in _one_line(err, cmd[0]) and out == ""
     assert path.read_bytes() == before  # nothing written to a damaged store
 
 
@@ -210,6 +211,8 @@ def test_a_damaged_value_is_caught_by_its_checksum_and_sailed_again(tmp_path, ca
     con.close()
     rc, _, err = _cli(capsys, "status", d)
     assert rc == 1 and "1 stored runs no longer match their checksum" in err
+    with pytest.raises(StoreError, match="no longer match their checksum"):
+        read_runs(d)  # no damaged value handed to the analysis
     s = _sail(d)
     assert s.written == 1 and any("checksum" in n for n in s.notes)
     _same(read_runs(d), reference)

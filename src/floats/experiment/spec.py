@@ -553,10 +553,12 @@ def check_steps(time_limit_s: float, dt_s: float, where: str = "time_limit_s") -
     """A run may ask for at most MAX_SIM_STEPS simulator steps (time_limit_s / dt_s)."""
     if not (math.isfinite(time_limit_s) and math.isfinite(dt_s)) or dt_s <= 0:
         return  # refused elsewhere with its own message
-    if time_limit_s / dt_s > MAX_SIM_STEPS:
-        raise FloatsError(f"{where}: {time_limit_s:g} s at dt_s {dt_s:g} s is "
-                          f"{time_limit_s / dt_s:.3g} simulator steps per run, more than the "
-                          f"{MAX_SIM_STEPS:,} allowed (shorten time_limit_s or raise dt_s)")
+    steps = time_limit_s / dt_s
+    if steps > MAX_SIM_STEPS:
+        many = f"{steps:.3g}" if math.isfinite(steps) else "more than 1e308"
+        raise FloatsError(f"{where}: {time_limit_s:g} s at dt_s {dt_s:g} s is {many} simulator "
+                          f"steps per run, more than the {MAX_SIM_STEPS:,} allowed (shorten "
+                          "time_limit_s or raise dt_s)")
 
 
 def _n_entries(item: Any) -> int:

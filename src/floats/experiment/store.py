@@ -476,9 +476,16 @@ def _columns(rows: Sequence[tuple]) -> dict[str, np.ndarray]:
 def read_runs(exp_dir: str | Path) -> dict[str, np.ndarray]:
     """Every stored run (done or failed), one array per column, in study order (controller,
     course, wind, replicate as the spec lists them). Float metrics of a failed run (and the
-    finish time of a DNF) are NaN; ``fou`` is 0.0 for controllers without one."""
+    finish time of a DNF) are NaN; ``fou`` is 0.0 for controllers without one. The database's
+    structure and every run's checksum are checked first: a damaged store raises StoreError
+    rather than return values read from damaged pages."""
     r = _Reader(exp_dir)
     with r as con:
+        _check_db(con, r.path, "quick")  # never hand out values read from a damaged file
+        bad = _bad_rows(con)
+        if bad:
+            raise _damaged(r.path, f"{len(bad)} stored runs no longer match their checksum; "
+                                   "`floats run` on it sails them again")
         rows = con.execute(_READ_SQL).fetchall()
     try:
         return _columns(rows)
