@@ -216,6 +216,14 @@ def test_a_damaged_value_is_caught_by_its_checksum_and_sailed_again(tmp_path, ca
     s = _sail(d)
     assert s.written == 1 and any("checksum" in n for n in s.notes)
     _same(read_runs(d), reference)
+    with sqlite3.connect(store_path(d)) as con:  # a damaged key: the run would vanish from reads
+        con.execute("UPDATE runs SET key = 'X' || substr(key, 2) WHERE rowid = 5")
+    con.close()
+    rc, _, err = _cli(capsys, "status", d)
+    assert rc == 1 and "1 stored runs no longer match their checksum or plan" in err
+    s = _sail(d)
+    assert s.written == 1 and any("checksum or plan" in n for n in s.notes)
+    _same(read_runs(d), reference)
     with sqlite3.connect(store_path(d)) as con:  # a plan row filed under another controller
         con.execute("UPDATE plan SET label = 'pid' WHERE idx = 0")
     con.close()

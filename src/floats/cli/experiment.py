@@ -76,8 +76,8 @@ def _exp_cmd_status(args) -> int:
     bad, lost = st["bad_traces"], st["lost_runs"]
     problems = []
     if st["bad_runs"]:
-        problems.append(f"{st['bad_runs']} stored runs no longer match their checksum "
-                        "(damaged pages)")
+        problems.append(f"{st['bad_runs']} stored runs no longer match their checksum or "
+                        "plan (damaged pages)")
     if bad:
         problems.append(f"{bad} stored traces do not decode (damaged pages)")
     if lost:

@@ -130,15 +130,21 @@ def _row_sha(row: Sequence) -> str:
 
 
 def _bad_rows(con: sqlite3.Connection) -> list[str]:
-    """Keys of the stored runs whose values no longer match their checksum (runs stored by a
-    floats without checksums are not checked)."""
+    """Keys (as stored) of the runs rows that are damaged: values that no longer match their
+    checksum, a row whose checksum is missing (in a store that checksums every row), or a key
+    that is not in the plan (a damaged key, which would silently drop the run from reads)."""
     have = {n for (n,) in con.execute("SELECT name FROM sqlite_master WHERE type = 'table'")}
     if "checks" not in have:
         return []
+    every = con.execute("SELECT value FROM meta WHERE name = 'checksums'").fetchone() is not None
     cols = ", ".join(f"r.{c}" for c in _RUN_FIELDS)
     bad = []
-    for row in con.execute(f"SELECT {cols}, c.sha FROM runs r JOIN checks c ON c.key = r.key"):
-        if _row_sha(row[:-1]) != row[-1]:
+    for row in con.execute(f"SELECT {cols}, c.sha, p.key FROM runs r "
+                           "LEFT JOIN checks c ON c.key = r.key "
+                           "LEFT JOIN plan p ON p.key = r.key"):
+        sha, planned = row[-2], row[-1]
+        if planned is None or (sha is None and every) or (
+                sha is not None and _row_sha(row[:-2]) != sha):
             bad.append(row[0])
     return bad
 
@@ -484,8 +490,8 @@ def read_runs(exp_dir: str | Path) -> dict[str, np.ndarray]:
         _check_db(con, r.path, "quick")  # never hand out values read from a damaged file
         bad = _bad_rows(con)
         if bad:
-            raise _damaged(r.path, f"{len(bad)} stored runs no longer match their checksum; "
-                                   "`floats run` on it sails them again")
+            raise _damaged(r.path, f"{len(bad)} stored runs no longer match their checksum or "
+                                   "plan; `floats run` on it sails them again")
         rows = con.execute(_READ_SQL).fetchall()
     try:
         return _columns(rows)
@@ -668,6 +674,7 @@ def _create_store(exp_dir: Path, spec: ExperimentSpec, plans: Sequence[RunPlan])
                     con.execute(stmt)
             con.executemany("INSERT INTO meta VALUES (?, ?)", [
                 ("schema_version", str(SCHEMA_VERSION)), ("created_utc", _utc()),
+                ("checksums", "every run"),
                 ("versions", json.dumps(versions(), sort_keys=True)), ("spec", canon)])
             con.execute("INSERT INTO specs (added_utc, mode, spec) VALUES (?, ?, ?)",
                         (_utc(), "create", canon))
@@ -847,7 +854,7 @@ class Store:
         if bad:
             self._delete_runs(bad)
             self.notes.append(f"{len(bad)} stored runs of {self.path} no longer match their "
-                              "checksum (damaged pages); they will be sailed again")
+                              "checksum or plan (damaged pages); they will be sailed again")
         self._check_plan(strict)
 
     def _delete_runs(self, keys: Sequence[str]) -> None:
