@@ -796,8 +796,8 @@ class Store:
                 if spec is None:
                     try:
                         effective = spec_from_canonical(stored)
-                    except FloatsError as exc:
-                        raise _damaged(path, f"meta.spec: {exc}") from None
+                    except FloatsError:
+                        raise  # e.g. a system file changed since: the user's to fix
                     except (KeyError, TypeError, ValueError) as exc:
                         raise _damaged(path, f"meta.spec is not a floats spec ({exc!r})"
                                        ) from None
