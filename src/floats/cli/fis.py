@@ -1,4 +1,4 @@
-"""``floats fis eval`` and ``floats fis plot``: fuzzy systems as TOML files."""
+"""``floats fis eval | plot | import | export``: fuzzy systems as TOML (or MATLAB .fis) files."""
 
 from __future__ import annotations
 
@@ -21,6 +21,11 @@ def register(sub) -> None:
         p.add_argument("system", metavar="SYSTEM.toml", help="the fuzzy system")
         p.add_argument("--fou", type=float, default=None, metavar="S",
                        help="make it IT2 first: move every input set by up to S units each way")
+        p.add_argument("--consequent-fou", type=float, default=None, metavar="C",
+                       help="IT2 consequents: move every output set by up to C units each way")
+        p.add_argument("--zslices", type=int, default=None, metavar="K",
+                       help="general type-2: the moved sets get K zSlices (triangular "
+                            "secondary MF; needs --fou or --consequent-fou)")
         p.add_argument("--type-reduction", default=None, metavar="NAME",
                        help="ALG, FORM or FORM:ALG; ALG in exact, km, ekm, eiasc, nie_tan, "
                             "wu_mendel, bmm; FORM in centroid, centre_of_sets "
@@ -37,6 +42,20 @@ def register(sub) -> None:
     ev.add_argument("--out", metavar="OUT.csv", help="where --csv output goes (default stdout)")
     ev.set_defaults(func=_fis_eval)
 
+    im = fsub.add_parser("import", help="convert a MATLAB .fis file to a floats TOML system",
+                         description="Read a MATLAB Fuzzy Logic Toolbox .fis file (Mamdani "
+                                     "type-1 or mamdanitype2) and write the floats TOML "
+                                     "system (docs/fuzzy-fis.md).")
+    im.add_argument("fis_file", metavar="FILE.fis", help="the MATLAB file")
+    im.add_argument("--out", required=True, metavar="SYSTEM.toml", help="where to write")
+    im.set_defaults(func=_fis_import)
+    ex = fsub.add_parser("export", help="convert a floats system to a MATLAB .fis file",
+                         description="Write a floats system (TOML or .fis) as a MATLAB .fis "
+                                     "file (docs/fuzzy-fis.md).")
+    ex.add_argument("system", metavar="SYSTEM.toml", help="the fuzzy system")
+    ex.add_argument("--out", required=True, metavar="FILE.fis", help="where to write")
+    ex.set_defaults(func=_fis_export)
+
     pl = fsub.add_parser("plot", help="PNG plots of the sets and the control surface",
                          description="Write sets_<variable>.png for every variable (IT2 "
                                      "footprints shaded) and surface.png for two inputs.")
@@ -49,8 +68,16 @@ def _fis_load(args):
     from floats.fuzzy import fou_shift, load_system, parse_type_reduction
 
     system = load_system(args.system)
-    if args.fou is not None:
-        system = fou_shift(system, args.fou)
+    if args.zslices is not None and args.fou is None and args.consequent_fou is None:
+        raise FloatsError("--zslices: needs --fou (or --consequent-fou): the slices are cuts "
+                          "of a FOU")
+    if args.fou is not None or args.consequent_fou is not None:
+        cons = False if args.consequent_fou is None else args.consequent_fou
+        if args.fou is None:
+            system = fou_shift(system, {system.output.name: args.consequent_fou},
+                               zslices=args.zslices)
+        else:
+            system = fou_shift(system, args.fou, consequents=cons, zslices=args.zslices)
     if args.type_reduction is not None:
         parse_type_reduction(args.type_reduction)  # fail early, one line
     return system
@@ -151,4 +178,34 @@ def _fis_plot(args) -> int:
     system = _fis_load(args)
     for p in plot_system(system, args.out, type_reduction=args.type_reduction):
         print(p)
+    return 0
+
+
+def _fis_import(args) -> int:
+    from floats.fuzzy import save_system
+    from floats.fuzzy.fis import load_fis
+
+    system = load_fis(args.fis_file)
+    try:
+        save_system(system, args.out)
+    except OSError as exc:
+        raise FloatsError(f"--out: cannot write {args.out} ({exc})") from None
+    kind = "IT2" if system.is_type2 else "T1"
+    print(f"wrote {args.out}: {kind}, {len(system.inputs)} inputs, {len(system.rules)} rules",
+          file=sys.stderr)
+    return 0
+
+
+def _fis_export(args) -> int:
+    from floats.fuzzy import load_system
+    from floats.fuzzy.fis import dumps_fis
+
+    system = load_system(args.system)
+    text = dumps_fis(system)  # every problem is raised before anything is written
+    try:
+        with open(args.out, "w", encoding="utf-8") as fh:
+            fh.write(text)
+    except OSError as exc:
+        raise FloatsError(f"--out: cannot write {args.out} ({exc})") from None
+    print(f"wrote {args.out}", file=sys.stderr)
     return 0

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import sys
 
+from floats.errors import FloatsError
+
 from .common import add_controller_options, add_world_options, controller_spec_from_args
 
 
@@ -19,16 +21,26 @@ def _cmd_serve(args) -> int:
     from floats.protocol.server import serve
     from floats.protocol.simboat import ServeConfig
 
+    if args.max_clients < 1:
+        raise FloatsError(f"--max-clients: must be >= 1, got {args.max_clients}")
+    if not args.idle_timeout >= 0:
+        raise FloatsError(f"--idle-timeout: must be >= 0, got {args.idle_timeout}")
+    if not args.sync >= 0:
+        raise FloatsError(f"--sync: must be >= 0, got {args.sync}")
+    if args.sync > 0 and args.boats != "per-client":
+        raise FloatsError("--sync: needs --boats per-client (a shared boat waits for nobody)")
+
     if args.host in ("", "0.0.0.0", "::"):
         print(f"floats serve: warning: listening on {args.host or 'all interfaces'}: any host "
               "that can reach this machine can steer the boat", file=sys.stderr)
     config = ServeConfig(course=args.course, wind=args.wind, seed=args.seed, model=args.model,
                          speed=args.speed, time_limit_s=args.time_limit, start=args.start,
-                         on_end=args.on_end, log_path=args.log)
+                         on_end=args.on_end, log_path=args.log, max_logs=args.max_logs)
 
     def announce(host, port):
+        boats = "one boat per client" if args.boats == "per-client" else "one shared boat"
         print(f"floats serve: listening on {host}:{port} ({config.course}, wind {config.wind}, "
-              f"seed {config.seed}, {config.model} boat, speed x{config.speed:g})",
+              f"seed {config.seed}, {config.model} boat, speed x{config.speed:g}, {boats})",
               file=sys.stderr, flush=True)
 
     def report(summary):
@@ -37,13 +49,26 @@ def _cmd_serve(args) -> int:
     def _terminate(signum, frame):  # SIGTERM: end like Ctrl-C (the run's log and summary kept)
         raise KeyboardInterrupt
 
+    on_started = None
+    if args.view:
+        def on_started(sim, server):  # the live page (floats.view), loopback only
+            from floats.view import SimBoatSource, ViewServer
+
+            view = ViewServer(live=SimBoatSource(sim, server), port=args.view_port).start()
+            print(f"floats serve: view at {view.url}", file=sys.stderr, flush=True)
+            return view
+
     import signal
 
     if _protocol_in_main_thread():
         signal.signal(signal.SIGTERM, _terminate)
     try:
         serve(config, args.host, args.port, linger_s=args.linger,
-              extensions=not args.tracksail_only, announce=announce, report=report)
+              extensions=not args.tracksail_only, boats=args.boats,
+              max_clients=args.max_clients,
+              idle_timeout_s=args.idle_timeout if args.idle_timeout > 0 else None,
+              sync_s=args.sync if args.sync > 0 else None, announce=announce, report=report,
+              on_started=on_started)
     except RuntimeError as exc:
         print(f"floats serve: {exc}", file=sys.stderr)
         return 1
@@ -62,11 +87,17 @@ def _cmd_control(args) -> int:
                            retries=args.retries, connect_wait_s=args.connect_wait,
                            stall_s=args.stall_timeout)
     result = run_control(config)
+    if result.error is not None and not result.connected:
+        # no server at all: one line naming host and port, no result block
+        if args.json:
+            print(json.dumps(result.metrics()))
+        print(f"floats control: {result.error}", file=sys.stderr)
+        return 1
     if args.json:
         print(json.dumps(result.metrics()))
     else:
-        fou = f" FOU {spec.fou:g} ({spec.type_reduction})" if spec.kind == "it2" else ""
-        print(f"controller {spec.kind}{fou} on {args.host}:{args.port}, {args.rate_hz:g} Hz, "
+        tr = f" ({spec.type_reduction})" if spec.kind == "it2" else ""
+        print(f"controller {spec.label}{tr} on {args.host}:{args.port}, {args.rate_hz:g} Hz, "
               f"{result.clock} clock, bearing from {args.bearing}")
         print(f"RMSE of heading error: {result.rmse_deg:.4f} deg over {result.n_steps} steps")
         if result.finished:
@@ -107,9 +138,30 @@ def register(sub) -> None:
     p.add_argument("--linger", type=float, default=5.0,
                    help="with --on-end exit: wall seconds the final state stays served to "
                         "connected clients (default 5)")
+    p.add_argument("--boats", choices=("shared", "per-client"), default="shared",
+                   help="one boat every client sees, steered by the first client to send a "
+                        "set (default), or a boat of its own per connection (seed + k - 1 for "
+                        "the k-th connection)")
+    p.add_argument("--sync", type=float, default=0.0, metavar="S",
+                   help="with --boats per-client: each boat waits at every S simulated "
+                        "seconds until its client has steered and reads again (at most 2 wall "
+                        "seconds), so a loaded machine cannot make readings late (default 0: "
+                        "off)")
+    p.add_argument("--max-clients", type=int, default=64,
+                   help="connections at once (default 64); the one over gets "
+                        "ERROR-6:Too many clients and is closed")
+    p.add_argument("--idle-timeout", type=float, default=60.0,
+                   help="close a connection silent this many wall seconds (default 60; "
+                        "0 = never)")
+    p.add_argument("--max-logs", type=int, default=100,
+                   help="log files at most (runs, or per-client boats; default 100)")
     p.add_argument("--tracksail-only", action="store_true",
                    help="answer floats' extension commands (time, status, speed, wind_speed, "
                         "rudder) with ERROR-4, as real Tracksail does")
+    p.add_argument("--view", action="store_true",
+                   help="also serve a live picture of the run in the browser (docs/view.md)")
+    p.add_argument("--view-port", type=int, default=8765,
+                   help="port of the --view page on 127.0.0.1 (default 8765; 0 = any)")
     p.set_defaults(func=_cmd_serve)
 
     p = sub.add_parser("control", help="steer a boat on a Tracksail(-compatible) server",
