@@ -765,7 +765,7 @@ def check_steps(time_limit_s: float, dt_s: float, where: str = "time_limit_s") -
         return  # refused elsewhere with its own message
     steps = time_limit_s / dt_s
     if steps > MAX_SIM_STEPS:
-        many = f"{steps:.3g}" if math.isfinite(steps) else "more than 1e308"
+        many = f"{steps:.3g}" if math.isfinite(steps) else "over 1e308"
         raise FloatsError(f"{where}: {time_limit_s:g} s at dt_s {dt_s:g} s is {many} simulator "
                           f"steps per run, more than the {MAX_SIM_STEPS:,} allowed (shorten "
                           "time_limit_s or raise dt_s)")
