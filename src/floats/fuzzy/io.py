@@ -320,6 +320,7 @@ def _load_other_format(p: Path) -> FuzzySystem | None:
     if p.suffix.lower() == ".fis":
         from floats.fuzzy.fis import load_fis
 
+        _read_bounded(p, decode=False)  # a regular file of at most MAX_FILE_BYTES, first
         return load_fis(p)
     return None
 
@@ -333,7 +334,7 @@ def load_system(path) -> FuzzySystem:
     return loads_system(_read_bounded(p), str(p))
 
 
-def _read_bounded(p: Path) -> str:
+def _read_bounded(p: Path, decode: bool = True) -> str:
     """The text of a regular file of at most MAX_FILE_BYTES (never more is read)."""
     import os
     import stat
@@ -346,7 +347,7 @@ def _read_bounded(p: Path) -> str:
         if len(data) > MAX_FILE_BYTES:
             raise FloatsError(f"{p}: larger than {MAX_FILE_BYTES // 2**20} MiB (the most a "
                               "system file may be)")
-        return data.decode("utf-8")
+        return data.decode("utf-8") if decode else ""
     except FileNotFoundError:
         raise FloatsError(f"{p}: no such file") from None
     except (OSError, UnicodeDecodeError) as exc:
