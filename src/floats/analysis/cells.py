@@ -448,6 +448,7 @@ def _comparisons(r, groups, usable, score, courses, winds, fous, trs, config):
                         continue
                     it2 = it2[usable[it2]]
                     rows.append(_compare_one(r, score, course, wind, fou, tr, t1, it2))
+    _run_tests(rows)
     out = _columns(rows, [c for c in COMPARISON_COLUMNS
                           if not c.endswith(("_holm", "_bh"))
                           and c not in ("significant_better", "significant_worse", "verdict")])
@@ -481,25 +482,35 @@ def _compare_one(r, score, course, wind, fou, tr, t1, it2) -> dict:
         "median_rmse_it2_deg": _median(r["rmse_deg"][it2]),
     }
     row["diff_median_rmse_deg"] = row["median_rmse_it2_deg"] - row["median_rmse_t1_deg"]
+    # the tests themselves run for every comparison at once (_run_tests): far fewer scipy calls
+    row["_ranksum"] = (score[it2], score[t1]) if t1.size and it2.size else None
     if t1.size and it2.size:
-        rs = stats.rank_sum(score[it2], score[t1])
         row["a12"] = stats.a12(score[it2], score[t1])
-        row["p_ranksum_better"], row["p_ranksum_worse"] = rs.p_better, rs.p_worse
     else:
         row["a12"] = nan
-        row["p_ranksum_better"] = row["p_ranksum_worse"] = 1.0
     row["a12_magnitude"] = stats.a12_magnitude(row["a12"])
     # Both samples constant (e.g. wind A has no noise: every replicate is the same run).
     row["samples_constant"] = bool(
         t1.size > 1 and it2.size > 1 and np.ptp(score[t1]) == 0 and np.ptp(score[it2]) == 0)
     pt, pi = _paired(r, t1, it2)
     row["n_pairs"] = int(pt.size)
-    if pt.size:
-        sr = stats.signed_rank(score[pi], score[pt])
-        row["p_signedrank_better"], row["p_signedrank_worse"] = sr.p_better, sr.p_worse
-    else:
-        row["p_signedrank_better"] = row["p_signedrank_worse"] = 1.0
+    row["_signedrank"] = (score[pi], score[pt]) if pt.size else None
     return row
+
+
+def _run_tests(rows: list[dict]) -> None:
+    """Fill in both tests' p-values of every comparison row (from its ``_ranksum`` /
+    ``_signedrank`` samples, which are removed); 1.0 where a test has no samples."""
+    for key, test, many in (("_ranksum", "ranksum", stats.rank_sum_many),
+                            ("_signedrank", "signedrank", stats.signed_rank_many)):
+        todo = [row for row in rows if row[key] is not None]
+        results = many([row[key][0] for row in todo], [row[key][1] for row in todo])
+        for row in rows:
+            row[f"p_{test}_better"] = row[f"p_{test}_worse"] = 1.0
+        for row, res in zip(todo, results):
+            row[f"p_{test}_better"], row[f"p_{test}_worse"] = res.p_better, res.p_worse
+        for row in rows:
+            del row[key]
 
 
 SANITY_COLUMNS = (

@@ -9,13 +9,21 @@
   waypoints, T1 and IT2 at the chosen FOU side by side;
 - ``rmse_by_wind_fou<F>``: median RMSE per wind config for every course, T1 and IT2 at FOU F.
 
+Rendering is a list of independent :class:`FigureTask` s (a module-level function and its
+arguments, all picklable) that :func:`render_figures` draws in parallel worker processes and
+returns in task order; a new figure is a new task. Figures use fixed margins in inches (no
+layout engine: constrained layout doubled every figure's drawing time) so that each file is
+drawn once per format.
+
 matplotlib is imported inside the functions (the analysis package imports without it).
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+import os
+import threading
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -25,8 +33,10 @@ from floats.analysis.tables import fmt_fou
 
 __all__ = [
     "FigureFile",
+    "FigureTask",
     "course_figure",
     "membership_figure",
+    "render_figures",
     "rmse_by_wind_figure",
     "rmse_diff_figure",
     "rmse_vs_fou_figure",
@@ -46,10 +56,148 @@ class FigureFile:
     svg: Path
 
 
-def _new_figure(width_in: float, height_in: float):
+@dataclass(frozen=True)
+class FigureTask:
+    """One figure to draw: ``func(*args, **kwargs) -> FigureFile | None``. ``func`` must be a
+    module-level function and the arguments picklable (tasks run in worker processes)."""
+
+    name: str
+    func: Callable
+    args: tuple = ()
+    kwargs: Mapping = field(default_factory=dict)
+
+    def run(self) -> FigureFile | None:
+        return self.func(*self.args, **dict(self.kwargs))
+
+
+# ---- parallel rendering ------------------------------------------------------------------------
+
+
+def _worker_init() -> None:
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C reaches the main process only
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.backends.backend_agg  # noqa: F401 - loaded before the first task
+    import matplotlib.backends.backend_svg  # noqa: F401
+    import matplotlib.figure  # noqa: F401
+
+
+def _run_task(task: FigureTask) -> FigureFile | None:
+    return task.run()
+
+
+def _mp_context():
+    """``fork`` when this process runs a single thread (workers start in milliseconds with
+    numpy already imported), else ``forkserver`` (fork with threads alive can deadlock), else
+    ``spawn``."""
+    import multiprocessing as mp
+
+    methods = mp.get_all_start_methods()
+    if "fork" in methods and threading.active_count() == 1:
+        return mp.get_context("fork")
+    if "forkserver" in methods:
+        return mp.get_context("forkserver")
+    return mp.get_context("spawn")  # pragma: no cover - not POSIX
+
+
+def default_figure_workers() -> int:
+    """``FLOATS_REPORT_WORKERS`` if set, else the cores this process may use."""
+    env = os.environ.get("FLOATS_REPORT_WORKERS", "").strip()
+    if env.isdigit() and int(env) >= 1:
+        return int(env)
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # pragma: no cover - not Linux
+        return max(1, os.cpu_count() or 1)
+
+
+class FigurePool:
+    """Worker processes for figures, started early (``start()``) so that their matplotlib
+    import overlaps the main process's statistics. ``workers <= 1`` draws in-process."""
+
+    def __init__(self, workers: int | None = None):
+        self.workers = default_figure_workers() if workers is None else max(1, int(workers))
+        self._pool = None
+
+    def start(self) -> FigurePool:
+        if self.workers > 1 and self._pool is None:
+            from concurrent.futures import ProcessPoolExecutor
+
+            self._pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=_mp_context(),
+                                             initializer=_worker_init)
+            # start every worker now (the executor otherwise spawns them on demand)
+            for f in [self._pool.submit(os.getpid) for _ in range(self.workers)]:
+                f.add_done_callback(lambda _f: None)
+        return self
+
+    def submit(self, task: FigureTask):
+        if self._pool is None:
+            from concurrent.futures import Future
+
+            fut: Future = Future()
+            try:
+                fut.set_result(task.run())
+            except BaseException as exc:  # noqa: BLE001 - re-raised by fut.result()
+                fut.set_exception(exc)
+            return fut
+        return self._pool.submit(_run_task, task)
+
+    def close(self, cancel: bool = False) -> None:
+        if self._pool is not None:
+            self._pool.shutdown(wait=True, cancel_futures=cancel)
+            self._pool = None
+
+    def __enter__(self) -> FigurePool:
+        return self.start()
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        self.close(cancel=exc_type is not None)
+
+
+def render_figures(tasks: Sequence[FigureTask], *, pool: FigurePool | None = None,
+                   workers: int | None = None, on_done: Callable[[str], None] | None = None,
+                   futures: Mapping | None = None) -> list[FigureFile | None]:
+    """Draw ``tasks`` (in parallel when ``pool``/``workers`` allow) and return their results in
+    task order; ``on_done(name)`` is called as each finishes. ``futures`` maps task names to
+    futures already submitted to ``pool`` (e.g. a figure that needs no statistics, started
+    early)."""
+    from concurrent.futures import as_completed
+
+    own = pool is None
+    pool = FigurePool(workers).start() if own else pool
+    try:
+        futs = {}
+        for t in tasks:
+            fut = (futures or {}).get(t.name) or pool.submit(t)
+            futs[fut] = t.name
+        results = {}
+        for fut in as_completed(futs):
+            results[futs[fut]] = fut.result()
+            if on_done is not None:
+                on_done(futs[fut])
+        return [results[t.name] for t in tasks]
+    finally:
+        if own:
+            pool.close()
+
+
+# ---- drawing helpers -------------------------------------------------------------------------
+
+
+def _new_figure(width_in: float, height_in: float, *, left: float = 0.75, right: float = 0.2,
+                bottom: float = 0.55, top: float = 0.4, wspace: float = 0.15,
+                hspace: float = 0.2):
+    """A figure with fixed margins given in inches (left, right, bottom, top)."""
     from matplotlib.figure import Figure
 
-    return Figure(figsize=(width_in, height_in), layout="constrained")
+    fig = Figure(figsize=(width_in, height_in))
+    fig.subplots_adjust(left=left / width_in, right=1.0 - right / width_in,
+                        bottom=bottom / height_in, top=1.0 - top / height_in,
+                        wspace=wspace, hspace=hspace)
+    return fig
 
 
 def _save(fig, out_dir: Path, name: str, title: str, caption: str) -> FigureFile:
@@ -87,7 +235,7 @@ def rmse_vs_fou_figure(a: Analysis, course: str, out_dir) -> FigureFile | None:
     in_course = c["course"] == course
     if not in_course.any() or not a.fous:
         return None
-    fig = _new_figure(7.0, 4.2)
+    fig = _new_figure(7.0, 4.2, right=1.0)
     ax = fig.add_subplot()
     colours = _wind_colours(a.winds)
     trs = sorted(set(c["type_reduction"][in_course & (c["controller"] == "it2")].tolist()))
@@ -110,7 +258,8 @@ def rmse_vs_fou_figure(a: Analysis, course: str, out_dir) -> FigureFile | None:
     ax.set_xticks(list(a.fous))
     ax.set_title(f"{course}: RMSE against FOU size")
     ax.grid(alpha=0.3)
-    fig.legend(title="wind", loc="outside right upper", fontsize=8, title_fontsize=8)
+    fig.legend(title="wind", loc="upper right", bbox_to_anchor=(1.0 - 0.05 / 7.0, 1 - 0.4 / 4.2),
+               fontsize=8, title_fontsize=8)
     caption = ("Median RMSE over runs for IT2 at each FOU size, one line per wind config; the "
                "open squares at FOU 0 are T1 (which FOU 0 reproduces).")
     if len(trs) > 1:
@@ -170,7 +319,7 @@ def rmse_diff_figure(a: Analysis, course: str, out_dir) -> FigureFile | None:
 def rmse_by_wind_figure(a: Analysis, fou: float, out_dir) -> FigureFile | None:
     """Median RMSE per wind config for every course: T1 (left) and IT2 at ``fou`` (right)."""
     c = a.cells
-    fig = _new_figure(11.0, 4.2)
+    fig = _new_figure(11.0, 4.2, right=1.45, wspace=0.06)
     axes = fig.subplots(1, 2, sharey=True)
     from matplotlib import colormaps
 
@@ -197,8 +346,8 @@ def rmse_by_wind_figure(a: Analysis, fou: float, out_dir) -> FigureFile | None:
         return None
     axes[0].set_ylabel("median RMSE of heading error (deg)")
     fig.legend(*axes[0].get_legend_handles_labels() if axes[0].lines else
-               axes[1].get_legend_handles_labels(), title="course", loc="outside right upper",
-               fontsize=8, title_fontsize=8)
+               axes[1].get_legend_handles_labels(), title="course", loc="upper right",
+               bbox_to_anchor=(1.0 - 0.05 / 11.0, 1 - 0.4 / 4.2), fontsize=8, title_fontsize=8)
     return _save(fig, out_dir, f"rmse_by_wind_fou{fmt_fou(fou)}",
                  f"RMSE per wind config at FOU {fmt_fou(fou)}",
                  f"Median RMSE per wind config for every course: T1 (left) and IT2 at FOU "
@@ -219,7 +368,7 @@ def course_figure(
         return None
     from matplotlib.patches import Ellipse
 
-    fig = _new_figure(3.4 * len(panels) + 1.2, 6.0)
+    fig = _new_figure(3.4 * len(panels) + 1.2, 6.0, left=0.8, top=0.7, wspace=0.08)
     axes = np.atleast_1d(fig.subplots(1, len(panels), sharex=True, sharey=True))
     colours = _wind_colours(winds)
     wps = np.array((course_def or {}).get("waypoints", ()), dtype=float).reshape(-1, 2)
@@ -269,7 +418,8 @@ def membership_figure(system, out_dir, fous: Sequence[float] = (10.0, 20.0)) -> 
 
     systems = [("T1", system)] + [(f"IT2 FOU {fmt_fou(f)}", fou_shift(system, f)) for f in fous]
     inputs = list(_input_variables(system))
-    fig = _new_figure(4.0 * len(systems), 2.6 * len(inputs))
+    fig = _new_figure(4.0 * len(systems), 2.6 * len(inputs), left=0.65, bottom=0.5, top=0.3,
+                      wspace=0.06, hspace=0.45)
     axes = np.atleast_2d(fig.subplots(len(inputs), len(systems), sharey=True, squeeze=False))
     from matplotlib import colormaps
 

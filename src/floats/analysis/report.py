@@ -27,6 +27,8 @@ import numpy as np
 from floats.analysis.cells import TEST_NAMES, Analysis, AnalysisConfig, analyse, arm_label
 from floats.analysis.figures import (
     FigureFile,
+    FigurePool,
+    FigureTask,
     course_figure,
     membership_figure,
     rmse_by_wind_figure,
@@ -36,7 +38,8 @@ from floats.analysis.figures import (
 from floats.analysis.tables import Table, fmt_fou, study_tables, write_tables
 from floats.errors import FloatsError
 
-__all__ = ["Report", "build_report", "reproduce", "summary_text", "write_report"]
+__all__ = ["Report", "build_report", "figure_tasks", "reproduce", "summary_text",
+           "write_report"]
 
 TraceReader = Callable[[str], Mapping[str, np.ndarray] | None]
 
@@ -55,8 +58,11 @@ class Report:
 
 
 def build_report(exp_dir, *, fou: float | None = None, alpha: float = 0.0005,
-                 test: str = "ranksum", dnf: str = "worst", figures: bool = True) -> Report:
-    """Analyse the experiment in ``exp_dir`` and write ``exp_dir/report/index.html``."""
+                 test: str = "ranksum", dnf: str = "worst", figures: bool = True,
+                 progress: bool | None = None, workers: int | None = None) -> Report:
+    """Analyse the experiment in ``exp_dir`` and write ``exp_dir/report/index.html``.
+    ``progress``: a tqdm bar on stderr once the report takes over a second (None: when stderr
+    is a terminal); ``workers``: processes drawing figures (None: every core)."""
     from floats.experiment import store
 
     exp_dir = Path(exp_dir)
@@ -64,9 +70,16 @@ def build_report(exp_dir, *, fou: float | None = None, alpha: float = 0.0005,
         raise FloatsError(f"experiment: no such directory {str(exp_dir)!r}")
     config = AnalysisConfig(alpha=alpha, test=test, fou=fou, dnf=dnf)
     spec = store.read_spec(exp_dir)
-    runs = store.read_runs(exp_dir)
-    if runs["key"].size == 0:
-        raise FloatsError(f"experiment: {str(exp_dir)!r} has no finished runs yet")
+    # the figure processes start first: their matplotlib import overlaps reading the runs
+    pool = FigurePool(workers).start() if figures else None
+    try:
+        runs = store.read_runs(exp_dir)
+        if runs["key"].size == 0:
+            raise FloatsError(f"experiment: {str(exp_dir)!r} has no finished runs yet")
+    except BaseException:
+        if pool is not None:
+            pool.close(cancel=True)
+        raise
     extra = []
     try:
         st = store.status(exp_dir)
@@ -76,9 +89,45 @@ def build_report(exp_dir, *, fou: float | None = None, alpha: float = 0.0005,
                          f"{st['done'] + st['failed']} stored runs.")
     except Exception:  # status is informative only
         pass
-    return write_report(runs, spec, exp_dir / "report", config=config,
-                        trace_reader=lambda key: store.read_trace(exp_dir, key),
-                        extra_notes=tuple(extra), figures=figures)
+    with _TrackReader(exp_dir) as reader:
+        return write_report(runs, spec, exp_dir / "report", config=config, trace_reader=reader,
+                            extra_notes=tuple(extra), figures=figures, progress=progress,
+                            workers=workers, pool=pool)
+
+
+class _TrackReader:
+    """Reads kept traces from the store over one connection, decoding only the arrays the
+    course figures draw (``x_m``, ``y_m``; a trace is a compressed npz, each array its own
+    member, so the other ten are never inflated)."""
+
+    FIELDS = ("x_m", "y_m")
+
+    def __init__(self, exp_dir):
+        self.exp_dir = exp_dir
+        self._con = None
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        if self._con is not None:
+            self._con.close()
+            self._con = None
+
+    def __call__(self, key: str):
+        import io
+
+        from floats.experiment import store
+
+        if self._con is None:
+            self._con = store._connect_ro(self.exp_dir)
+        row = self._con.execute("SELECT npz FROM traces WHERE key = ?", (str(key),)).fetchone()
+        if row is None:
+            return None
+        with np.load(io.BytesIO(row[0]), allow_pickle=False) as z:
+            if not all(f in z.files for f in self.FIELDS):
+                return {k: z[k] for k in z.files}
+            return {f: z[f] for f in self.FIELDS}
 
 
 def reproduce(out_dir="floats-paper", *, preset: str = "paper", executor: str = "local",
@@ -96,7 +145,9 @@ def reproduce(out_dir="floats-paper", *, preset: str = "paper", executor: str = 
                              scheduler=scheduler, progress=progress)
     if summary.interrupted:
         return summary, None
-    return summary, build_report(out_dir, fou=fou, alpha=alpha, test=test, dnf=dnf)
+    show = getattr(progress, "enabled", None) if progress is not None else False
+    return summary, build_report(out_dir, fou=fou, alpha=alpha, test=test, dnf=dnf,
+                                 progress=None if show else False)
 
 
 # ------------------------------------------------------------------------------------------
@@ -112,29 +163,61 @@ def write_report(
     rudder_system=None,
     extra_notes: tuple[str, ...] = (),
     figures: bool = True,
+    progress: bool | None = False,
+    workers: int | None = None,
+    pool: FigurePool | None = None,
 ) -> Report:
     """Analyse ``runs`` and write the report into ``out_dir`` (``index.html``, ``tables/``,
     ``figures/``). ``trace_reader(key)`` returns a run's kept trace or None;
-    ``rudder_system`` is the T1 system whose sets are plotted (default: the shipped one)."""
+    ``rudder_system`` is the T1 system whose sets are plotted (default: the shipped one).
+    Figures are drawn by ``workers`` processes (None: every core; 1: in this process), started
+    before the statistics so that they overlap; ``progress`` shows a tqdm bar on stderr once
+    the report takes over a second (None: when stderr is a terminal). ``pool``: a started
+    :class:`FigurePool` to draw in (closed on return)."""
     config = config or AnalysisConfig()
     out = Path(out_dir)
     (out / "tables").mkdir(parents=True, exist_ok=True)
     (out / "figures").mkdir(parents=True, exist_ok=True)
-    course_defs = dict(spec.get("course_defs") or {})
-    analysis = analyse(dict(runs), config, course_defs=course_defs)
-    notes = list(extra_notes) + list(analysis.notes)
-
-    tables = tuple(study_tables(analysis))
-    table_files = tuple(write_tables(tables, out / "tables"))
-
-    figs: list[FigureFile] = []
     fig_dir = out / "figures"
-    if figures:
-        figs, fig_notes = _write_figures(analysis, runs, course_defs, fig_dir, trace_reader,
-                                         rudder_system)
+    if pool is None and figures:
+        pool = FigurePool(workers).start()
+    try:
+        early = {}
+        if pool is not None:  # needs no statistics: drawn while they are computed
+            mf_task = FigureTask("membership_functions", _membership_task,
+                                 (rudder_system, fig_dir))
+            early[mf_task.name] = pool.submit(mf_task)
+        course_defs = dict(spec.get("course_defs") or {})
+        analysis = analyse(dict(runs), config, course_defs=course_defs)
+        notes = list(extra_notes) + list(analysis.notes)
+
+        figs: list[FigureFile] = []
+        if pool is not None:
+            tasks, fig_notes = figure_tasks(analysis, runs, course_defs, fig_dir, trace_reader,
+                                            rudder_system)
+        else:
+            tasks, fig_notes = [], ["Figures not drawn (figures=False)."]
+        bar = _progress_bar(len(tasks) + 1, progress)
+        try:
+            futures = {t.name: early.get(t.name) or pool.submit(t) for t in tasks}
+            tables = tuple(study_tables(analysis))
+            table_files = tuple(write_tables(tables, out / "tables"))
+            bar.update(1)
+            for task in tasks:
+                try:
+                    f = futures[task.name].result()
+                except (ImportError, FloatsError) as exc:  # e.g. no readable rudder system
+                    fig_notes.insert(0, f"Figure {task.name} skipped: {exc}.")
+                    f = None
+                bar.update(1)
+                if f is not None:
+                    figs.append(f)
+        finally:
+            bar.close()
         notes += fig_notes
-    else:
-        notes.append("Figures not drawn (figures=False).")
+    finally:
+        if pool is not None:
+            pool.close(cancel=True)
 
     summary = summary_text(analysis, runs)
     index = out / "index.html"
@@ -145,40 +228,54 @@ def write_report(
     return Report(index, analysis, tables, table_files, tuple(figs), summary, tuple(notes))
 
 
-def _write_figures(analysis, runs, course_defs, fig_dir, trace_reader, rudder_system):
-    figs: list[FigureFile] = []
-    notes: list[str] = []
-    try:
-        system = rudder_system
-        if system is None:
-            from floats.control import default_rudder_system
+def _progress_bar(total: int, progress: bool | None):
+    import sys
 
-            system = default_rudder_system()
-        figs.append(membership_figure(system, fig_dir))
-    except (ImportError, FloatsError) as exc:  # no fuzzy engine, or no readable system
-        notes.append(f"Membership-function figure skipped: {exc}.")
+    from tqdm import tqdm
+
+    show = sys.stderr.isatty() if progress is None else bool(progress)
+    return tqdm(total=total, desc="floats report", unit="file", delay=1.0, disable=not show,
+                file=sys.stderr, leave=False)
+
+
+def _membership_task(system, fig_dir) -> FigureFile:
+    if system is None:
+        from floats.control import default_rudder_system
+
+        system = default_rudder_system()
+    return membership_figure(system, fig_dir)
+
+
+def figure_tasks(analysis: Analysis, runs, course_defs, fig_dir, trace_reader=None,
+                 rudder_system=None) -> tuple[list[FigureTask], list[str]]:
+    """The report's figures as independent tasks (in page order), and notes on figures left
+    out. Each task is a picklable (function, arguments) pair, so they can be drawn in
+    parallel processes; add a figure by appending a task here."""
+    tasks = [FigureTask("membership_functions", _membership_task, (rudder_system, fig_dir))]
+    notes: list[str] = []
     for course in analysis.courses:
-        for make in (rmse_vs_fou_figure, rmse_diff_figure):
-            f = make(analysis, course, fig_dir)
-            if f is not None:
-                figs.append(f)
+        slug = _course_slug(course)
+        tasks.append(FigureTask(f"rmse_vs_fou_{slug}", rmse_vs_fou_figure,
+                                (analysis, course, fig_dir)))
+        tasks.append(FigureTask(f"rmse_diff_{slug}", rmse_diff_figure,
+                                (analysis, course, fig_dir)))
     if analysis.chosen_fou is not None:
-        f = rmse_by_wind_figure(analysis, analysis.chosen_fou, fig_dir)
-        if f is not None:
-            figs.append(f)
+        tasks.append(FigureTask(f"rmse_by_wind_fou{fmt_fou(analysis.chosen_fou)}",
+                                rmse_by_wind_figure, (analysis, analysis.chosen_fou, fig_dir)))
     n_course_figs = 0
     if trace_reader is not None:
         for course in analysis.courses:
             traces = _course_traces(runs, analysis, course, trace_reader)
-            f = course_figure(course, course_defs.get(course), traces, analysis.winds, fig_dir)
-            if f is not None:
-                figs.append(f)
+            if any(traces.values()):
+                tasks.append(FigureTask(f"course_{_course_slug(course)}", course_figure,
+                                        (course, course_defs.get(course), traces,
+                                         analysis.winds, fig_dir)))
                 n_course_figs += 1
     if n_course_figs < len(analysis.courses):
         notes.append(f"Course plots drawn for {n_course_figs} of {len(analysis.courses)} "
                      "courses: the others have no kept traces (keep_trace = \"first\" keeps "
                      "replicate 0 of every cell).")
-    return figs, notes
+    return tasks, notes
 
 
 def _course_traces(runs, a: Analysis, course: str, reader: TraceReader) -> dict:
@@ -203,7 +300,7 @@ def _course_traces(runs, a: Analysis, course: str, reader: TraceReader) -> dict:
             for i in idx[np.argsort(rep[idx], kind="stable")][:1]:
                 tr = reader(str(keys[i]))
                 if tr is not None and "x_m" in tr and "y_m" in tr:
-                    by_wind[wind] = tr
+                    by_wind[wind] = {"x_m": tr["x_m"], "y_m": tr["y_m"]}
         if by_wind:
             out[label] = by_wind
     return out

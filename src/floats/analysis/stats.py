@@ -29,9 +29,21 @@ import warnings
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import stats as _st
 
 from floats.errors import FloatsError
+
+
+class _LazyScipyStats:
+    """``scipy.stats`` imported on first use: importing it takes about half a second, which
+    the report spends starting its figure processes instead (they do not need scipy)."""
+
+    def __getattr__(self, name):
+        from scipy import stats
+
+        return getattr(stats, name)
+
+
+_st = _LazyScipyStats()
 
 __all__ = [
     "RankSumResult",
@@ -219,3 +231,102 @@ def describe(values) -> dict[str, float]:
         "q3": float(q3),
         "iqr": float(q3 - q1),
     }
+
+
+# ---- many tests at once ------------------------------------------------------------------------
+# scipy's per-call overhead (argument checks, nan policy) is about 1 ms, several times the test
+# itself on 30-run samples; the report makes hundreds of tests. Tests whose samples have the
+# same sizes (and, for the signed-rank test, the same "has ties" flag, which is what scipy's
+# automatic method choice looks at) go to scipy as one 2-D call, row by row the same
+# computation, so the p-values are those of one call per test.
+
+
+def _rows(arrays, name):
+    return [_as_sample(a, name) for a in arrays]
+
+
+def rank_sum_many(candidates, baselines) -> list[RankSumResult]:
+    """``[rank_sum(c, b) for c, b in zip(candidates, baselines)]``, in fewer scipy calls."""
+    xs = _rows(candidates, "candidate")
+    ys = _rows(baselines, "baseline")
+    if len(xs) != len(ys):
+        raise FloatsError("rank_sum_many: as many candidate as baseline samples")
+    out: list[RankSumResult | None] = [None] * len(xs)
+    groups: dict[tuple[int, int], list[int]] = {}
+    for i, (x, y) in enumerate(zip(xs, ys)):
+        if x.size > 8 and y.size > 8:  # scipy's "auto": asymptotic whatever the ties
+            groups.setdefault((x.size, y.size), []).append(i)
+        else:
+            out[i] = rank_sum(x, y)
+    for idx in groups.values():
+        if len(idx) == 1:
+            out[idx[0]] = rank_sum(xs[idx[0]], ys[idx[0]])
+            continue
+        X = np.stack([xs[i] for i in idx])
+        Y = np.stack([ys[i] for i in idx])
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            less = _st.mannwhitneyu(X, Y, alternative="less", method="auto", axis=1)
+            greater = _st.mannwhitneyu(X, Y, alternative="greater", method="auto", axis=1)
+        same = np.all(np.sort(X, axis=1) == np.sort(Y, axis=1), axis=1) if X.shape == Y.shape \
+            else np.zeros(len(idx), bool)
+        for j, i in enumerate(idx):
+            out[i] = RankSumResult(
+                u=float(less.statistic[j]), p_better=_clean_p(less.pvalue[j]),
+                p_worse=_clean_p(greater.pvalue[j]), n_candidate=int(xs[i].size),
+                n_baseline=int(ys[i].size), identical=bool(same[j]))
+    return out  # type: ignore[return-value]
+
+
+def _has_ties(v: np.ndarray) -> bool:
+    s = np.sort(np.abs(v))
+    return bool(s.size > 1 and np.any(s[1:] == s[:-1]))
+
+
+def signed_rank_many(candidates, baselines) -> list[SignedRankResult]:
+    """``[signed_rank(c, b) for c, b in zip(candidates, baselines)]``, in fewer scipy calls."""
+    xs = _rows(candidates, "candidate")
+    ys = _rows(baselines, "baseline")
+    if len(xs) != len(ys):
+        raise FloatsError("signed_rank_many: as many candidate as baseline samples")
+    out: list[SignedRankResult | None] = [None] * len(xs)
+    groups: dict[tuple[int, bool], list[int]] = {}
+    nonzeros: list[np.ndarray | None] = [None] * len(xs)
+    n_pairs = [0] * len(xs)
+    for i, (x, y) in enumerate(zip(xs, ys)):
+        if x.size != y.size:
+            out[i] = signed_rank(x, y)  # raises the usual error
+            continue
+        d = x - y
+        nz = d[d != 0.0]
+        n_pairs[i] = int(d.size)
+        if nz.size == 0:
+            out[i] = SignedRankResult(0.0, 1.0, 1.0, int(d.size), 0, True)
+            continue
+        ties = _has_ties(nz)
+        if ties and nz.size <= 13:  # scipy runs a permutation test there: one by one
+            out[i] = signed_rank(x, y)
+            continue
+        nonzeros[i] = nz
+        groups.setdefault((int(nz.size), ties), []).append(i)
+    for idx in groups.values():
+        if len(idx) == 1:
+            i = idx[0]
+            out[i] = signed_rank(xs[i], ys[i])
+            continue
+        D = np.stack([nonzeros[i] for i in idx])
+        ranks = _st.rankdata(np.abs(D), axis=1)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            warnings.simplefilter("ignore", UserWarning)
+            less = _st.wilcoxon(D, alternative="less", zero_method="wilcox", method="auto",
+                                axis=1)
+            greater = _st.wilcoxon(D, alternative="greater", zero_method="wilcox",
+                                   method="auto", axis=1)
+        for j, i in enumerate(idx):
+            nz = nonzeros[i]
+            out[i] = SignedRankResult(
+                w_plus=float(ranks[j][nz > 0].sum()), p_better=_clean_p(less.pvalue[j]),
+                p_worse=_clean_p(greater.pvalue[j]), n_pairs=n_pairs[i],
+                n_nonzero=int(nz.size), identical=False)
+    return out  # type: ignore[return-value]
