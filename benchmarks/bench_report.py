@@ -1,0 +1,117 @@
+"""The report's wall time (`floats report DIR`, warm), this code against an older commit, and
+where the time goes (cProfile's top lines).
+
+    .venv/bin/python benchmarks/bench_report.py --store runs/paper            # needs a store
+    .venv/bin/python benchmarks/bench_report.py --store runs/paper --old 84cf2ca --repeat 5
+    .venv/bin/python benchmarks/bench_report.py --store runs/paper --make     # sail it first
+
+Each repeat is one whole `python -m floats.cli report DIR` process (imports, statistics,
+tables, figures, page), timed from outside; the best of ``--repeat`` is the figure (the
+machine may be shared). ``--old REF`` extracts ``REF``'s ``src/`` with ``git archive`` into a
+temporary directory and times it the same way, one after the other (PYTHONPATH points there),
+so old and new are measured in the same session. ``--profile`` runs the report once more
+under cProfile (for both codes) and prints the top lines by cumulative time; for the new
+code that profile covers the main process only (the figures are drawn in worker processes).
+The floor: 3 s for the paper grid (13,230 runs), 6 s for twice as many runs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def _env(src: Path | None) -> dict:
+    env = dict(os.environ)
+    if src is not None:
+        env["PYTHONPATH"] = str(src) + os.pathsep + env.get("PYTHONPATH", "")
+    return env
+
+
+def _time_report(store: Path, src: Path | None, repeat: int) -> list[float]:
+    walls = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        subprocess.run([sys.executable, "-m", "floats.cli", "report", str(store)], check=True,
+                       env=_env(src), stdout=subprocess.DEVNULL)
+        walls.append(time.perf_counter() - t0)
+    return walls
+
+
+def _profile(store: Path, src: Path | None, top: int, label: str) -> None:
+    with tempfile.TemporaryDirectory(prefix="floats-prof-") as tmp:
+        out = Path(tmp) / "prof.out"
+        subprocess.run([sys.executable, "-m", "cProfile", "-o", str(out), "-m", "floats.cli",
+                        "report", str(store)], check=True, env=_env(src),
+                       stdout=subprocess.DEVNULL)
+        import io
+        import pstats
+
+        buf = io.StringIO()
+        pstats.Stats(str(out), stream=buf).sort_stats("cumulative").print_stats(top)
+        lines = [ln for ln in buf.getvalue().splitlines() if ln.strip()]
+        print(f"--- cProfile of {label} (top {top} by cumulative time, main process) ---")
+        print("\n".join(lines[-(top + 2):]))
+
+
+def _extract(ref: str, dest: Path) -> Path:
+    archive = subprocess.run(["git", "-C", str(ROOT), "archive", ref, "src"], check=True,
+                             capture_output=True).stdout
+    subprocess.run(["tar", "-x", "-C", str(dest)], input=archive, check=True)
+    return dest / "src"
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--store", required=True, type=Path, help="experiment directory")
+    ap.add_argument("--make", action="store_true",
+                    help="sail the paper preset into --store first (if it has no runs)")
+    ap.add_argument("--old", metavar="REF", help="also time this git commit's code")
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--profile", action="store_true")
+    ap.add_argument("--top", type=int, default=25)
+    ap.add_argument("--floor", type=float, default=3.0, help="seconds (6 for twice the runs)")
+    args = ap.parse_args(argv)
+    if args.make and not (args.store / "floats.sqlite").is_file():
+        subprocess.run([sys.executable, "-m", "floats.cli", "run", "--preset", "paper",
+                        "--out", str(args.store), "--quiet"], check=True)
+    from floats.experiment import store
+
+    n = int(store.read_runs(args.store)["key"].size)
+    print(f"store {args.store}: {n} runs; load average {os.getloadavg()[0]:.2f}; "
+          f"best of {args.repeat}")
+    tmp = Path(tempfile.mkdtemp(prefix="floats-old-"))
+    try:
+        codes: list[tuple[str, Path | None]] = [("new (this tree)", None)]
+        if args.old:
+            codes.insert(0, (f"old ({args.old})", _extract(args.old, tmp)))
+        _time_report(args.store, None, 1)  # warm the disk cache and numba's
+        best = {}
+        for label, src in codes:
+            walls = _time_report(args.store, src, args.repeat)
+            best[label] = min(walls)
+            print(f"{label:>22}: best {min(walls):.2f} s  (all: "
+                  f"{', '.join(f'{w:.2f}' for w in walls)})", flush=True)
+        if len(best) == 2:
+            (lo, a), (ln, b) = best.items()
+            print(f"speed-up {a / b:.1f}x ({a:.2f} s -> {b:.2f} s)")
+        new = best["new (this tree)"]
+        print(f"floor {args.floor:.1f} s: {'PASS' if new <= args.floor else 'FAIL'}")
+        if args.profile:
+            for label, src in codes:
+                _profile(args.store, src, args.top, label)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    return 0 if best["new (this tree)"] <= args.floor else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
