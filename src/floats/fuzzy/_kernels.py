@@ -164,7 +164,7 @@ def mf_values(code, mod, par, plx, ply, xs):
     out = np.empty(xs.shape[0])
     p2 = par.reshape(1, par.shape[0])
     for i in range(xs.shape[0]):
-        v = mf_value(code, mod, p2, 0, plx, ply, xs[i])
+        v = mf_value(code, mod, p2, np.int64(0), plx, ply, xs[i])
         out[i] = v if v >= TINY else 0.0  # subnormal memberships only add rounding noise
     return out
 
@@ -503,11 +503,11 @@ def reduce_interval(x, l, u, lo, hi, alg, out):
     if alg == ALG_EXACT:
         yl, yr = _exact(x, l, u, lo, hi, cu, sxl, sl)
     elif alg == ALG_KM:
-        yl = _km_side(x, l, u, lo, hi, cu, False)
-        yr = _km_side(x, l, u, lo, hi, cu, True)
+        yl = _km_side(x, l, u, lo, hi, cu, np.bool_(False))
+        yr = _km_side(x, l, u, lo, hi, cu, np.bool_(True))
     elif alg == ALG_EKM:
-        yl = _ekm_side(x, l, u, lo, hi, cu, False)
-        yr = _ekm_side(x, l, u, lo, hi, cu, True)
+        yl = _ekm_side(x, l, u, lo, hi, cu, np.bool_(False))
+        yr = _ekm_side(x, l, u, lo, hi, cu, np.bool_(True))
     elif alg == ALG_EIASC:
         yl, yr = _eiasc(x, l, u, lo, hi, sxl, sl)
     else:
@@ -629,7 +629,7 @@ def infer(
             for k in range(k_cons):
                 fl[k] = fu[k]
         if form == FORM_COS:
-            cnt = 0
+            cnt = np.int64(0)
             for q in range(k_cons):
                 k = corder[q]
                 if fu[k] > 0.0:
@@ -645,7 +645,7 @@ def infer(
             if cons_t2:
                 # consequent centroid intervals [c_l, c_r]: yl from the points c_l, yr from
                 # the points c_r (each sorted); point methods use the midpoints
-                cnt = 0
+                cnt = np.int64(0)
                 for q in range(k_cons):
                     k = corder_r[q]
                     if fu[k] > 0.0:
@@ -654,19 +654,19 @@ def infer(
                         wl_r[cnt] = fl[k]
                         cnt += 1
                 if alg == ALG_NT or alg == ALG_BMM:
-                    cnt = 0
+                    cnt = np.int64(0)
                     for q in range(k_cons):
                         k = corder[q]
                         if fu[k] > 0.0:
                             pts[cnt] = 0.5 * (ccent[k] + ccent_r[k])
                             cnt += 1
-                    reduce_interval(pts, wl, wu, 0, cnt, alg, res)
+                    reduce_interval(pts, wl, wu, np.int64(0), cnt, alg, res)
                     out_y[row] = res[0]
                     out_yl[row] = res[1]
                     out_yr[row] = res[2]
                     continue
-                reduce_interval(pts, wl, wu, 0, cnt, alg, res)
-                reduce_interval(pts_r, wl_r, wu_r, 0, cnt, alg, res_r)
+                reduce_interval(pts, wl, wu, np.int64(0), cnt, alg, res)
+                reduce_interval(pts_r, wl_r, wu_r, np.int64(0), cnt, alg, res_r)
                 yl = res[1]
                 yr = res_r[2]
                 out_y[row] = 0.5 * (yl + yr)
@@ -674,18 +674,18 @@ def infer(
                 out_yr[row] = yr
                 continue
             if is_t1:
-                y = centroid(pts, wu, 0, cnt)
+                y = centroid(pts, wu, np.int64(0), cnt)
                 out_y[row] = y
                 out_yl[row] = y
                 out_yr[row] = y
             else:
-                reduce_interval(pts, wl, wu, 0, cnt, alg, res)
+                reduce_interval(pts, wl, wu, np.int64(0), cnt, alg, res)
                 out_y[row] = res[0]
                 out_yl[row] = res[1]
                 out_yr[row] = res[2]
             continue
         lo = n_grid
-        hi = 0
+        hi = np.int64(0)
         for k in range(k_cons):
             if fu[k] > 0.0 and shi[k] > slo[k]:
                 if slo[k] < lo:
