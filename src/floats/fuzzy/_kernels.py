@@ -173,13 +173,130 @@ def mf_values(code, mod, par, plx, ply, xs):
 # type-reduction over sorted points x[lo:hi] with lower weights l and upper weights u
 @njit(cache=True, error_model="numpy")
 def centroid(x, w, lo, hi):
-    """sum(x w) / sum(w): the one T1 centroid every path uses."""
-    num = 0.0
-    den = 0.0
-    for i in range(np.uint64(lo), np.uint64(hi)):  # unsigned: no wraparound, vectorisable
-        num += x[i] * w[i]
-        den += w[i]
-    return num / den
+    """sum(x w) / sum(w): the one T1 centroid every path uses.
+
+    Four partial sums of each, point i going to partial i % 4 (a single running sum waits for
+    its previous add at every point; four run side by side). The partial depends on the index
+    itself, not on the distance from ``lo``, so widening the range by points of weight zero
+    changes no bit of the result."""
+    n0 = 0.0
+    n1 = 0.0
+    n2 = 0.0
+    n3 = 0.0
+    d0 = 0.0
+    d1 = 0.0
+    d2 = 0.0
+    d3 = 0.0
+    i = np.uint64(lo)
+    top = np.uint64(hi)
+    three = np.uint64(3)
+    while i < top and (i & three) != 0:
+        r = i & three
+        if r == 1:
+            n1 += x[i] * w[i]
+            d1 += w[i]
+        elif r == 2:
+            n2 += x[i] * w[i]
+            d2 += w[i]
+        else:
+            n3 += x[i] * w[i]
+            d3 += w[i]
+        i += np.uint64(1)
+    while i + np.uint64(4) <= top:  # unsigned: no wraparound checks
+        i1 = i + np.uint64(1)
+        i2 = i + np.uint64(2)
+        i3 = i + np.uint64(3)
+        n0 += x[i] * w[i]
+        n1 += x[i1] * w[i1]
+        n2 += x[i2] * w[i2]
+        n3 += x[i3] * w[i3]
+        d0 += w[i]
+        d1 += w[i1]
+        d2 += w[i2]
+        d3 += w[i3]
+        i += np.uint64(4)
+    if i < top:
+        n0 += x[i] * w[i]
+        d0 += w[i]
+    if i + np.uint64(1) < top:
+        n1 += x[i + np.uint64(1)] * w[i + np.uint64(1)]
+        d1 += w[i + np.uint64(1)]
+    if i + np.uint64(2) < top:
+        n2 += x[i + np.uint64(2)] * w[i + np.uint64(2)]
+        d2 += w[i + np.uint64(2)]
+    return ((n0 + n1) + (n2 + n3)) / ((d0 + d1) + (d2 + d3))
+
+
+@njit(cache=True, error_model="numpy")
+def _sums(x, l, u, lo, hi):
+    """(sum x u, sum u, sum x l, sum l) over [lo, hi), each in centroid's order of additions
+    (point i into partial i % 4), so that sum x u / sum u is bit for bit centroid(x, u, lo, hi)
+    and sum x l / sum l is centroid(x, l, lo, hi)."""
+    a0 = a1 = a2 = a3 = 0.0
+    b0 = b1 = b2 = b3 = 0.0
+    c0 = c1 = c2 = c3 = 0.0
+    e0 = e1 = e2 = e3 = 0.0
+    i = np.uint64(lo)
+    top = np.uint64(hi)
+    three = np.uint64(3)
+    while i < top and (i & three) != 0:
+        r = i & three
+        if r == 1:
+            a1 += x[i] * u[i]
+            b1 += u[i]
+            c1 += x[i] * l[i]
+            e1 += l[i]
+        elif r == 2:
+            a2 += x[i] * u[i]
+            b2 += u[i]
+            c2 += x[i] * l[i]
+            e2 += l[i]
+        else:
+            a3 += x[i] * u[i]
+            b3 += u[i]
+            c3 += x[i] * l[i]
+            e3 += l[i]
+        i += np.uint64(1)
+    while i + np.uint64(4) <= top:
+        i1 = i + np.uint64(1)
+        i2 = i + np.uint64(2)
+        i3 = i + np.uint64(3)
+        a0 += x[i] * u[i]
+        a1 += x[i1] * u[i1]
+        a2 += x[i2] * u[i2]
+        a3 += x[i3] * u[i3]
+        b0 += u[i]
+        b1 += u[i1]
+        b2 += u[i2]
+        b3 += u[i3]
+        c0 += x[i] * l[i]
+        c1 += x[i1] * l[i1]
+        c2 += x[i2] * l[i2]
+        c3 += x[i3] * l[i3]
+        e0 += l[i]
+        e1 += l[i1]
+        e2 += l[i2]
+        e3 += l[i3]
+        i += np.uint64(4)
+    if i < top:
+        a0 += x[i] * u[i]
+        b0 += u[i]
+        c0 += x[i] * l[i]
+        e0 += l[i]
+    if i + np.uint64(1) < top:
+        j = i + np.uint64(1)
+        a1 += x[j] * u[j]
+        b1 += u[j]
+        c1 += x[j] * l[j]
+        e1 += l[j]
+    if i + np.uint64(2) < top:
+        j = i + np.uint64(2)
+        a2 += x[j] * u[j]
+        b2 += u[j]
+        c2 += x[j] * l[j]
+        e2 += l[j]
+    return (((a0 + a1) + (a2 + a3)), ((b0 + b1) + (b2 + b3)), ((c0 + c1) + (c2 + c3)),
+            ((e0 + e1) + (e2 + e3)))
 
 
 @njit(cache=True, error_model="numpy")
@@ -213,35 +330,42 @@ def _find_switch(x, lo, hi, y):
 @njit(cache=True, error_model="numpy")
 def _exact(x, l, u, lo, hi, cu, sxl, sl):
     """Min (yl) and max (yr) over every switch point, by running sums: yl's candidates start
-    from all-lower weights and switch points to upper from the left, yr's from the right. The
-    two chains run interleaved in one loop."""
-    yl = cu
-    yr = cu
-    if sl > 0.0:
-        c0 = sxl / sl
-        yl = min(yl, c0)
-        yr = max(yr, c0)
+    from all-lower weights and switch points to upper from the left, yr's from the right.
+
+    With l <= u and x sorted, each chain's candidates fall and then never fall again: adding
+    point i (weight u - l >= 0) moves the centroid towards x[i], so once x[i] is not below
+    the current centroid (yl; not above it for yr) no later point can improve it. Each chain
+    stops there, and compares by cross-multiplying (x[i] * den vs num, den > 0): one division
+    per chain instead of one per point."""
     nf = sxl
     df = sl
+    i = np.uint64(lo)
+    top = np.uint64(hi)
+    while i < top:
+        if df > 0.0 and x[i] * df >= nf:
+            break
+        d = u[i] - l[i]
+        nf += x[i] * d
+        df += d
+        i += np.uint64(1)
+    yl = nf / df if df > 0.0 else cu
     nb = sxl
     db = sl
-    ulo = np.uint64(lo)
-    utop = np.uint64(hi - 1)
-    for j in range(np.uint64(hi - lo)):  # unsigned indices: no wraparound checks
-        i = ulo + j
-        dlt = u[i] - l[i]
-        nf += x[i] * dlt
-        df += dlt
-        if df > 0.0:
-            r = nf / df
-            yl = r if r < yl else yl
-        k = utop - j
-        dlt = u[k] - l[k]
-        nb += x[k] * dlt
-        db += dlt
-        if db > 0.0:
-            r = nb / db
-            yr = r if r > yr else yr
+    k = np.uint64(hi)
+    bottom = np.uint64(lo)
+    while k > bottom:
+        j = k - np.uint64(1)
+        if db > 0.0 and x[j] * db <= nb:
+            break
+        d = u[j] - l[j]
+        nb += x[j] * d
+        db += d
+        k = j
+    yr = nb / db if db > 0.0 else cu
+    if cu < yl:
+        yl = cu
+    if cu > yr:
+        yr = cu
     return yl, yr
 
 
@@ -472,15 +596,7 @@ def reduce_interval(x, l, u, lo, hi, alg, out):
             out[1] = np.nan
             out[2] = np.nan
         return
-    sxu = 0.0
-    su = 0.0
-    sxl = 0.0
-    sl = 0.0
-    for i in range(np.uint64(lo), np.uint64(hi)):
-        sxu += x[i] * u[i]
-        su += u[i]
-        sxl += x[i] * l[i]
-        sl += l[i]
+    sxu, su, sxl, sl = _sums(x, l, u, lo, hi)
     cu = sxu / su
     if alg == ALG_NT:
         num = 0.0
