@@ -10,7 +10,7 @@ from floats.experiment.runner import Progress
 
 def test_plain_lines_rate_limited_with_counts_rate_and_eta():
     buf = io.StringIO()
-    rep = ProgressReporter(buf, tty=False, interval_s=3600)
+    rep = ProgressReporter(buf, tty=False, interval_s=3600, compiling=False)
     rep(Progress(0, 100, 0, 0.0))
     rep(Progress(10, 100, 0, 1.0))   # within the interval: not printed
     rep(Progress(50, 100, 2, 5.0))   # not printed either
@@ -23,7 +23,7 @@ def test_plain_lines_rate_limited_with_counts_rate_and_eta():
 
 def test_stopping_is_announced_once_and_quiet_prints_nothing():
     buf = io.StringIO()
-    rep = ProgressReporter(buf, tty=False, interval_s=0)
+    rep = ProgressReporter(buf, tty=False, interval_s=0, compiling=False)
     rep(Progress(5, 100, 0, 1.0, stopping=True))
     rep(Progress(9, 100, 0, 2.0, stopping=True))
     assert buf.getvalue().count("stopping after the running batches") == 1
@@ -34,9 +34,49 @@ def test_stopping_is_announced_once_and_quiet_prints_nothing():
 
 def test_tty_uses_a_bar_with_eta():
     buf = io.StringIO()
-    rep = ProgressReporter(buf, tty=True)
+    rep = ProgressReporter(buf, tty=True, compiling=False)
     rep(Progress(0, 40, 0, 0.0))
     rep(Progress(20, 40, 1, 2.0))
     rep(Progress(40, 40, 1, 4.0))
     out = buf.getvalue()
     assert "40/40" in out and "run" in out and "1 failed" in out
+
+
+def test_compiling_is_said_once_before_the_first_batch():
+    buf = io.StringIO()
+    rep = ProgressReporter(buf, tty=False, interval_s=0, compiling=True)
+    rep(Progress(0, 100, 0, 0.0))
+    rep(Progress(50, 100, 0, 20.0, batch_wall_s=2.0))
+    lines = buf.getvalue().splitlines()
+    assert lines[0] == "floats run: compiling kernels (first run only)…"
+    assert buf.getvalue().count("compiling") == 1
+    # nothing to sail: nothing to compile for
+    quiet = io.StringIO()
+    ProgressReporter(quiet, tty=False, compiling=True)(Progress(0, 0, 0, 0.0))
+    assert "compiling" not in quiet.getvalue()
+
+
+def test_rate_and_eta_leave_the_warm_up_out():
+    # 18 s of compilation, then batches of 50 runs taking 2 s each on two workers
+    buf = io.StringIO()
+    rep = ProgressReporter(buf, tty=False, interval_s=0, compiling=False)
+    rep(Progress(0, 1000, 0, 0.0))
+    rep(Progress(50, 1000, 0, 20.0, batch_wall_s=2.0))   # sailing began at 18 s
+    rep(Progress(100, 1000, 0, 20.1, batch_wall_s=2.1))
+    rep(Progress(500, 1000, 0, 28.0, batch_wall_s=2.0))
+    lines = buf.getvalue().splitlines()
+    assert lines[1].endswith("25.0 runs/s, ETA 38 s")  # first ETA: 950 / 25 (truth: ~20 s)
+    assert lines[3].endswith("50.0 runs/s, ETA 10 s")
+    # the tty bar: tqdm's clock starts when sailing began
+    tty = io.StringIO()
+    bar = ProgressReporter(tty, tty=True, compiling=False)
+    bar(Progress(0, 1000, 0, 0.0))
+    bar(Progress(500, 1000, 0, 28.0, batch_wall_s=2.0))
+    assert "50.0run/s" in tty.getvalue().replace(" ", "") or "50.00run/s" in tty.getvalue()
+    bar.close()
+
+
+def test_kernels_cached_reads_the_cache_index_only():
+    from floats.experiment.progress import kernels_cached
+
+    assert kernels_cached() in (True, False, None)

@@ -48,6 +48,7 @@ class Progress:
     failed: int        # of ``done``, how many failed
     elapsed_s: float
     stopping: bool = False
+    batch_wall_s: float = 0.0  # the wall time of the batch just stored (0: unknown / none)
 
 
 @dataclass(frozen=True)
@@ -228,7 +229,7 @@ def run_experiment(
                             simulated += (r.get("n_steps") or 0) / rate
                     if progress:
                         progress(Progress(written, len(todo), failed, time.perf_counter() - t0,
-                                          stop.requested))
+                                          stop.requested, outcome.wall_time_s))
             except KeyboardInterrupt:
                 interrupted = True
                 gen.close()

@@ -1,0 +1,145 @@
+"""A newcomer's first `floats reproduce`: from the command's start to the first finished run
+(compilation included), to the last run, and to the report; cold (nothing compiled) and warm.
+
+    .venv/bin/python benchmarks/bench_cold.py                    # paper preset, emptied cache
+    .venv/bin/python benchmarks/bench_cold.py --preset smoke --repeat 2
+    .venv/bin/python benchmarks/bench_cold.py --fresh-venv       # a new virtual env as well
+
+Cold means an empty numba cache: the command runs with ``NUMBA_CACHE_DIR`` pointing at a new
+empty directory, so every kernel compiles, exactly as on a fresh install (``--fresh-venv``
+also builds a new virtual environment and pip-installs this tree into it, which takes a few
+minutes and needs the packages in pip's cache or the network; its install time is not
+counted). Warm runs the same command again with that cache filled. Each run sails into a new
+temporary experiment directory. The first finished run and the last one are seen by polling
+the store (read-only, every 50 ms); the report by the command's exit. The stderr lines of the
+command are echoed with their times, so "compiling kernels (first run only)…" shows when it
+is said. Floors: compilation (start to first finished run) <= 10 s cold.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+import sqlite3
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def _count(db: Path) -> int:
+    if not db.is_file():
+        return 0
+    try:
+        con = sqlite3.connect(f"{db.resolve().as_uri()}?mode=ro", uri=True, timeout=0.2)
+        try:
+            return int(con.execute("SELECT COUNT(*) FROM runs").fetchone()[0])
+        finally:
+            con.close()
+    except sqlite3.Error:
+        return 0
+
+
+def run_once(python: str, preset: str, cache_dir: Path, label: str, echo: bool) -> dict:
+    out = Path(tempfile.mkdtemp(prefix="floats-cold-"))
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(cache_dir), PYTHONUNBUFFERED="1")
+    t0 = time.perf_counter()
+    proc = subprocess.Popen([python, "-m", "floats.cli", "reproduce", "--preset", preset,
+                             "--out", str(out)], env=env, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    times: dict = {}
+    lines: list[str] = []
+
+    def read_err():
+        for line in proc.stderr:
+            t = time.perf_counter() - t0
+            lines.append(f"  {t:6.2f} s | {line.rstrip()}")
+            if "compiling kernels" in line:
+                times.setdefault("compiling_said", t)
+
+    reader = threading.Thread(target=read_err, daemon=True)
+    reader.start()
+    db = out / "floats.sqlite"
+    total = None
+    while proc.poll() is None:
+        n = _count(db)
+        t = time.perf_counter() - t0
+        if n > 0:
+            times.setdefault("first_run", t)
+        if total is None and n > 0:
+            try:
+                con = sqlite3.connect(f"{db.resolve().as_uri()}?mode=ro", uri=True)
+                total = int(con.execute("SELECT COUNT(*) FROM plan").fetchone()[0])
+                con.close()
+            except sqlite3.Error:
+                total = None
+        if total and n >= total:
+            times.setdefault("last_run", t)
+        time.sleep(0.05)
+    stdout = proc.stdout.read()
+    times["report"] = time.perf_counter() - t0
+    reader.join(timeout=2)
+    if proc.returncode != 0:
+        print("\n".join(lines), file=sys.stderr)
+        raise SystemExit(f"{label}: floats reproduce failed ({proc.returncode})")
+    if echo:
+        print(f"{label}: stderr of floats reproduce")
+        print("\n".join(lines[:8] + (["  ..."] if len(lines) > 9 else []) + lines[-1:]))
+        print("  stdout | " + stdout.strip().replace("\n", "\n  stdout | "))
+    shutil.rmtree(out, ignore_errors=True)
+    return times
+
+
+def fresh_venv(dest: Path) -> str:
+    subprocess.run([sys.executable, "-m", "venv", str(dest)], check=True)
+    py = str(dest / "bin" / "python")
+    subprocess.run([py, "-m", "pip", "install", "-q", str(ROOT)], check=True)
+    return py
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--preset", default="paper")
+    ap.add_argument("--repeat", type=int, default=1, help="cold runs (each with a new cache)")
+    ap.add_argument("--fresh-venv", action="store_true")
+    ap.add_argument("--floor", type=float, default=10.0, help="seconds to the first run, cold")
+    args = ap.parse_args(argv)
+    tmp = Path(tempfile.mkdtemp(prefix="floats-bench-cold-"))
+    try:
+        python = fresh_venv(tmp / "venv") if args.fresh_venv else sys.executable
+        print(f"floats reproduce --preset {args.preset}; python {python}; "
+              f"load average {os.getloadavg()[0]:.2f}")
+        cold = []
+        for i in range(args.repeat):
+            cache = tmp / f"numba-cache-{i}"
+            cache.mkdir()
+            cold.append(run_once(python, args.preset, cache, f"cold {i + 1}", echo=i == 0))
+        warm = run_once(python, args.preset, tmp / "numba-cache-0", "warm", echo=False)
+
+        def row(label, t):
+            return (f"{label:>8}: first run finished {t.get('first_run', float('nan')):6.2f} s,"
+                    f" last run {t.get('last_run', float('nan')):6.2f} s, report done "
+                    f"{t['report']:6.2f} s"
+                    + (f" ('compiling' said at {t['compiling_said']:.2f} s)"
+                       if "compiling_said" in t else ""))
+
+        for i, t in enumerate(cold):
+            print(row(f"cold {i + 1}", t))
+        print(row("warm", warm))
+        best = min(t.get("first_run", float("inf")) for t in cold)
+        comp = best - warm.get("first_run", 0.0)
+        print(f"compilation ~ cold first run - warm first run = {comp:.2f} s; "
+              f"cold first run (best) {best:.2f} s: "
+              f"{'PASS' if best <= args.floor else 'FAIL'} (floor {args.floor:g} s)")
+        return 0 if best <= args.floor else 1
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
