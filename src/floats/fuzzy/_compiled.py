@@ -55,16 +55,14 @@ class CompiledSystem:
             self.cons[r] = out_labels.index(rule.consequent)
         lo, hi = system.output.universe
         self.grid = np.linspace(lo, hi, system.n_points)
-        fine = np.linspace(lo, hi, system.set_centroid_points)
         k = len(out_labels)
         self.cons_t2 = system.output.is_type2
         self.cgrid = np.empty((k, system.n_points))
         self.cgrid_l = np.empty((k, system.n_points)) if self.cons_t2 else np.empty((0, 0))
         self.slo = np.zeros(k, dtype=np.int64)
         self.shi = np.zeros(k, dtype=np.int64)
-        self.ccent = np.empty(k)
-        self.ccent_r = np.empty(k) if self.cons_t2 else np.empty(0)
-        res = np.empty(3)
+        self._fine = (lo, hi, system.set_centroid_points)
+        self._cons_enc = []
         for i, t in enumerate(system.output.terms):
             (code, mod, par), (code_l, mod_l, par_l) = encode_term(t.mf, plist := [])
             px = np.array([p[0] for p in plist] or [0.0])
@@ -76,33 +74,68 @@ class CompiledSystem:
             if nz.size:
                 self.slo[i] = nz[0]
                 self.shi[i] = nz[-1] + 1
-            fv = _kernels.mf_values(code, mod, par, px, py, fine)
-            if not np.any(fv > 0.0):
+            elif not np.any(_kernels.mf_values(code, mod, par, px, py, self._fine_grid()) > 0.0):
+                # (the output grid's points are points of the fine grid: only a set that is zero
+                # on the output grid needs the fine one to be told apart)
                 raise FloatsError(
                     f"output.sets.{t.label}: the set is zero over the whole output universe"
                 )
-            if not self.cons_t2:
-                self.ccent[i] = _kernels.centroid(fine, fv, 0, fine.shape[0])
-                continue
-            # IT2 consequents: the lower MF (capped by the upper, as for inputs) on the grid,
-            # and the set's centroid interval (exact) on the fine grid for centre of sets
             par_l = np.array(par_l)
-            self.cgrid_l[i] = np.minimum(
-                _kernels.mf_values(code_l, mod_l, par_l, px, py, self.grid), vals)
-            fl = np.minimum(_kernels.mf_values(code_l, mod_l, par_l, px, py, fine), fv)
-            nzf = np.nonzero(fv > 0.0)[0]
-            _kernels.reduce_interval(fine, fl, fv, int(nzf[0]), int(nzf[-1]) + 1,
-                                     _kernels.ALG_EXACT, res)
-            self.ccent[i] = res[1]
-            self.ccent_r[i] = res[2]
-        self.corder = np.argsort(self.ccent, kind="stable").astype(np.int64)
-        self.corder_r = (np.argsort(self.ccent_r, kind="stable").astype(np.int64)
-                         if self.cons_t2 else np.empty(0, dtype=np.int64))
+            self._cons_enc.append((code, mod, par, px, py, code_l, mod_l, par_l))
+            if self.cons_t2:  # the lower MF (capped by the upper, as for inputs) on the grid
+                self.cgrid_l[i] = np.minimum(
+                    _kernels.mf_values(code_l, mod_l, par_l, px, py, self.grid), vals)
+        # the consequents' centroids (on a fine grid of set_centroid_points) are needed by
+        # centre of sets only: computed on its first use (they cost more than the rest)
+        self._centres = None
+        self._no_centres = (np.zeros(k), np.arange(k, dtype=np.int64),
+                            np.zeros(k) if self.cons_t2 else np.empty(0),
+                            np.arange(k, dtype=np.int64) if self.cons_t2
+                            else np.empty(0, dtype=np.int64))
         self.and_prod = system.and_op == "prod"
         self.imp_prod = system.implication == "prod"
         self.no_fire = float(system.no_fire_value)
         self._tr_cache: dict = {}
         self.default_tr = self.parse(None)
+
+    def _fine_grid(self):
+        lo, hi, n = self._fine
+        return np.linspace(lo, hi, n)
+
+    def centres(self):
+        """``(ccent, corder, ccent_r, corder_r)``: each consequent's centroid (the ends of its
+        centroid interval for IT2 consequents, exact type-reduction) on the fine grid, and
+        the consequents in the order of each."""
+        if self._centres is None:
+            fine = self._fine_grid()
+            k = len(self._cons_enc)
+            ccent = np.empty(k)
+            ccent_r = np.empty(k) if self.cons_t2 else np.empty(0)
+            res = np.empty(3)
+            for i, (code, mod, par, px, py, code_l, mod_l, par_l) in enumerate(self._cons_enc):
+                fv = _kernels.mf_values(code, mod, par, px, py, fine)
+                if not self.cons_t2:
+                    ccent[i] = _kernels.centroid(fine, fv, 0, fine.shape[0])
+                    continue
+                fl = np.minimum(_kernels.mf_values(code_l, mod_l, par_l, px, py, fine), fv)
+                nzf = np.nonzero(fv > 0.0)[0]
+                _kernels.reduce_interval(fine, fl, fv, int(nzf[0]), int(nzf[-1]) + 1,
+                                         _kernels.ALG_EXACT, res)
+                ccent[i] = res[1]
+                ccent_r[i] = res[2]
+            corder = np.argsort(ccent, kind="stable").astype(np.int64)
+            corder_r = (np.argsort(ccent_r, kind="stable").astype(np.int64)
+                        if self.cons_t2 else np.empty(0, dtype=np.int64))
+            self._centres = (ccent, corder, ccent_r, corder_r)
+        return self._centres
+
+    @property
+    def ccent(self):
+        return self.centres()[0]
+
+    @property
+    def ccent_r(self):
+        return self.centres()[2]
 
     def parse(self, type_reduction):
         hit = self._tr_cache.get(type_reduction)
@@ -129,14 +162,16 @@ class CompiledSystem:
         y = np.empty(n)
         yl = np.empty(n)
         yr = np.empty(n)
+        ccent, corder, ccent_r, corder_r = (self.centres() if form == _kernels.FORM_COS
+                                            else self._no_centres)
         _kernels.infer(
             x, self.ulo, self.uhi, self.set_var,
             self.code_u, self.mod_u, self.par_u, self.code_l, self.mod_l, self.par_l,
             self.plx, self.ply, self.ante, self.weight, self.cons,
-            self.grid, self.cgrid, self.slo, self.shi, self.ccent, self.corder,
+            self.grid, self.cgrid, self.slo, self.shi, ccent, corder,
             self.is_t1, self.and_prod, self.imp_prod, form, alg, self.no_fire,
             y, yl, yr,
-            self.cons_t2, self.cgrid_l, self.ccent_r, self.corder_r,
+            self.cons_t2, self.cgrid_l, ccent_r, corder_r,
         )
         return Inference(y, yl, yr)
 
