@@ -9,9 +9,11 @@ Each repeat is one whole `python -m floats.cli report DIR` process (imports, sta
 tables, figures, page), timed from outside; the best of ``--repeat`` is the figure (the
 machine may be shared). ``--old REF`` extracts ``REF``'s ``src/`` with ``git archive`` into a
 temporary directory and times it the same way, one after the other (PYTHONPATH points there),
-so old and new are measured in the same session. ``--profile`` runs the report once more
-under cProfile (for both codes) and prints the top lines by cumulative time; for the new
-code that profile covers the main process only (the figures are drawn in worker processes).
+so old and new are measured in the same session; the CPU time of the whole process tree is
+printed too (less sensitive to a shared machine's load than wall time). ``--profile`` runs
+the report once more under cProfile (for both codes) and prints the top lines by cumulative
+time; for the new code that profile covers the main process only (the figures are drawn in
+worker processes).
 The floor: 3 s for the paper grid (13,230 runs), 6 s for twice as many runs.
 """
 
@@ -19,6 +21,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import resource
 import shutil
 import subprocess
 import sys
@@ -36,13 +39,22 @@ def _env(src: Path | None) -> dict:
     return env
 
 
-def _time_report(store: Path, src: Path | None, repeat: int) -> list[float]:
+def _cpu() -> float:
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)  # every waited-for descendant
+    return r.ru_utime + r.ru_stime
+
+
+def _time_report(store: Path, src: Path | None, repeat: int,
+                 cpus: list | None = None) -> list[float]:
     walls = []
     for _ in range(repeat):
+        c0 = _cpu()
         t0 = time.perf_counter()
         subprocess.run([sys.executable, "-m", "floats.cli", "report", str(store)], check=True,
                        env=_env(src), stdout=subprocess.DEVNULL)
         walls.append(time.perf_counter() - t0)
+        if cpus is not None:
+            cpus.append(_cpu() - c0)
     return walls
 
 
@@ -96,10 +108,12 @@ def main(argv=None) -> int:
         _time_report(args.store, None, 1)  # warm the disk cache and numba's
         best = {}
         for label, src in codes:
-            walls = _time_report(args.store, src, args.repeat)
+            cpus: list[float] = []
+            walls = _time_report(args.store, src, args.repeat, cpus)
             best[label] = min(walls)
-            print(f"{label:>22}: best {min(walls):.2f} s  (all: "
-                  f"{', '.join(f'{w:.2f}' for w in walls)})", flush=True)
+            print(f"{label:>22}: best {min(walls):.2f} s wall  (all: "
+                  f"{', '.join(f'{w:.2f}' for w in walls)}); CPU (all processes) best "
+                  f"{min(cpus):.2f} s; load average now {os.getloadavg()[0]:.2f}", flush=True)
         if len(best) == 2:
             (lo, a), (ln, b) = best.items()
             print(f"speed-up {a / b:.1f}x ({a:.2f} s -> {b:.2f} s)")

@@ -128,9 +128,8 @@ class FigurePool:
 
             self._pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=_mp_context(),
                                              initializer=_worker_init)
-            # start every worker now (the executor otherwise spawns them on demand)
-            for f in [self._pool.submit(os.getpid) for _ in range(self.workers)]:
-                f.add_done_callback(lambda _f: None)
+            for _ in range(self.workers):  # start every worker now, not on demand
+                self._pool.submit(os.getpid)
         return self
 
     def submit(self, task: FigureTask):

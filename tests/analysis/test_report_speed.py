@@ -1,0 +1,101 @@
+"""The report's speed-ups change nothing it writes: figures drawn in worker processes are the
+files drawn in-process, the batched rank tests give the one-by-one p-values bit for bit, and
+the store's trace reader decodes only what the course figures draw."""
+
+import pickle
+import sqlite3
+
+import numpy as np
+import pytest
+
+from floats.analysis import stats
+from floats.analysis.report import figure_tasks, write_report
+
+from .synthetic import make_runs
+from .test_report import COURSE_DEFS, SPEC, _reader
+
+
+def _files(root):
+    return {p.name: p.read_bytes() for p in sorted((root / "figures").iterdir())}
+
+
+def test_figures_in_worker_processes_are_the_in_process_files(tmp_path):
+    runs = make_runs(dnf_fraction=0.1, failed=1)
+    one = write_report(runs, SPEC, tmp_path / "one", trace_reader=_reader(runs), workers=1)
+    two = write_report(runs, SPEC, tmp_path / "two", trace_reader=_reader(runs), workers=2)
+    a, b = _files(tmp_path / "one"), _files(tmp_path / "two")
+    assert a.keys() == b.keys() and len(a) == 2 * len(one.figures) > 10
+    assert [f.name for f in one.figures] == [f.name for f in two.figures]
+    for name in a:
+        assert a[name] == b[name], name
+    assert (tmp_path / "one" / "index.html").read_text() == \
+        (tmp_path / "two" / "index.html").read_text().replace("/two/", "/one/")
+
+
+def test_figure_tasks_are_picklable_and_in_page_order(tmp_path):
+    from floats.analysis.cells import analyse
+
+    runs = make_runs()
+    a = analyse(runs, course_defs=COURSE_DEFS)
+    tasks, notes = figure_tasks(a, runs, COURSE_DEFS, tmp_path, _reader(runs))
+    names = [t.name for t in tasks]
+    assert names[0] == "membership_functions"
+    assert len(set(names)) == len(names)
+    assert {f"course_{c}" for c in a.courses} <= set(names)
+    assert not notes
+    clone = pickle.loads(pickle.dumps(tasks))
+    f = clone[1].run()
+    assert f.name == names[1] and f.png.is_file() and f.svg.is_file()
+
+
+def _samples():
+    rng = np.random.default_rng(7)
+    cands, bases = [], []
+    for k in range(60):
+        n = (30, 30, 12, 6, 9)[k % 5]
+        b = np.round(rng.normal(10, 2, n), 1 if k % 3 == 0 else 8)
+        c = np.round(b + rng.normal(0.2, 0.6, n), 1 if k % 3 == 0 else 8)
+        if k % 7 == 0:
+            c[: n // 3] = b[: n // 3]  # zero differences
+        if k % 11 == 0:
+            c = b.copy()  # identical
+        cands.append(c)
+        bases.append(b)
+    cands.append(np.array([1.0, 2.0, 3.0, 4.0]))  # exact rank-sum, unequal sizes
+    bases.append(np.array([5.0, 6.0, 7.0, 8.0, 9.0]))
+    return cands, bases
+
+
+def test_batched_rank_sum_is_one_by_one_bit_for_bit():
+    cands, bases = _samples()
+    assert stats.rank_sum_many(cands, bases) == [stats.rank_sum(c, b)
+                                                 for c, b in zip(cands, bases)]
+
+
+def test_batched_signed_rank_is_one_by_one_bit_for_bit():
+    cands, bases = _samples()
+    cands, bases = cands[:-1], bases[:-1]  # paired samples only
+    assert stats.signed_rank_many(cands, bases) == [stats.signed_rank(c, b)
+                                                    for c, b in zip(cands, bases)]
+    with pytest.raises(Exception, match="pair them"):
+        stats.signed_rank_many([np.ones(3)], [np.ones(4)])
+
+
+def test_store_trace_reader_decodes_x_and_y_only(tmp_path):
+    from floats.analysis.report import _TrackReader
+    from floats.experiment.store import encode_trace
+
+    db = tmp_path / "floats.sqlite"
+    con = sqlite3.connect(db)
+    con.execute("CREATE TABLE meta(name TEXT PRIMARY KEY, value TEXT)")
+    con.execute("INSERT INTO meta VALUES ('schema_version', '1')")
+    con.execute("CREATE TABLE traces(key TEXT PRIMARY KEY, npz BLOB)")
+    trace = {"x_m": np.arange(5.0), "y_m": np.arange(5.0) * 2, "rudder_deg": np.ones(5)}
+    con.execute("INSERT INTO traces VALUES (?, ?)", ("k", encode_trace(trace)))
+    con.commit()
+    con.close()
+    with _TrackReader(tmp_path) as read:
+        got = read("k")
+        assert read("missing") is None
+    assert set(got) == {"x_m", "y_m"}
+    assert np.array_equal(got["y_m"], trace["y_m"])
