@@ -57,22 +57,28 @@ def test_compiling_is_said_once_before_the_first_batch():
 
 
 def test_rate_and_eta_leave_the_warm_up_out():
-    # 18 s of compilation, then batches of 50 runs taking 2 s each on two workers
+    # 18 s of compilation, then batches of 50 runs taking about 2 s each on two workers
     buf = io.StringIO()
     rep = ProgressReporter(buf, tty=False, interval_s=0, compiling=False)
     rep(Progress(0, 1000, 0, 0.0))
     rep(Progress(50, 1000, 0, 20.0, batch_wall_s=2.0))   # sailing began at 18 s
     rep(Progress(100, 1000, 0, 20.1, batch_wall_s=2.1))
+    rep(Progress(150, 1000, 0, 21.0, batch_wall_s=1.0))
+    rep(Progress(200, 1000, 0, 21.5, batch_wall_s=1.4))  # the 4th batch: ETA from now on
     rep(Progress(500, 1000, 0, 28.0, batch_wall_s=2.0))
     lines = buf.getvalue().splitlines()
-    assert lines[1].endswith("25.0 runs/s, ETA 38 s")  # first ETA: 950 / 25 (truth: ~20 s)
-    assert lines[3].endswith("50.0 runs/s, ETA 10 s")
-    # the tty bar: tqdm's clock starts when sailing began
+    assert all(line.endswith("nan runs/s, ETA ?") for line in lines[:4])
+    assert lines[4].endswith("57.1 runs/s, ETA 14 s")  # truth: 800 runs at 50/s = 16 s
+    assert lines[5].endswith("50.0 runs/s, ETA 10 s")
+    # the tty bar shows the same rate and ETA
     tty = io.StringIO()
     bar = ProgressReporter(tty, tty=True, compiling=False)
     bar(Progress(0, 1000, 0, 0.0))
+    for done, t in ((50, 20.0), (100, 20.1), (150, 21.0)):
+        bar(Progress(done, 1000, 0, t, batch_wall_s=2.0))
+    assert "ETA ?" in tty.getvalue()
     bar(Progress(500, 1000, 0, 28.0, batch_wall_s=2.0))
-    assert "50.0run/s" in tty.getvalue().replace(" ", "") or "50.00run/s" in tty.getvalue()
+    assert "50 runs/s, ETA 10 s" in tty.getvalue()
     bar.close()
 
 

@@ -6,8 +6,10 @@ Two things make the first seconds of a run honest:
   or the kernels' source changed), the first line says ``compiling kernels (first run
   only)…``: the workers compile them once before the first batch can finish;
 - the rate and the ETA leave the warm-up out: they count from the moment the workers started
-  sailing (the first finished batch's end minus its own wall time), not from the start of the
-  command, so neither compilation nor process start-up makes the first ETA minutes long.
+  sailing (the earliest stored batch's end minus its own wall time), not from the start of the
+  command, so neither compilation nor process start-up makes the first ETA minutes long; and
+  they are shown once :data:`MIN_BATCHES` batches are stored (before that, the runs in flight
+  make any estimate wrong by more than a factor of two).
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ from floats.experiment.runner import Progress
 __all__ = ["ProgressReporter", "kernels_cached"]
 
 COMPILING = "compiling kernels (first run only)…"
+MIN_BATCHES = 4  # stored batches before a rate / ETA is shown
 
 
 def _eta(seconds: float) -> str:
@@ -78,14 +81,24 @@ class ProgressReporter:
         self._said_stopping = False
         self._started = False
         self._sail0: float | None = None  # elapsed time at which sailing started (warm)
+        self._done = 0
+        self._batches = 0
 
     def _rate(self, p: Progress) -> float:
         """Runs per second since the workers started sailing (warm-up excluded)."""
-        if p.done > 0 and self._sail0 is None:
-            # the first stored batch: sailing began when it began (its own wall time ago)
-            self._sail0 = max(0.0, p.elapsed_s - p.batch_wall_s) if p.batch_wall_s > 0 else 0.0
+        if p.done > self._done:
+            self._done = p.done
+            self._batches += 1
+            if p.batch_wall_s > 0:  # this batch started sailing batch_wall_s ago
+                start = max(0.0, p.elapsed_s - p.batch_wall_s)
+                self._sail0 = start if self._sail0 is None else min(self._sail0, start)
         t = p.elapsed_s - (self._sail0 or 0.0)
         return p.done / t if p.done > 0 and t > 0 else float("nan")
+
+    def _eta_known(self, p: Progress) -> bool:
+        # the first batches to finish say little: the runs still in flight (up to two batches
+        # per worker) are not counted yet, so the ETA waits for MIN_BATCHES stored batches
+        return p.done >= p.todo or self._batches >= MIN_BATCHES or self._sail0 is None
 
     def __call__(self, p: Progress) -> None:
         if not self.enabled:
@@ -100,19 +113,24 @@ class ProgressReporter:
             self._write(f"{self.prog}: stopping after the running batches "
                         "(Ctrl-C again to stop now)")
         rate = self._rate(p)
+        known = self._eta_known(p)
+        eta = (p.todo - p.done) / rate if known and rate == rate and rate > 0 else float("nan")
+        if not known:
+            rate = float("nan")
         if self.tty:
             if self._bar is None:
                 from tqdm import tqdm
 
+                # rate and ETA are ours (warm-up left out), in the postfix
                 self._bar = tqdm(total=p.todo, unit="run", file=self.stream, dynamic_ncols=True,
-                                 smoothing=0.1)
+                                 bar_format="{l_bar}{bar}| {n_fmt}/{total_fmt} "
+                                            "[{elapsed}{postfix}]")
             bar = self._bar
-            if p.done > 0 and self._sail0 is not None:
-                # tqdm's rate is n / (now - start_t) (we set n, so its moving average stays
-                # empty): start the clock when sailing started
-                bar.start_t = bar._time() - (p.elapsed_s - self._sail0)
             bar.n = p.done
-            bar.set_postfix_str(f"{p.failed} failed" if p.failed else "", refresh=False)
+            info = [f"{rate:.0f} runs/s" if rate == rate else "? runs/s", f"ETA {_eta(eta)}"]
+            if p.failed:
+                info.append(f"{p.failed} failed")
+            bar.set_postfix_str(", ".join(info), refresh=False)
             bar.refresh()
             if p.done >= p.todo:
                 self.close()
@@ -123,7 +141,6 @@ class ProgressReporter:
         if p.done == 0 and p.todo > 0 and self._last > 0:
             return
         self._last = now
-        eta = (p.todo - p.done) / rate if rate == rate and rate > 0 else float("nan")
         pct = 100.0 * p.done / p.todo if p.todo else 100.0
         self._write(f"{self.prog}: {p.done}/{p.todo} runs ({pct:.1f}%), {p.failed} failed, "
                     f"{rate:.1f} runs/s, ETA {_eta(eta)}")
