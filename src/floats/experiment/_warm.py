@@ -1,19 +1,55 @@
 """Imported by the local executor's forkserver (preload): sails two tiny runs so that the
 simulator's, controllers' and engine's numba kernels are loaded once in the forkserver and every
 worker forked from it starts warm. Best effort: any failure is ignored (workers then warm up on
-their first batch, as without this module)."""
+their first batch, as without this module).
+
+When the kernels are not in numba's on-disk cache yet (a first run), they compile here, once,
+on two cores: a helper process compiles the simulator's kernels (a PID-controlled run, no
+fuzzy engine) while this process compiles the fuzzy engine's (the larger part); this process
+then loads the simulator's from the cache the helper wrote.
+"""
 
 from __future__ import annotations
 
+_SIM_ONLY = ("from floats.control import ControllerSpec, RunSetup, simulate; "
+             "simulate(ControllerSpec('pid'), [RunSetup('double-50', 'I', 0)], time_limit_s=5.0)")
+
+
+def _sim_cached() -> bool:
+    try:
+        from floats.sim import _common, tracksail
+
+        return all(bool(d._cache._cache_file._load_index())
+                   for d in (tracksail.advance, tracksail.drift_velocity, _common.sense))
+    except Exception:  # noqa: BLE001 - numba internals: assume cached (no helper)
+        return True
+
 
 def _warm() -> None:
+    helper = None
     try:
-        from floats.control import ControllerSpec, RunSetup, simulate
+        if not _sim_cached():
+            import subprocess
+            import sys
 
+            helper = subprocess.Popen([sys.executable, "-c", _SIM_ONLY],
+                                      stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        import numpy as np
+
+        from floats.control import ControllerSpec, RunSetup, default_rudder_system, simulate
+        from floats.fuzzy import fou_shift
+
+        system = default_rudder_system()
+        x = np.zeros((1, len(system.inputs)))
+        system.evaluate(x)
+        fou_shift(system, 10.0).evaluate(x, "exact")
+        if helper is not None:
+            helper.wait(timeout=300)
         for spec in (ControllerSpec("t1"), ControllerSpec("it2", fou=10.0)):
             simulate(spec, [RunSetup("double-50", "I", 0)], time_limit_s=5.0)
     except Exception:  # noqa: BLE001 - warming is an optimisation only
-        pass
+        if helper is not None and helper.poll() is None:
+            helper.kill()
 
 
 _warm()
