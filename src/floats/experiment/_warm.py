@@ -26,13 +26,19 @@ def _sim_cached() -> bool:
 
 
 def _warm() -> None:
+    import signal
+
+    try:  # a Ctrl-C while warming must not kill the forkserver (it ignores SIGINT after this)
+        old = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    except ValueError:  # not the main thread
+        old = None
     helper = None
     try:
         if not _sim_cached():
             import subprocess
             import sys
 
-            helper = subprocess.Popen([sys.executable, "-c", _SIM_ONLY],
+            helper = subprocess.Popen([sys.executable, "-c", _SIM_ONLY],  # SIGINT ignored too
                                       stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         import numpy as np
 
@@ -50,6 +56,9 @@ def _warm() -> None:
     except Exception:  # noqa: BLE001 - warming is an optimisation only
         if helper is not None and helper.poll() is None:
             helper.kill()
+    finally:
+        if old is not None:
+            signal.signal(signal.SIGINT, old)
 
 
 _warm()
