@@ -81,7 +81,7 @@ def test_batched_signed_rank_is_one_by_one_bit_for_bit():
         stats.signed_rank_many([np.ones(3)], [np.ones(4)])
 
 
-def test_store_trace_reader_decodes_x_and_y_only(tmp_path):
+def test_store_trace_reader_inflates_only_what_is_read(tmp_path):
     from floats.analysis.report import _TrackReader
     from floats.experiment.store import encode_trace
 
@@ -97,5 +97,8 @@ def test_store_trace_reader_decodes_x_and_y_only(tmp_path):
     with _TrackReader(tmp_path) as read:
         got = read("k")
         assert read("missing") is None
-    assert set(got) == {"x_m", "y_m"}
-    assert np.array_equal(got["y_m"], trace["y_m"])
+        assert set(got) == set(trace) and "x_m" in got and "time_s" not in got
+        assert np.array_equal(got["y_m"], trace["y_m"])
+        assert set(got._arrays) == {"y_m"}  # nothing else inflated
+        with pytest.raises(KeyError):
+            got["time_s"]

@@ -49,7 +49,7 @@ def experiment(tmp_path_factory):
 def test_presets_list_and_show(capsys):
     assert main(["presets"]) == 0
     out = capsys.readouterr().out
-    assert "paper" in out and "13230 runs" in out and "smoke" in out
+    assert "paper" in out and "26460 runs" in out and "smoke" in out
     assert main(["presets", "show", "paper"]) == 0
     shown = capsys.readouterr().out
     assert shown == preset_text("paper") and tomllib.loads(shown)["replicates"] == 30
@@ -72,10 +72,10 @@ def test_run_status_export(experiment, capsys, tmp_path):
     assert "missing" in text and "it2-fou10" in text
     # the same command again: nothing to do; nor without the config (the stored grid)
     assert main(["run", str(cfg), "--out", str(out), "--quiet"]) == 0
-    assert "sailed 0 runs" in capsys.readouterr().out
+    assert "nothing to do: 8/8 runs stored" in capsys.readouterr().out
     assert main(["run", "--out", str(out), "--quiet"]) == 0
     text = capsys.readouterr().out
-    assert "sailed 0 runs" in text and "8/8 runs stored" in text
+    assert "nothing to do: 8/8 runs stored" in text
     # export
     target = tmp_path / "runs.csv"
     assert main(["export", str(out), "--format", "csv", "--output", str(target)]) == 0
@@ -104,8 +104,8 @@ BAD = [
     ("zero replicates", GOOD.replace("replicates = 1", "replicates = 0"),
      "replicates: must be >= 1"),
     ("unknown key", "colour = 'red'\n" + GOOD, "colour: unknown key"),
-    ("unknown controller key", GOOD.replace('kind = "t1"', 'kind = "t1"\ngain = 2'),
-     "controllers[0].gain: unknown key"),
+    ("unknown controller key", GOOD.replace('kind = "t1"', 'kind = "t1"\ngian = 2'),
+     "controllers[0].gian: unknown key"),
     ("different grid", GOOD.replace("replicates = 1", "replicates = 2"),
      "holds a different experiment"),
 ]

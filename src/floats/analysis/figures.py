@@ -186,16 +186,20 @@ def render_figures(tasks: Sequence[FigureTask], *, pool: FigurePool | None = Non
 # ---- drawing helpers -------------------------------------------------------------------------
 
 
-def _new_figure(width_in: float, height_in: float, *, left: float = 0.75, right: float = 0.2,
-                bottom: float = 0.55, top: float = 0.4, wspace: float = 0.15,
-                hspace: float = 0.2):
-    """A figure with fixed margins given in inches (left, right, bottom, top)."""
+def _new_figure(width_in: float, height_in: float, **margins):
+    """A figure with fixed margins in inches (``left``, ``right``, ``bottom``, ``top``, and
+    ``wspace`` / ``hspace`` as fractions), which draws in half the time of a layout engine;
+    with no margins given, constrained layout (for figures not tuned to fixed margins)."""
     from matplotlib.figure import Figure
 
+    if not margins:
+        return Figure(figsize=(width_in, height_in), layout="constrained")
+    m = {"left": 0.75, "right": 0.2, "bottom": 0.55, "top": 0.4, "wspace": 0.15,
+         "hspace": 0.2, **margins}
     fig = Figure(figsize=(width_in, height_in))
-    fig.subplots_adjust(left=left / width_in, right=1.0 - right / width_in,
-                        bottom=bottom / height_in, top=1.0 - top / height_in,
-                        wspace=wspace, hspace=hspace)
+    fig.subplots_adjust(left=m["left"] / width_in, right=1.0 - m["right"] / width_in,
+                        bottom=m["bottom"] / height_in, top=1.0 - m["top"] / height_in,
+                        wspace=m["wspace"], hspace=m["hspace"])
     return fig
 
 
@@ -276,7 +280,7 @@ def rmse_diff_figure(a: Analysis, course: str, out_dir) -> FigureFile | None:
     m = b["course"] == course
     if not m.any():
         return None
-    fig = _new_figure(6.4, 4.0)
+    fig = _new_figure(6.4, 4.0, left=0.75)
     ax = fig.add_subplot()
     pos = {w: i for i, w in enumerate(a.winds)}
     trs = sorted(set(b["type_reduction"][m].tolist()))

@@ -89,30 +89,40 @@ def build_report(exp_dir, *, fou: float | None = None, alpha: float = 0.0005,
                          f"{st['done'] + st['failed']} stored runs.")
     except Exception:  # status is informative only
         pass
+    from floats.analysis import variants
+
+    found = variants.variants_of(runs)
     with _TrackReader(exp_dir) as reader:
+        if len(found) > 1:
+            if pool is not None:  # each variant's report draws with its own pool
+                pool.close(cancel=True)
+            return variants.write_variant_report(runs, spec, exp_dir / "report",
+                                                 config=config, trace_reader=reader,
+                                                 extra_notes=tuple(extra), figures=figures)
+        system = variants._system_of(found[0]) if found else None
         return write_report(runs, spec, exp_dir / "report", config=config, trace_reader=reader,
-                            extra_notes=tuple(extra), figures=figures, progress=progress,
-                            workers=workers, pool=pool)
+                            rudder_system=system, extra_notes=tuple(extra), figures=figures,
+                            progress=progress, workers=workers, pool=pool)
 
 
 class _TrackReader:
-    """Reads kept traces from the store over one connection, decoding only the arrays the
-    course figures draw (``x_m``, ``y_m``; a trace is a compressed npz, each array its own
-    member, so the other ten are never inflated)."""
-
-    FIELDS = ("x_m", "y_m")
+    """Reads kept traces from the store over one connection; each array of a trace (a
+    compressed npz, one member per array) is inflated only when read (:class:`_LazyTrace`).
+    A trace whose archive does not open goes through ``store.read_trace`` (which says what is
+    damaged)."""
 
     def __init__(self, exp_dir):
         self.exp_dir = exp_dir
+        self._reader = None
         self._con = None
 
     def __enter__(self):
         return self
 
     def __exit__(self, *exc):
-        if self._con is not None:
-            self._con.close()
-            self._con = None
+        if self._reader is not None:
+            self._reader.__exit__(None, None, None)
+            self._reader = self._con = None
 
     def __call__(self, key: str):
         import io
@@ -120,14 +130,38 @@ class _TrackReader:
         from floats.experiment import store
 
         if self._con is None:
-            self._con = store._connect_ro(self.exp_dir)
+            self._reader = store._Reader(self.exp_dir)
+            self._con = self._reader.__enter__()
         row = self._con.execute("SELECT npz FROM traces WHERE key = ?", (str(key),)).fetchone()
         if row is None:
             return None
-        with np.load(io.BytesIO(row[0]), allow_pickle=False) as z:
-            if not all(f in z.files for f in self.FIELDS):
-                return {k: z[k] for k in z.files}
-            return {f: z[f] for f in self.FIELDS}
+        try:
+            return _LazyTrace(np.load(io.BytesIO(row[0]), allow_pickle=False))
+        except Exception:  # noqa: BLE001 - let the store name the damage
+            return store.read_trace(self.exp_dir, key)
+
+
+class _LazyTrace(Mapping):
+    """A kept trace whose arrays are inflated when first read (a figure needing ``x_m`` and
+    ``y_m`` never pays for the other ten)."""
+
+    def __init__(self, npz):
+        self._npz = npz
+        self._arrays: dict = {}
+
+    def __getitem__(self, key):
+        if key not in self._arrays:
+            self._arrays[key] = self._npz[key]  # KeyError if the trace has no such array
+        return self._arrays[key]
+
+    def __contains__(self, key) -> bool:
+        return key in self._npz.files
+
+    def __iter__(self):
+        return iter(self._npz.files)
+
+    def __len__(self) -> int:
+        return len(self._npz.files)
 
 
 def reproduce(out_dir="floats-paper", *, preset: str = "paper", executor: str = "local",
@@ -200,7 +234,9 @@ def write_report(
         bar = _progress_bar(len(tasks) + 1, progress)
         try:
             futures = {t.name: early.get(t.name) or pool.submit(t) for t in tasks}
-            tables = tuple(study_tables(analysis))
+            from floats.analysis.variants import wind_table
+
+            tables = tuple(study_tables(analysis)) + (wind_table(spec, analysis.winds),)
             table_files = tuple(write_tables(tables, out / "tables"))
             bar.update(1)
             for task in tasks:
@@ -545,6 +581,9 @@ def render_html(a: Analysis, spec: Mapping, summary: str, tables, figures, notes
         body += "<ul>" + "".join(f'<li class="note">{html.escape(n)}</li>' for n in notes) + "</ul>"
     sec.append(("summary", "Summary", body))
     sec.append(("setup", "Setup", _setup_block(spec, a)))
+    winds = by_name.get("wind_configs")
+    if winds:
+        sec.append(("winds", "Wind configurations", _table_block(winds, root)))
     sanity = by_name.get("sanity_check")
     body = _table_block(sanity, root) if sanity else ""
     if sanity is not None and any(v.startswith("differs") for v in a.sanity["verdict"]):

@@ -12,25 +12,31 @@ from ._base import EXIT_USAGE, Parser
 
 
 def register(sub) -> None:
-    fis = sub.add_parser("fis", help="evaluate or plot a fuzzy system (TOML)",
-                         description="Fuzzy systems as TOML files (format: docs/fuzzy-toml.md).")
+    fis = sub.add_parser("fis", help="evaluate, plot, import or export a fuzzy system (TOML, "
+                                     ".fis)",
+                         description="Fuzzy systems as TOML files (format: docs/fuzzy-toml.md) "
+                                     "or MATLAB .fis files (docs/fuzzy-fis.md).")
     fsub = fis.add_subparsers(dest="fis_command", metavar="SUBCOMMAND", parser_class=Parser)
     fis.set_defaults(func=lambda args: (fis.print_help(), EXIT_USAGE)[1])
 
     def common(p):
-        p.add_argument("system", metavar="SYSTEM.toml", help="the fuzzy system")
+        p.add_argument("system", metavar="SYSTEM.toml", help="the fuzzy system (TOML or .fis)")
         p.add_argument("--fou", type=float, default=None, metavar="S",
                        help="make it IT2 first: move every input set by up to S units each way")
         p.add_argument("--consequent-fou", type=float, default=None, metavar="C",
                        help="IT2 consequents: move every output set by up to C units each way")
+        p.add_argument("--zslices", type=int, default=None, metavar="K",
+                       help="general type-2: the moved sets get K zSlices (triangular "
+                            "secondary MF; needs --fou or --consequent-fou)")
         p.add_argument("--type-reduction", default=None, metavar="NAME",
                        help="ALG, FORM or FORM:ALG; ALG in exact, km, ekm, eiasc, nie_tan, "
                             "wu_mendel, bmm; FORM in centroid, centre_of_sets "
                             "(default: the system's)")
 
     ev = fsub.add_parser("eval", help="evaluate one input row or every row of a CSV",
-                         description="Print y, yl, yr for --input, or write a CSV with the "
-                                     "added columns y, yl, yr for --csv.")
+                         description="Print the output (named after the output variable) and "
+                                     "its type-reduced interval yl, yr for --input, or write a "
+                                     "CSV with the added columns y, yl, yr for --csv.")
     common(ev)
     src = ev.add_mutually_exclusive_group(required=True)
     src.add_argument("--input", metavar="NAME=V,...", help="one row, e.g. e=10,de=-2")
@@ -64,12 +70,16 @@ def _fis_load(args):
     from floats.fuzzy import fou_shift, load_system, parse_type_reduction
 
     system = load_system(args.system)
+    if args.zslices is not None and args.fou is None and args.consequent_fou is None:
+        raise FloatsError("--zslices: needs --fou (or --consequent-fou): the slices are cuts "
+                          "of a FOU")
     if args.fou is not None or args.consequent_fou is not None:
         cons = False if args.consequent_fou is None else args.consequent_fou
         if args.fou is None:
-            system = fou_shift(system, {system.output.name: args.consequent_fou})
+            system = fou_shift(system, {system.output.name: args.consequent_fou},
+                               zslices=args.zslices)
         else:
-            system = fou_shift(system, args.fou, consequents=cons)
+            system = fou_shift(system, args.fou, consequents=cons, zslices=args.zslices)
     if args.type_reduction is not None:
         parse_type_reduction(args.type_reduction)  # fail early, one line
     return system
@@ -110,8 +120,8 @@ def _fis_eval(args) -> int:
         if missing:
             raise FloatsError(f"--input: missing {', '.join(missing)} (inputs: {', '.join(names)})")
         r = system.evaluate([[given[n] for n in names]], args.type_reduction)
-        print(f"y = {float(r.y[0])!r}")
-        print(f"yl = {float(r.yl[0])!r}")
+        print(f"{system.output.name} = {float(r.y[0])!r}")  # named after the output variable
+        print(f"yl = {float(r.yl[0])!r}")  # the type-reduced interval (= the output for T1)
         print(f"yr = {float(r.yr[0])!r}")
         return 0
     try:

@@ -134,8 +134,16 @@ class CompiledSystem:
         return self.centres()[0]
 
     @property
+    def corder(self):
+        return self.centres()[1]
+
+    @property
     def ccent_r(self):
         return self.centres()[2]
+
+    @property
+    def corder_r(self):
+        return self.centres()[3]
 
     def parse(self, type_reduction):
         hit = self._tr_cache.get(type_reduction)
@@ -162,6 +170,12 @@ class CompiledSystem:
         y = np.empty(n)
         yl = np.empty(n)
         yr = np.empty(n)
+        self.run(x, form, alg, self.no_fire, y, yl, yr)
+        return Inference(y, yl, yr)
+
+    def run(self, x, form, alg, no_fire, y, yl, yr):
+        """The kernel call: rows ``x`` (C-contiguous, checked) into the given output arrays,
+        ``no_fire`` the answer for rows where no rule fires (general type-2 passes NaN)."""
         ccent, corder, ccent_r, corder_r = (self.centres() if form == _kernels.FORM_COS
                                             else self._no_centres)
         _kernels.infer(
@@ -169,11 +183,10 @@ class CompiledSystem:
             self.code_u, self.mod_u, self.par_u, self.code_l, self.mod_l, self.par_l,
             self.plx, self.ply, self.ante, self.weight, self.cons,
             self.grid, self.cgrid, self.slo, self.shi, ccent, corder,
-            self.is_t1, self.and_prod, self.imp_prod, form, alg, self.no_fire,
+            self.is_t1, self.and_prod, self.imp_prod, form, alg, no_fire,
             y, yl, yr,
             self.cons_t2, self.cgrid_l, ccent_r, corder_r,
         )
-        return Inference(y, yl, yr)
 
 
 def compile_system(system) -> CompiledSystem:

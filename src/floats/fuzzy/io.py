@@ -32,11 +32,67 @@ _TOP_KEYS = {"name", "and", "implication", "aggregation", "defuzzification", "ty
              "rule_tables"}
 _VAR_KEYS = {"name", "universe", "sets"}
 _SET_KEYS = {"label", "kind", "params", "points", "height", "fou", "lower", "lower_scale",
-             "lower_lag"}
+             "lower_lag", "zslices"}
+_SLICE_KEYS = _SET_KEYS - {"label", "zslices"}
 _MF_KEYS = {"kind", "params", "points", "height"}
 _RULE_KEYS = {"if", "then", "weight"}
 _TABLE_KEYS = {"rows", "cols", "row_labels", "col_labels", "cells", "weight"}
 _NPARAMS = {"triangle": 3, "trapezoid": 4, "gaussian": 2, "gauss2": 4, "bell": 3}
+
+# Bounds on what a system file may ask for (docs/fuzzy-toml.md lists them): each refusal is one
+# line naming the field, before any array is allocated.
+MAX_FILE_BYTES = 4 * 2**20      # bytes of a system file (never more is read)
+MAX_N_POINTS = 100_001          # n_points (default 601)
+MAX_SET_CENTROID_POINTS = 1_000_001  # set_centroid_points (default 60001)
+MAX_PIECEWISE_POINTS = 10_000   # points of one piecewise set
+MAX_INPUTS = 16
+MAX_SETS = 1_000                # sets of one variable
+MAX_RULES = 100_000             # rules, tables expanded
+MAX_DEPTH = 32                  # nesting of arrays and tables
+
+
+def _check_sizes(doc: dict) -> None:
+    """Refuse the sizes a file asks for beyond the bounds above (cheap: counts only)."""
+    stack = [(doc, 1)]
+    while stack:  # nesting depth, iteratively
+        obj, depth = stack.pop()
+        if depth > MAX_DEPTH:
+            raise FloatsError(f"(top level): nested more than {MAX_DEPTH} levels deep")
+        for x in obj.values() if isinstance(obj, dict) else obj:
+            if isinstance(x, dict | list):
+                stack.append((x, depth + 1))
+    for key, bound in (("n_points", MAX_N_POINTS),
+                       ("set_centroid_points", MAX_SET_CENTROID_POINTS)):
+        v = doc.get(key)
+        if isinstance(v, int) and not isinstance(v, bool) and v > bound:
+            raise FloatsError(f"{key}: {v:,} is more than the {bound:,} allowed")
+    inputs = doc.get("inputs")
+    if isinstance(inputs, list) and len(inputs) > MAX_INPUTS:
+        raise FloatsError(f"inputs: {len(inputs):,} inputs, more than the {MAX_INPUTS} allowed")
+    variables = [(f"inputs[{i}]", v) for i, v in enumerate(inputs or [])] if isinstance(
+        inputs, list) else []
+    variables.append(("output", doc.get("output")))
+    for where, var in variables:
+        sets = var.get("sets") if isinstance(var, dict) else None
+        if not isinstance(sets, list):
+            continue
+        if len(sets) > MAX_SETS:
+            raise FloatsError(f"{where}.sets: {len(sets):,} sets, more than the {MAX_SETS:,} "
+                              "allowed")
+        for j, st in enumerate(sets):
+            for sub in (st, st.get("lower") if isinstance(st, dict) else None):
+                pts = sub.get("points") if isinstance(sub, dict) else None
+                if isinstance(pts, list) and len(pts) > MAX_PIECEWISE_POINTS:
+                    raise FloatsError(f"{where}.sets[{j}].points: {len(pts):,} points, more "
+                                      f"than the {MAX_PIECEWISE_POINTS:,} allowed")
+    n_rules = len(doc["rules"]) if isinstance(doc.get("rules"), list) else 0
+    for tb in doc.get("rule_tables", []) if isinstance(doc.get("rule_tables"), list) else []:
+        if isinstance(tb, dict):
+            rows, cols = tb.get("row_labels"), tb.get("col_labels")
+            n_rules += (len(rows) if isinstance(rows, list) else 0) * (
+                len(cols) if isinstance(cols, list) else 0)
+    if n_rules > MAX_RULES:
+        raise FloatsError(f"rules: {n_rules:,} rules, more than the {MAX_RULES:,} allowed")
 
 
 class _Where:
@@ -98,6 +154,8 @@ def _set_from(where: str, t: dict) -> Term:
     if not isinstance(label, str) or not label:
         raise FloatsError(f"{where}.label: expected a non-empty string, got {label!r}")
     where = f"{where}({label})"
+    if "zslices" in t:
+        return _zslices_set_from(where, t)
     base = _mf_from(where, {k: v for k, v in t.items() if k in _MF_KEYS}, _MF_KEYS)
     modes = [k for k in ("fou", "lower", "lower_scale") if k in t]
     if "lower_lag" in t and "lower_scale" not in t:
@@ -115,6 +173,57 @@ def _set_from(where: str, t: dict) -> Term:
         else:
             mf = base
         return Term(label, mf)
+
+
+def _zslices_set_from(where: str, t: dict) -> Term:
+    """A general type-2 set: ``fou = s, zslices = K`` (triangular secondary MF) or
+    ``zslices = [{slice}, ...]`` (explicit slices from z = 1/K up to z = 1; a slice without
+    ``kind`` takes the set's own kind / params / points / height)."""
+    from floats.fuzzy.sets import ZSlices
+
+    zs = t["zslices"]
+    label = t["label"]
+    own = {k: v for k, v in t.items() if k in _MF_KEYS}
+    if isinstance(zs, int) and not isinstance(zs, bool):
+        for k in ("lower", "lower_scale", "lower_lag"):
+            if k in t:
+                raise FloatsError(f"{where}: zslices = K goes with fou = s (the triangular "
+                                  f"construction), not with {k}; give explicit slices instead")
+        if "fou" not in t:
+            raise FloatsError(f"{where}.zslices: zslices = K needs fou = s (or give the slices "
+                              f"as an array of tables)")
+        base = _mf_from(where, own, _MF_KEYS)
+        with _Where(where):
+            return Term(label, ZSlices.from_fou(base, t["fou"], zs))
+    if not isinstance(zs, list) or not zs:
+        raise FloatsError(f"{where}.zslices: expected an integer K (with fou) or a non-empty "
+                          f"array of slice tables, got {zs!r}")
+    for k in ("fou", "lower", "lower_scale", "lower_lag"):
+        if k in t:
+            raise FloatsError(f"{where}: with explicit zslices, put {k} inside each slice")
+    slices = []
+    for i, sl in enumerate(zs):
+        w = f"{where}.zslices[{i}]"
+        sl = _table(w, sl)
+        _unknown(w, sl, _SLICE_KEYS)
+        spec = dict(sl) if "kind" in sl else {**own, **sl}
+        spec["label"] = label
+        slices.append(_set_from(w, spec).mf)
+    with _Where(where):
+        return Term(label, ZSlices(tuple(slices)))
+
+
+def _zslices_fields(mf) -> list[str]:
+    origin = mf.shift_origin()
+    if origin is not None:
+        base, fou = origin
+        return _mf_fields(base) + [f"fou = {_f(fou)}", f"zslices = {mf.n}"]
+    parts = []
+    for sl in mf.slices:
+        parts.append("{ " + ", ".join(_term_fields(Term("_", sl))[1:]) + " }")
+    first = mf.slices[0]
+    head = _mf_fields(first if is_type1_mf(first) else first.upper)
+    return head + ["zslices = [" + ", ".join(parts) + "]"]
 
 
 def _var_from(where: str, t) -> Variable:
@@ -170,6 +279,7 @@ def _rules_from(doc: dict) -> tuple[Rule, ...]:
 
 def system_from_dict(doc: dict) -> FuzzySystem:
     _unknown("(top level)", doc, _TOP_KEYS)
+    _check_sizes(doc)
     raw_inputs = doc.get("inputs")
     if not isinstance(raw_inputs, list) or not raw_inputs:
         raise FloatsError("inputs: expected a non-empty array of tables ([[inputs]])")
@@ -197,6 +307,8 @@ def loads_system(text: str, source: str = "<string>") -> FuzzySystem:
         doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise FloatsError(f"{source}: invalid TOML: {exc}") from None
+    except RecursionError:
+        raise FloatsError(f"{source}: nested more than {MAX_DEPTH} levels deep") from None
     try:
         return system_from_dict(doc)
     except FloatsError as exc:
@@ -208,6 +320,7 @@ def _load_other_format(p: Path) -> FuzzySystem | None:
     if p.suffix.lower() == ".fis":
         from floats.fuzzy.fis import load_fis
 
+        _read_bounded(p, decode=False)  # a regular file of at most MAX_FILE_BYTES, first
         return load_fis(p)
     return None
 
@@ -218,13 +331,27 @@ def load_system(path) -> FuzzySystem:
     other = _load_other_format(p)
     if other is not None:
         return other
+    return loads_system(_read_bounded(p), str(p))
+
+
+def _read_bounded(p: Path, decode: bool = True) -> str:
+    """The text of a regular file of at most MAX_FILE_BYTES (never more is read)."""
+    import os
+    import stat
+
     try:
-        text = p.read_text(encoding="utf-8")
+        with open(p, "rb") as fh:
+            if not stat.S_ISREG(os.fstat(fh.fileno()).st_mode):
+                raise FloatsError(f"{p}: not a regular file")
+            data = fh.read(MAX_FILE_BYTES + 1)
+        if len(data) > MAX_FILE_BYTES:
+            raise FloatsError(f"{p}: larger than {MAX_FILE_BYTES // 2**20} MiB (the most a "
+                              "system file may be)")
+        return data.decode("utf-8") if decode else ""
     except FileNotFoundError:
         raise FloatsError(f"{p}: no such file") from None
     except (OSError, UnicodeDecodeError) as exc:
         raise FloatsError(f"{p}: cannot read ({exc})") from None
-    return loads_system(text, str(p))
 
 
 # ---------------------------------------------------------------------------------------------
@@ -269,6 +396,8 @@ def _term_fields(term: Term) -> list[str]:
         fields += _mf_fields(mf.upper)
         fields.append(f"lower_scale = {_f(mf.scale)}")
         fields.append(f"lower_lag = [{_f(mf.lag[0])}, {_f(mf.lag[1])}]")
+    else:  # general type-2 (zSlices)
+        fields += _zslices_fields(mf)
     return fields
 
 
