@@ -27,6 +27,8 @@ import numpy as np
 from floats.analysis.cells import TEST_NAMES, Analysis, AnalysisConfig, analyse, arm_label
 from floats.analysis.figures import (
     FigureFile,
+    FigurePool,
+    FigureTask,
     course_figure,
     membership_figure,
     rmse_by_wind_figure,
@@ -36,7 +38,8 @@ from floats.analysis.figures import (
 from floats.analysis.tables import Table, fmt_fou, study_tables, write_tables
 from floats.errors import FloatsError
 
-__all__ = ["Report", "build_report", "reproduce", "summary_text", "write_report"]
+__all__ = ["Report", "build_report", "figure_tasks", "reproduce", "summary_text",
+           "write_report"]
 
 TraceReader = Callable[[str], Mapping[str, np.ndarray] | None]
 
@@ -55,8 +58,11 @@ class Report:
 
 
 def build_report(exp_dir, *, fou: float | None = None, alpha: float = 0.0005,
-                 test: str = "ranksum", dnf: str = "worst", figures: bool = True) -> Report:
-    """Analyse the experiment in ``exp_dir`` and write ``exp_dir/report/index.html``."""
+                 test: str = "ranksum", dnf: str = "worst", figures: bool = True,
+                 progress: bool | None = None, workers: int | None = None) -> Report:
+    """Analyse the experiment in ``exp_dir`` and write ``exp_dir/report/index.html``.
+    ``progress``: a tqdm bar on stderr once the report takes over a second (None: when stderr
+    is a terminal); ``workers``: processes drawing figures (None: every core)."""
     from floats.experiment import store
 
     exp_dir = Path(exp_dir)
@@ -64,9 +70,16 @@ def build_report(exp_dir, *, fou: float | None = None, alpha: float = 0.0005,
         raise FloatsError(f"experiment: no such directory {str(exp_dir)!r}")
     config = AnalysisConfig(alpha=alpha, test=test, fou=fou, dnf=dnf)
     spec = store.read_spec(exp_dir)
-    runs = store.read_runs(exp_dir)
-    if runs["key"].size == 0:
-        raise FloatsError(f"experiment: {str(exp_dir)!r} has no finished runs yet")
+    # the figure processes start first: their matplotlib import overlaps reading the runs
+    pool = FigurePool(workers).start() if figures else None
+    try:
+        runs = store.read_runs(exp_dir)
+        if runs["key"].size == 0:
+            raise FloatsError(f"experiment: {str(exp_dir)!r} has no finished runs yet")
+    except BaseException:
+        if pool is not None:
+            pool.close(cancel=True)
+        raise
     extra = []
     try:
         st = store.status(exp_dir)
@@ -78,15 +91,77 @@ def build_report(exp_dir, *, fou: float | None = None, alpha: float = 0.0005,
         pass
     from floats.analysis import variants
 
-    reader = lambda key: store.read_trace(exp_dir, key)  # noqa: E731
     found = variants.variants_of(runs)
-    if len(found) > 1:
-        return variants.write_variant_report(runs, spec, exp_dir / "report", config=config,
-                                             trace_reader=reader, extra_notes=tuple(extra),
-                                             figures=figures)
-    system = variants._system_of(found[0]) if found else None
-    return write_report(runs, spec, exp_dir / "report", config=config, trace_reader=reader,
-                        rudder_system=system, extra_notes=tuple(extra), figures=figures)
+    with _TrackReader(exp_dir) as reader:
+        if len(found) > 1:
+            if pool is not None:  # each variant's report draws with its own pool
+                pool.close(cancel=True)
+            return variants.write_variant_report(runs, spec, exp_dir / "report",
+                                                 config=config, trace_reader=reader,
+                                                 extra_notes=tuple(extra), figures=figures)
+        system = variants._system_of(found[0]) if found else None
+        return write_report(runs, spec, exp_dir / "report", config=config, trace_reader=reader,
+                            rudder_system=system, extra_notes=tuple(extra), figures=figures,
+                            progress=progress, workers=workers, pool=pool)
+
+
+class _TrackReader:
+    """Reads kept traces from the store over one connection; each array of a trace (a
+    compressed npz, one member per array) is inflated only when read (:class:`_LazyTrace`).
+    A trace whose archive does not open goes through ``store.read_trace`` (which says what is
+    damaged)."""
+
+    def __init__(self, exp_dir):
+        self.exp_dir = exp_dir
+        self._reader = None
+        self._con = None
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        if self._reader is not None:
+            self._reader.__exit__(None, None, None)
+            self._reader = self._con = None
+
+    def __call__(self, key: str):
+        import io
+
+        from floats.experiment import store
+
+        if self._con is None:
+            self._reader = store._Reader(self.exp_dir)
+            self._con = self._reader.__enter__()
+        row = self._con.execute("SELECT npz FROM traces WHERE key = ?", (str(key),)).fetchone()
+        if row is None:
+            return None
+        try:
+            return _LazyTrace(np.load(io.BytesIO(row[0]), allow_pickle=False))
+        except Exception:  # noqa: BLE001 - let the store name the damage
+            return store.read_trace(self.exp_dir, key)
+
+
+class _LazyTrace(Mapping):
+    """A kept trace whose arrays are inflated when first read (a figure needing ``x_m`` and
+    ``y_m`` never pays for the other ten)."""
+
+    def __init__(self, npz):
+        self._npz = npz
+        self._arrays: dict = {}
+
+    def __getitem__(self, key):
+        if key not in self._arrays:
+            self._arrays[key] = self._npz[key]  # KeyError if the trace has no such array
+        return self._arrays[key]
+
+    def __contains__(self, key) -> bool:
+        return key in self._npz.files
+
+    def __iter__(self):
+        return iter(self._npz.files)
+
+    def __len__(self) -> int:
+        return len(self._npz.files)
 
 
 def reproduce(out_dir="floats-paper", *, preset: str = "paper", executor: str = "local",
@@ -104,7 +179,9 @@ def reproduce(out_dir="floats-paper", *, preset: str = "paper", executor: str = 
                              scheduler=scheduler, progress=progress)
     if summary.interrupted:
         return summary, None
-    return summary, build_report(out_dir, fou=fou, alpha=alpha, test=test, dnf=dnf)
+    show = getattr(progress, "enabled", None) if progress is not None else False
+    return summary, build_report(out_dir, fou=fou, alpha=alpha, test=test, dnf=dnf,
+                                 progress=None if show else False)
 
 
 # ------------------------------------------------------------------------------------------
@@ -120,31 +197,63 @@ def write_report(
     rudder_system=None,
     extra_notes: tuple[str, ...] = (),
     figures: bool = True,
+    progress: bool | None = False,
+    workers: int | None = None,
+    pool: FigurePool | None = None,
 ) -> Report:
     """Analyse ``runs`` and write the report into ``out_dir`` (``index.html``, ``tables/``,
     ``figures/``). ``trace_reader(key)`` returns a run's kept trace or None;
-    ``rudder_system`` is the T1 system whose sets are plotted (default: the shipped one)."""
+    ``rudder_system`` is the T1 system whose sets are plotted (default: the shipped one).
+    Figures are drawn by ``workers`` processes (None: every core; 1: in this process), started
+    before the statistics so that they overlap; ``progress`` shows a tqdm bar on stderr once
+    the report takes over a second (None: when stderr is a terminal). ``pool``: a started
+    :class:`FigurePool` to draw in (closed on return)."""
     config = config or AnalysisConfig()
     out = Path(out_dir)
     (out / "tables").mkdir(parents=True, exist_ok=True)
     (out / "figures").mkdir(parents=True, exist_ok=True)
-    course_defs = dict(spec.get("course_defs") or {})
-    analysis = analyse(dict(runs), config, course_defs=course_defs)
-    notes = list(extra_notes) + list(analysis.notes)
-
-    from floats.analysis.variants import wind_table
-
-    tables = tuple(study_tables(analysis)) + (wind_table(spec, analysis.winds),)
-    table_files = tuple(write_tables(tables, out / "tables"))
-
-    figs: list[FigureFile] = []
     fig_dir = out / "figures"
-    if figures:
-        figs, fig_notes = _write_figures(analysis, runs, course_defs, fig_dir, trace_reader,
-                                         rudder_system)
+    if pool is None and figures:
+        pool = FigurePool(workers).start()
+    try:
+        early = {}
+        if pool is not None:  # needs no statistics: drawn while they are computed
+            mf_task = FigureTask("membership_functions", _membership_task,
+                                 (rudder_system, fig_dir))
+            early[mf_task.name] = pool.submit(mf_task)
+        course_defs = dict(spec.get("course_defs") or {})
+        analysis = analyse(dict(runs), config, course_defs=course_defs)
+        notes = list(extra_notes) + list(analysis.notes)
+
+        figs: list[FigureFile] = []
+        if pool is not None:
+            tasks, fig_notes = figure_tasks(analysis, runs, course_defs, fig_dir, trace_reader,
+                                            rudder_system)
+        else:
+            tasks, fig_notes = [], ["Figures not drawn (figures=False)."]
+        bar = _progress_bar(len(tasks) + 1, progress)
+        try:
+            futures = {t.name: early.get(t.name) or pool.submit(t) for t in tasks}
+            from floats.analysis.variants import wind_table
+
+            tables = tuple(study_tables(analysis)) + (wind_table(spec, analysis.winds),)
+            table_files = tuple(write_tables(tables, out / "tables"))
+            bar.update(1)
+            for task in tasks:
+                try:
+                    f = futures[task.name].result()
+                except (ImportError, FloatsError) as exc:  # e.g. no readable rudder system
+                    fig_notes.insert(0, f"Figure {task.name} skipped: {exc}.")
+                    f = None
+                bar.update(1)
+                if f is not None:
+                    figs.append(f)
+        finally:
+            bar.close()
         notes += fig_notes
-    else:
-        notes.append("Figures not drawn (figures=False).")
+    finally:
+        if pool is not None:
+            pool.close(cancel=True)
 
     summary = summary_text(analysis, runs)
     index = out / "index.html"
@@ -155,40 +264,54 @@ def write_report(
     return Report(index, analysis, tables, table_files, tuple(figs), summary, tuple(notes))
 
 
-def _write_figures(analysis, runs, course_defs, fig_dir, trace_reader, rudder_system):
-    figs: list[FigureFile] = []
-    notes: list[str] = []
-    try:
-        system = rudder_system
-        if system is None:
-            from floats.control import default_rudder_system
+def _progress_bar(total: int, progress: bool | None):
+    import sys
 
-            system = default_rudder_system()
-        figs.append(membership_figure(system, fig_dir))
-    except (ImportError, FloatsError) as exc:  # no fuzzy engine, or no readable system
-        notes.append(f"Membership-function figure skipped: {exc}.")
+    from tqdm import tqdm
+
+    show = sys.stderr.isatty() if progress is None else bool(progress)
+    return tqdm(total=total, desc="floats report", unit="file", delay=1.0, disable=not show,
+                file=sys.stderr, leave=False)
+
+
+def _membership_task(system, fig_dir) -> FigureFile:
+    if system is None:
+        from floats.control import default_rudder_system
+
+        system = default_rudder_system()
+    return membership_figure(system, fig_dir)
+
+
+def figure_tasks(analysis: Analysis, runs, course_defs, fig_dir, trace_reader=None,
+                 rudder_system=None) -> tuple[list[FigureTask], list[str]]:
+    """The report's figures as independent tasks (in page order), and notes on figures left
+    out. Each task is a picklable (function, arguments) pair, so they can be drawn in
+    parallel processes; add a figure by appending a task here."""
+    tasks = [FigureTask("membership_functions", _membership_task, (rudder_system, fig_dir))]
+    notes: list[str] = []
     for course in analysis.courses:
-        for make in (rmse_vs_fou_figure, rmse_diff_figure):
-            f = make(analysis, course, fig_dir)
-            if f is not None:
-                figs.append(f)
+        slug = _course_slug(course)
+        tasks.append(FigureTask(f"rmse_vs_fou_{slug}", rmse_vs_fou_figure,
+                                (analysis, course, fig_dir)))
+        tasks.append(FigureTask(f"rmse_diff_{slug}", rmse_diff_figure,
+                                (analysis, course, fig_dir)))
     if analysis.chosen_fou is not None:
-        f = rmse_by_wind_figure(analysis, analysis.chosen_fou, fig_dir)
-        if f is not None:
-            figs.append(f)
+        tasks.append(FigureTask(f"rmse_by_wind_fou{fmt_fou(analysis.chosen_fou)}",
+                                rmse_by_wind_figure, (analysis, analysis.chosen_fou, fig_dir)))
     n_course_figs = 0
     if trace_reader is not None:
         for course in analysis.courses:
             traces = _course_traces(runs, analysis, course, trace_reader)
-            f = course_figure(course, course_defs.get(course), traces, analysis.winds, fig_dir)
-            if f is not None:
-                figs.append(f)
+            if any(traces.values()):
+                tasks.append(FigureTask(f"course_{_course_slug(course)}", course_figure,
+                                        (course, course_defs.get(course), traces,
+                                         analysis.winds, fig_dir)))
                 n_course_figs += 1
     if n_course_figs < len(analysis.courses):
         notes.append(f"Course plots drawn for {n_course_figs} of {len(analysis.courses)} "
                      "courses: the others have no kept traces (keep_trace = \"first\" keeps "
                      "replicate 0 of every cell).")
-    return figs, notes
+    return tasks, notes
 
 
 def _course_traces(runs, a: Analysis, course: str, reader: TraceReader) -> dict:
@@ -213,7 +336,7 @@ def _course_traces(runs, a: Analysis, course: str, reader: TraceReader) -> dict:
             for i in idx[np.argsort(rep[idx], kind="stable")][:1]:
                 tr = reader(str(keys[i]))
                 if tr is not None and "x_m" in tr and "y_m" in tr:
-                    by_wind[wind] = tr
+                    by_wind[wind] = {"x_m": tr["x_m"], "y_m": tr["y_m"]}
         if by_wind:
             out[label] = by_wind
     return out
