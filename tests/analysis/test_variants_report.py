@@ -32,3 +32,13 @@ def test_report_gives_the_verdict_per_design(tmp_path, capsys):
     assert subs == ["tuned-g1-de-error-tracksail", "weaving-g1-de-error-tracksail"]
     for s in subs:
         check_page_refs(out / "report" / "variants" / s / "index.html")
+
+
+def test_wind_table_gives_the_study_scores():
+    from floats.analysis.variants import wind_table
+
+    t = wind_table({}, list("ABCDEFGHI"))
+    assert dict(zip(t.data["wind"], t.data["score"].tolist())) == {
+        "A": 0, "B": 1, "C": 1, "D": 2, "E": 2, "F": 2, "G": 3, "H": 3, "I": 4}
+    row = {w: (d, s) for w, d, s in zip(t.data["wind"], t.data["direction"], t.data["speed"])}
+    assert row["A"] == ("180°", "7 m/s") and row["I"] == ("140–220°", "1–13 m/s")

@@ -32,8 +32,8 @@ from floats.analysis.cells import TEST_NAMES, Analysis, AnalysisConfig, analyse
 from floats.analysis.tables import Column, Table, fmt_diff, fmt_fou, fmt_int, fmt_str
 
 __all__ = ["Variant", "variants_of", "runs_of_variant", "has_variants", "wind_table",
-           "heatmap_figure", "variant_table", "why_paragraph", "variant_paragraph",
-           "t1_gain_near_zero"]
+           "heatmap_figure", "weaving_trajectory_figure", "variant_table", "why_paragraph",
+           "variant_paragraph", "t1_gain_near_zero", "write_variant_report"]
 
 VARIANT_KEYS = ("design", "gain", "de", "readings")
 _DEFAULTS = {"design": "tuned", "gain": 1.0, "de": "error", "readings": "exact",
@@ -423,7 +423,6 @@ def wind_table(spec: Mapping, winds) -> Table:
     """The wind configurations the figures name by letter: limits and uncertainty score."""
     defs = dict(spec.get("wind_defs") or {})
     rows = {k: [] for k in ("wind", "direction", "speed", "sd", "score")}
-    levels = {}
     for name in winds:
         d = defs.get(name)
         if d is None:
@@ -443,11 +442,11 @@ def wind_table(spec: Mapping, winds) -> Table:
         rows["sd"].append(f"{d.get('sd_fraction', float('nan')):g} of range"
                           if "sd_fraction" in d else "–")
         score = 0
-        for lim, lo_w, hi_w in ((dl, 40, 80), (sl, 6, 12)):
+        # the study's levels: none (equal limits) 0, low (40 degrees, 6 m/s wide) 1, high 2
+        for lim, low_width in ((dl, 40.0), (sl, 6.0)):
             if lim is not None and len(lim) == 2:
                 width = float(lim[1]) - float(lim[0])
-                score += 0 if width == 0 else (1 if width <= lo_w else 2 if width <= hi_w else 2)
-        levels[name] = score
+                score += 0 if width == 0 else (1 if width <= low_width else 2)
         rows["score"].append(score)
     data = {k: np.array(v, dtype=np.int64 if k == "score" else str) for k, v in rows.items()}
     cols = (Column("wind", "Wind", fmt_str), Column("direction", "Direction from (limits)",
@@ -474,9 +473,6 @@ def variant_runs_pairs(runs, config: AnalysisConfig, course_defs) -> list[tuple[
     return [(v, analyse(runs_of_variant(runs, v), config, course_defs=course_defs))
             for v in variants_of(runs)]
 
-
-def _esc(text: str) -> str:
-    return html.escape(text)
 
 
 # ------------------------------------------------------------------------------------------
