@@ -71,39 +71,33 @@ def default_rudder_system_path() -> str:
     return design_path(DEFAULT_DESIGN)
 
 
+def _fou_size(value, what: str) -> float:
+    """One FOU size as a float: a finite number >= 0, else a one-line error."""
+    if isinstance(value, bool):
+        raise FloatsError(f"{what}, got {value!r}")
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise FloatsError(f"{what}, got {value!r}") from None
+    if not np.isfinite(v) or v < 0:
+        raise FloatsError(f"{what}, got {value!r}")
+    return v
+
+
 def _check_fou(fou):
     """A FOU size: one number (every input) or a mapping input name -> size; returned as a float
     or a sorted tuple of (name, size) pairs (hashable)."""
     if isinstance(fou, Mapping) or (isinstance(fou, tuple) and fou
                                     and all(isinstance(p, tuple) for p in fou)):
         items = dict(fou)
-        out = []
-        for name in sorted(items):
-            v = items[name]
+        for name in items:
             if not isinstance(name, str) or not name:
                 raise FloatsError(f"fou: expected input names as keys, got {name!r}")
-            if isinstance(v, bool):
-                raise FloatsError(f"fou: expected a number for {name!r}, got {v!r}")
-            try:
-                v = float(v)
-            except (TypeError, ValueError):
-                raise FloatsError(f"fou: expected a number for {name!r}, got {v!r}") from None
-            if not np.isfinite(v) or v < 0:
-                raise FloatsError(f"fou: size for {name!r} must be a finite number >= 0, "
-                                  f"got {v!r}")
-            out.append((name, v))
-        if not out:
+        if not items:
             raise FloatsError("fou: an empty mapping (give a size per input, or one number)")
-        return tuple(out)
-    if isinstance(fou, bool):
-        raise FloatsError(f"fou: must be a finite number >= 0, got {fou!r}")
-    try:
-        v = float(fou)
-    except (TypeError, ValueError):
-        raise FloatsError(f"fou: must be a finite number >= 0, got {fou!r}") from None
-    if not np.isfinite(v) or v < 0:
-        raise FloatsError(f"fou: must be a finite number >= 0, got {fou!r}")
-    return v
+        return tuple((name, _fou_size(items[name], f"fou: size for {name!r} must be a finite "
+                                      "number >= 0")) for name in sorted(items))
+    return _fou_size(fou, "fou: must be a finite number >= 0")
 
 
 def fou_text(fou) -> str:

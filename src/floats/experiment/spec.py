@@ -545,18 +545,17 @@ def _variant_values(item: dict, kind: str, where: str, axes: dict, base_dir: Pat
                           "(the file is its design)")
     if kind == "file" or has_system:
         designs = [None]
-    resolved_designs = []
-    for j, d in enumerate(designs):
-        w = dw if len(designs) == 1 else f"{dw}[{j}]"
+    def each(vals: list, w0: str, parse) -> list:
+        return [parse(v, w0 if len(vals) == 1 else f"{w0}[{j}]") for j, v in enumerate(vals)]
+
+    def design(d, w):
         if d is None:
-            resolved_designs.append(("tuned", None))
-            continue
+            return ("tuned", None)
         d = _typed(d, str, w)
         if d in DESIGNS:
             from floats.control.designs import design_sha256
 
-            resolved_designs.append((d, design_sha256(d)) if d != "tuned" else ("tuned", None))
-            continue
+            return (d, design_sha256(d)) if d != "tuned" else ("tuned", None)
         p = Path(d).expanduser()
         if not p.is_absolute() and base_dir is not None:
             p = base_dir / p
@@ -564,32 +563,29 @@ def _variant_values(item: dict, kind: str, where: str, axes: dict, base_dir: Pat
         if not p.exists():
             raise FloatsError(f"{w}: unknown design {d!r} (shipped: {', '.join(DESIGNS)}; or "
                               "a path to a type-1 rudder system TOML file)")
-        resolved_designs.append((str(p), _sha256_file(p, w)))
-    resolved_gains = []
-    for j, g in enumerate(gains):
-        w = gw if len(gains) == 1 else f"{gw}[{j}]"
+        return (str(p), _sha256_file(p, w))
+
+    def gain(g, w):
         if g is None:
-            resolved_gains.append(1.0)
-            continue
+            return 1.0
         _typed(g, float, w)
         try:
-            resolved_gains.append(check_gain(g))
+            return check_gain(g)
         except FloatsError as exc:
             raise FloatsError(f"{w}: {str(exc).split(':', 1)[1].strip()}") from None
-    resolved_de = []
-    for j, d in enumerate(des):
-        w = ew if len(des) == 1 else f"{ew}[{j}]"
-        d = "error" if d is None else _typed(d, str, w)
-        if d not in DE_DEFINITIONS:
-            raise FloatsError(f"{w}: must be one of {' | '.join(DE_DEFINITIONS)}, not {d!r}")
-        resolved_de.append(d)
-    resolved_readings = []
-    for j, r in enumerate(readings):
-        w = rw if len(readings) == 1 else f"{rw}[{j}]"
-        r = "exact" if r is None else _typed(r, str, w)
-        if r not in READINGS:
-            raise FloatsError(f"{w}: must be one of {' | '.join(READINGS)}, not {r!r}")
-        resolved_readings.append(r)
+
+    def choice(allowed: tuple, default: str):
+        def parse(v, w):
+            v = default if v is None else _typed(v, str, w)
+            if v not in allowed:
+                raise FloatsError(f"{w}: must be one of {' | '.join(allowed)}, not {v!r}")
+            return v
+        return parse
+
+    resolved_designs = each(designs, dw, design)
+    resolved_gains = each(gains, gw, gain)
+    resolved_de = each(des, ew, choice(DE_DEFINITIONS, "error"))
+    resolved_readings = each(readings, rw, choice(READINGS, "exact"))
     return [(d, sha, g, e, r) for d, sha in resolved_designs for g in resolved_gains
             for e in resolved_de for r in resolved_readings]
 
