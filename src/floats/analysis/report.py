@@ -200,6 +200,7 @@ def write_report(
     progress: bool | None = False,
     workers: int | None = None,
     pool: FigurePool | None = None,
+    analysis: Analysis | None = None,
 ) -> Report:
     """Analyse ``runs`` and write the report into ``out_dir`` (``index.html``, ``tables/``,
     ``figures/``). ``trace_reader(key)`` returns a run's kept trace or None;
@@ -207,7 +208,8 @@ def write_report(
     Figures are drawn by ``workers`` processes (None: every core; 1: in this process), started
     before the statistics so that they overlap; ``progress`` shows a tqdm bar on stderr once
     the report takes over a second (None: when stderr is a terminal). ``pool``: a started
-    :class:`FigurePool` to draw in (closed on return)."""
+    :class:`FigurePool` to draw in (closed on return). ``analysis``: ``analyse(runs, config)``
+    when the caller has it already (it is not computed again)."""
     config = config or AnalysisConfig()
     out = Path(out_dir)
     (out / "tables").mkdir(parents=True, exist_ok=True)
@@ -222,7 +224,8 @@ def write_report(
                                  (rudder_system, fig_dir))
             early[mf_task.name] = pool.submit(mf_task)
         course_defs = dict(spec.get("course_defs") or {})
-        analysis = analyse(dict(runs), config, course_defs=course_defs)
+        if analysis is None:
+            analysis = analyse(dict(runs), config, course_defs=course_defs)
         notes = list(extra_notes) + list(analysis.notes)
 
         figs: list[FigureFile] = []

@@ -24,6 +24,7 @@ import math
 import re
 from collections.abc import Mapping
 from dataclasses import dataclass
+from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
@@ -125,6 +126,7 @@ def runs_of_variant(runs: Mapping[str, np.ndarray], v: Variant) -> dict[str, np.
 # numbers per variant
 
 
+@lru_cache(maxsize=256)
 def t1_gain_near_zero(v: Variant) -> float:
     """Degrees of rudder change per degree of heading error per control step at e = de = 0 (the
     slope of the T1 surface, central difference over ±1°), gain included; NaN if the design
@@ -506,12 +508,12 @@ def write_variant_report(runs, spec: Mapping, out_dir, *, config: AnalysisConfig
     swept = len({v.gain for v, _ in items}) > 1
     full = [(v, a) for v, a in items if v.gain == 1.0] if swept else list(items)
     subs = []
-    for v, _ in full:
+    for v, a in full:
         note = (f"This page covers one variant of the experiment: {v.label}. The overview "
                 "with every variant side by side is ../../index.html.")
         rep = write_report(runs_of_variant(runs, v), spec, out / "variants" / v.slug,
                            config=config, trace_reader=trace_reader, rudder_system=_system_of(v),
-                           extra_notes=(note, *extra_notes), figures=figures)
+                           extra_notes=(note, *extra_notes), figures=figures, analysis=a)
         subs.append((v, rep))
 
     a0 = items[0][1]
