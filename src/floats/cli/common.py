@@ -37,7 +37,7 @@ def _number(low: float, high: float | None = None, *, low_open: bool = False):
 def _fou_warning(spec) -> str | None:
     """A warning when the FOU exceeds the half-width of every input set: the IT2 sets then
     cover most of their universe and the boat usually steers poorly (or never finishes)."""
-    from floats.experiment.store import fou_number
+    from floats.control.episode import fou_number
 
     fou = fou_number(spec.fou)
     if fou <= 0 or spec.kind not in ("it2", "gt2", "file"):

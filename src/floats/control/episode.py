@@ -112,6 +112,12 @@ def fou_label(fou) -> str:
     return f"({fou_text(fou)})" if isinstance(fou, tuple) else fou_text(fou)
 
 
+def fou_number(fou) -> float:
+    """One number for a FOU: the size, or the largest size of a per-input FOU (what the store's
+    ``fou`` column holds)."""
+    return max(v for _, v in fou) if isinstance(fou, tuple) else float(fou)
+
+
 def fou_is_zero(fou) -> bool:
     """True for FOU 0 (one number, or every per-input size 0)."""
     return all(v == 0.0 for _, v in fou) if isinstance(fou, tuple) else fou == 0.0

@@ -479,12 +479,6 @@ def _columns(rows: Sequence[tuple]) -> dict[str, np.ndarray]:
     return out
 
 
-def fou_number(fou) -> float:
-    """The number stored in the plan's ``fou`` column: the size, or for a per-input FOU the
-    largest of its sizes (the whole per-input FOU is in the ``fou_spec`` column of read_runs)."""
-    return max(v for _, v in fou) if isinstance(fou, tuple) else float(fou)
-
-
 # Columns read_runs derives from the stored spec (by controller label), after RUN_COLUMNS.
 VARIANT_COLUMNS = ("design", "gain", "de", "readings", "fou_spec")
 
@@ -678,6 +672,8 @@ def _tables(path: Path) -> set[str] | None:
 
 
 def _insert_plan(con: sqlite3.Connection, plans: Sequence[RunPlan]) -> None:
+    from floats.control.episode import fou_number
+
     con.executemany(  # new runs inserted; existing ones get their new position
         "INSERT INTO plan VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?) "
         "ON CONFLICT(key) DO UPDATE SET idx = excluded.idx",
