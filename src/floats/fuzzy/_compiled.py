@@ -156,16 +156,7 @@ class CompiledSystem:
 
     def evaluate(self, x, type_reduction=None) -> Inference:
         form, alg = self.default_tr if type_reduction is None else self.parse(type_reduction)
-        x = np.asarray(x, dtype=np.float64)
-        if x.ndim == 1:
-            x = x.reshape(1, -1)
-        if x.ndim != 2 or x.shape[1] != self.n_inputs:
-            raise FloatsError(
-                f"x: expected shape (n, {self.n_inputs}) with columns "
-                f"{', '.join(self.system.input_names)}, got {x.shape}"
-            )
-        if not x.flags.c_contiguous:
-            x = np.ascontiguousarray(x)
+        x = input_rows(x, self.system)
         n = x.shape[0]
         y = np.empty(n)
         yl = np.empty(n)
@@ -187,6 +178,23 @@ class CompiledSystem:
             y, yl, yr,
             self.cons_t2, self.cgrid_l, ccent_r, corder_r,
         )
+
+
+def input_rows(x, system) -> np.ndarray:
+    """Inputs as a C-contiguous float64 array (n, n_inputs) (one row for a 1-D ``x``), or a
+    one-line error naming the expected columns."""
+    x = np.asarray(x, dtype=np.float64)
+    if x.ndim == 1:
+        x = x.reshape(1, -1)
+    n_inputs = len(system.inputs)
+    if x.ndim != 2 or x.shape[1] != n_inputs:
+        raise FloatsError(
+            f"x: expected shape (n, {n_inputs}) with columns "
+            f"{', '.join(system.input_names)}, got {x.shape}"
+        )
+    if not x.flags.c_contiguous:
+        x = np.ascontiguousarray(x)
+    return x
 
 
 def compile_system(system) -> CompiledSystem:

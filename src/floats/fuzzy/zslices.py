@@ -155,17 +155,9 @@ class ZSliceSystem:
                     raise FloatsError(f"zslices: slice systems differ in {n} (internal error)")
 
     def _rows(self, x):
-        x = np.asarray(x, dtype=np.float64)
-        if x.ndim == 1:
-            x = x.reshape(1, -1)
-        if x.ndim != 2 or x.shape[1] != self.n_inputs:
-            raise FloatsError(
-                f"x: expected shape (n, {self.n_inputs}) with columns "
-                f"{', '.join(self.system.input_names)}, got {x.shape}"
-            )
-        if not x.flags.c_contiguous:
-            x = np.ascontiguousarray(x)
-        return x
+        from floats.fuzzy._compiled import input_rows
+
+        return input_rows(x, self.system)
 
     def _slices(self, x, type_reduction):
         p0 = self.parts[0]
