@@ -32,7 +32,7 @@ import numpy as np
 from floats.analysis.cells import TEST_NAMES, Analysis, AnalysisConfig, analyse
 from floats.analysis.tables import Column, Table, fmt_diff, fmt_fou, fmt_int, fmt_str
 
-__all__ = ["Variant", "variants_of", "runs_of_variant", "has_variants", "wind_table",
+__all__ = ["Variant", "variants_of", "runs_of_variant", "wind_table",
            "heatmap_figure", "weaving_trajectory_figure", "variant_table", "why_paragraph",
            "variant_paragraph", "t1_gain_near_zero", "write_variant_report"]
 
@@ -90,10 +90,6 @@ def variants_of(runs: Mapping[str, np.ndarray]) -> list[Variant]:
         seen.setdefault(Variant(str(r["design"][i]) or "tuned", float(r["gain"][i]),
                                 str(r["de"][i]), str(r["readings"][i])), None)
     return list(seen)
-
-
-def has_variants(runs: Mapping[str, np.ndarray]) -> bool:
-    return len(variants_of(runs)) > 1
 
 
 def runs_of_variant(runs: Mapping[str, np.ndarray], v: Variant) -> dict[str, np.ndarray]:
