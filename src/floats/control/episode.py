@@ -357,20 +357,17 @@ class Readings:
     heading_deg: np.ndarray
     bearing_deg: np.ndarray
     wind_angle_deg: np.ndarray
-
-    @property
-    def wind_dir_deg(self) -> np.ndarray:
-        """The true wind direction as the controller reckons it: compass + wind angle."""
-        return (self.heading_deg + self.wind_angle_deg) % 360.0
+    wind_dir_deg: np.ndarray  # where the wind comes from, as the controller reckons it
 
 
 def read_sensors(s, readings: str) -> Readings:
     """The controller's view of the sensors: exact, or as Tracksail's protocol gives them
     (``get compass``, ``get waypointdir``, ``get wind_dir``: whole degrees)."""
-    if readings == "tracksail":
-        return Readings(compass_int(s.heading_deg), compass_int(s.waypoint_bearing_deg),
-                        compass_int(s.wind_angle_deg))
-    return Readings(s.heading_deg, s.waypoint_bearing_deg, s.wind_angle_deg)
+    if readings == "tracksail":  # Tracksail has no wind-direction command: compass + wind_dir
+        heading, angle = compass_int(s.heading_deg), compass_int(s.wind_angle_deg)
+        return Readings(heading, compass_int(s.waypoint_bearing_deg), angle,
+                        (heading + angle) % 360.0)
+    return Readings(s.heading_deg, s.waypoint_bearing_deg, s.wind_angle_deg, s.wind_dir_deg)
 
 
 def commands_sent(rudder_deg, sheet_deg, readings: str):
