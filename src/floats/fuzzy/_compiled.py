@@ -96,6 +96,7 @@ class CompiledSystem:
         self.imp_prod = system.implication == "prod"
         self.no_fire = float(system.no_fire_value)
         self._tr_cache: dict = {}
+        self._arrays: dict = {}
         self.default_tr = self.parse(None)
 
     def _fine_grid(self):
@@ -156,7 +157,7 @@ class CompiledSystem:
 
     def evaluate(self, x, type_reduction=None) -> Inference:
         form, alg = self.default_tr if type_reduction is None else self.parse(type_reduction)
-        x = input_rows(x, self.system)
+        x = input_rows(x, self.system, self.n_inputs)
         n = x.shape[0]
         y = np.empty(n)
         yl = np.empty(n)
@@ -167,26 +168,41 @@ class CompiledSystem:
     def run(self, x, form, alg, no_fire, y, yl, yr):
         """The kernel call: rows ``x`` (C-contiguous, checked) into the given output arrays,
         ``no_fire`` the answer for rows where no rule fires (general type-2 passes NaN)."""
+        arrays = self._arrays.get(form)
+        if arrays is None:
+            arrays = self._arrays[form] = self._system_arrays(form)
+        _kernels.infer(x, form, alg, no_fire, y, yl, yr, *arrays)
+
+    def _system_arrays(self, form):
+        """The kernel's arguments that describe the system, packed in its order (built once
+        per form: looking up and passing thirty arrays on every call costs more than a row's
+        inference)."""
         ccent, corder, ccent_r, corder_r = (self.centres() if form == _kernels.FORM_COS
                                             else self._no_centres)
-        _kernels.infer(
-            x, self.ulo, self.uhi, self.set_var,
-            self.code_u, self.mod_u, self.par_u, self.code_l, self.mod_l, self.par_l,
-            self.plx, self.ply, self.ante, self.weight, self.cons,
-            self.grid, self.cgrid, self.slo, self.shi, ccent, corder,
-            self.is_t1, self.and_prod, self.imp_prod, form, alg, no_fire,
-            y, yl, yr,
-            self.cons_t2, self.cgrid_l, ccent_r, corder_r,
+        if not self.cons_t2:  # type-1 consequents: the "lower" ones are the upper ones
+            ccent_r, corder_r = ccent, corder
+        cgrid_l = self.cgrid_l if self.cons_t2 else self.cgrid
+        return (
+            np.stack([self.ulo, self.uhi]),
+            np.stack([self.set_var, self.code_u, self.mod_u, self.code_l, self.mod_l]),
+            np.stack([self.par_u, self.par_l]),
+            np.stack([self.plx, self.ply]),
+            self.ante, self.weight, self.cons, self.grid,
+            np.stack([self.cgrid, cgrid_l]),
+            np.stack([self.slo, self.shi, corder, corder_r]),
+            np.stack([ccent, ccent_r]),
+            np.array([self.is_t1, self.and_prod, self.imp_prod, self.cons_t2], dtype=np.int64),
         )
 
 
-def input_rows(x, system) -> np.ndarray:
+def input_rows(x, system, n_inputs: int | None = None) -> np.ndarray:
     """Inputs as a C-contiguous float64 array (n, n_inputs) (one row for a 1-D ``x``), or a
-    one-line error naming the expected columns."""
+    one-line error naming the expected columns. (Cheap on purpose: it runs on every call.)"""
     x = np.asarray(x, dtype=np.float64)
     if x.ndim == 1:
-        x = x.reshape(1, -1)
-    n_inputs = len(system.inputs)
+        x = x[None]
+    if n_inputs is None:
+        n_inputs = len(system.inputs)
     if x.ndim != 2 or x.shape[1] != n_inputs:
         raise FloatsError(
             f"x: expected shape (n, {n_inputs}) with columns "

@@ -17,12 +17,13 @@ Encodings (built by :mod:`floats.fuzzy._compiled`):
   - piecewise linear: offset, count into the flat point arrays ``plx``/``ply``, -, -, height;
   - par[5] = s for mods 1 and 2; par[5..7] = scale, lag_left, lag_right and par[8..9] = the
     core [lo, hi] of the plain MF (where it reaches its height) for mod 3.
-* consequents: ``cgrid`` holds each output set's (upper) MF on the output grid; with IT2
-  consequents (``cons_t2``) ``cgrid_l`` holds the lower MFs, the upper aggregated set is made
+* consequents: ``cgrid[0]`` holds each output set's (upper) MF on the output grid; with IT2
+  consequents (``cons_t2``) ``cgrid[1]`` holds the lower MFs, the upper aggregated set is made
   from (upper firing, upper MF) and the lower one from (lower firing, lower MF); for centre of
-  sets ``ccent`` / ``ccent_r`` are the ends of each consequent's centroid interval (equal for
-  type-1 consequents). Codes 3 (two-sided Gaussian: s1, c1, s2, c2, height) and 4 (generalised
-  bell: a, b, c, -, height) are the MATLAB gauss2mf / gbellmf shapes.
+  sets ``ccent[0]`` / ``ccent[1]`` are the ends of each consequent's centroid interval (equal
+  for type-1 consequents); :func:`infer` documents how the arrays are packed. Codes 3
+  (two-sided Gaussian: s1, c1, s2, c2, height) and 4 (generalised bell: a, b, c, -, height)
+  are the MATLAB gauss2mf / gbellmf shapes.
 * type-reduction algorithm codes: 0 exact, 1 KM, 2 EKM, 3 EIASC, 4 Nie-Tan, 5 Wu-Mendel,
   6 Begian-Melek-Mendel; form codes: 0 centroid, 1 centre of sets.
 """
@@ -40,20 +41,39 @@ TINY = 2.2250738585072014e-308  # smallest normal float64
 # ---------------------------------------------------------------------------------------------
 # membership functions
 @njit(cache=True, error_model="numpy")
+def _trap(a, b, c, d, h, x):
+    """The trapezoid (a, b, c, d) of height h at x."""
+    if x < a or x > d:
+        return 0.0
+    if x < b:
+        return h * (x - a) / (b - a)
+    if x <= c:
+        return h
+    return h * (d - x) / (d - c)
+
+
+@njit(cache=True, error_model="numpy")
+def _trap_moved(mod, a, b, c, d, h, s, x):
+    """A trapezoid, plain (mod 0) or the union (1) / intersection (2) of its moves in [-s, s]:
+    the same arithmetic as :func:`mf_value` for code 0, on scalars only. The inference loop
+    calls this for the common sets: a call that passes arrays costs more than the MF itself
+    (the arrays' reference counts are updated on every call)."""
+    if mod == 0 or s == 0.0:
+        return _trap(a, b, c, d, h, x)
+    v1 = _trap(a, b, c, d, h, x - s)
+    v2 = _trap(a, b, c, d, h, x + s)
+    if mod == 1:
+        if x - s <= c and x + s >= b:
+            return h
+        return max(v1, v2)
+    return min(v1, v2)
+
+
+@njit(cache=True, error_model="numpy")
 def _plain(code, par, m, plx, ply, x):
     h = par[m, 4]
     if code == 0:
-        a = par[m, 0]
-        b = par[m, 1]
-        c = par[m, 2]
-        d = par[m, 3]
-        if x < a or x > d:
-            return 0.0
-        if x < b:
-            return h * (x - a) / (b - a)
-        if x <= c:
-            return h
-        return h * (d - x) / (d - c)
+        return _trap(par[m, 0], par[m, 1], par[m, 2], par[m, 3], h, x)
     if code == 1:
         z = (x - par[m, 0]) / par[m, 1]
         return h * np.exp(-0.5 * z * z)
@@ -305,13 +325,18 @@ def _switch_sums(x, l, u, lo, hi, k, left_upper):
     reverse."""
     num = 0.0
     den = 0.0
-    for i in range(lo, hi):
-        if (i <= k) == left_upper:
-            num += x[i] * u[i]
-            den += u[i]
-        else:
-            num += x[i] * l[i]
-            den += l[i]
+    left = l
+    right = u
+    if left_upper:
+        left = u
+        right = l
+    mid = min(max(k + 1, lo), hi)
+    for i in range(lo, mid):  # two loops in the order of one: no test per point
+        num += x[i] * left[i]
+        den += left[i]
+    for i in range(mid, hi):
+        num += x[i] * right[i]
+        den += right[i]
     return num, den
 
 
@@ -370,14 +395,14 @@ def _exact(x, l, u, lo, hi, cu, sxl, sl):
 
 
 @njit(cache=True, error_model="numpy")
-def _polish(x, l, u, lo, hi, k, right, y):
+def _polish(x, l, u, lo, hi, k, right, y, num0, den0):
     """Local check around a converged switch point k: step to a neighbour while that improves
     y (min for yl, max for yr). Steps across points with u == l change nothing and are free,
     so plateaus are crossed. The true objective is quasi-convex in k; this repairs stops that
     rounding made at a tie (y == x[k] to the last bits) or on a plateau of absorbed tiny
-    weights. Sums are taken afresh at k and updated by one point per step, recomputed afresh
-    whenever an update removes more than half the denominator (no bad cancellation)."""
-    num0, den0 = _switch_sums(x, l, u, lo, hi, k, not right)
+    weights. ``num0, den0`` are the sums taken afresh at k (``_switch_sums``); they are updated
+    by one point per step, recomputed afresh whenever an update removes more than half the
+    denominator (no bad cancellation)."""
     for step in (-1, 1):
         kk = k
         num = num0
@@ -415,7 +440,8 @@ def _polish(x, l, u, lo, hi, k, right, y):
 
 
 @njit(cache=True, error_model="numpy")
-def _km_side(x, l, u, lo, hi, cu, right):
+def _km_side_fresh(x, l, u, lo, hi, cu, right):
+    """KM as Karnik and Mendel state it: every iteration takes its sums afresh."""
     # start from the midpoint weights
     num = 0.0
     den = 0.0
@@ -447,8 +473,74 @@ def _km_side(x, l, u, lo, hi, cu, right):
                 y = best
             break
     if k >= lo:
-        y = _polish(x, l, u, lo, hi, k, right, y)
+        num, den = _switch_sums(x, l, u, lo, hi, k, not right)
+        y = _polish(x, l, u, lo, hi, k, right, y, num, den)
     return y
+
+
+
+@njit(cache=True, error_model="numpy")
+def _walk_switch(x, lo, hi, y, k):
+    """``_find_switch(x, lo, hi, y)`` found by walking from the switch point k (x sorted):
+    the cost is the distance moved, not the distance from ``lo``."""
+    if x[k] <= y:
+        while k + 1 <= hi - 2 and x[k + 1] <= y:
+            k += 1
+        return k
+    while k > lo and x[k] > y:
+        k -= 1
+    return k
+
+
+@njit(cache=True, error_model="numpy")
+def _km_side(x, l, u, lo, hi, cu, right):
+    """Karnik-Mendel for one end (yl, or yr with ``right``), in O(n) plus the points moved.
+
+    The iterations take their sums by updating the last ones by the points whose weight
+    switched, and look for each next switch point from the last one. The switch point they
+    converge to is then checked with sums taken afresh: if it is a fixed point of KM with
+    those, the answer is what :func:`_km_side_fresh` (every iteration's sums afresh) gives,
+    bit for bit; otherwise (ties of y and a point, cancellation) that function is run."""
+    num = 0.0
+    den = 0.0
+    for i in range(lo, hi):
+        th = 0.5 * (l[i] + u[i])
+        num += x[i] * th
+        den += th
+    if den <= 0.0:
+        return cu
+    k = _find_switch(x, lo, hi, num / den)
+    num, den = _switch_sums(x, l, u, lo, hi, k, not right)
+    if den > 0.0:
+        y = num / den
+        k_prev = -1
+        for _ in range(hi - lo + 2):
+            kn = _walk_switch(x, lo, hi, y, k)
+            if kn == k or kn == k_prev:
+                break
+            a = 0.0
+            b = 0.0
+            for i in range(min(k, kn) + 1, max(k, kn) + 1):
+                a += x[i] * (u[i] - l[i])
+                b += u[i] - l[i]
+            # yl (upper weights left of k): moving k right puts points on u; yr: on l
+            if (kn > k) != right:
+                num += a
+                den += b
+            else:
+                num -= a
+                den -= b
+            k_prev = k
+            k = kn
+            if den <= 0.0:
+                break
+            y = num / den
+        num, den = _switch_sums(x, l, u, lo, hi, k, not right)
+        if den > 0.0:
+            y = num / den
+            if _walk_switch(x, lo, hi, y, k) == k:
+                return _polish(x, l, u, lo, hi, k, right, y, num, den)
+    return _km_side_fresh(x, l, u, lo, hi, cu, right)
 
 
 @njit(cache=True, error_model="numpy")
@@ -493,15 +585,15 @@ def _ekm_side(x, l, u, lo, hi, cu, right):
         y = num / den
     # the running updates can cancel badly when den shrinks: the answer is recomputed afresh
     # at the final switch point (and at its 2-cycle partner, keeping the better)
-    num, den = _switch_sums(x, l, u, lo, hi, k, not right)
-    y = num / den if den > 0.0 else cu
+    num_k, den_k = _switch_sums(x, l, u, lo, hi, k, not right)
+    y = num_k / den_k if den_k > 0.0 else cu
     if k_prev >= lo:
         num, den = _switch_sums(x, l, u, lo, hi, k_prev, not right)
         if den > 0.0:
             y2 = num / den
             if (right and y2 > y) or (not right and y2 < y):
                 y = y2
-    return _polish(x, l, u, lo, hi, k, right, y)
+    return _polish(x, l, u, lo, hi, k, right, y, num_k, den_k)
 
 
 @njit(cache=True, error_model="numpy")
@@ -661,32 +753,57 @@ def reduce_interval(x, l, u, lo, hi, alg, out):
 @njit(cache=True, error_model="numpy")
 def infer(
     xin,  # (n, n_inputs) float64
-    ulo,  # (n_inputs,) universe lower ends
-    uhi,  # (n_inputs,) universe upper ends
-    set_var,  # (M,) input index of each antecedent set
-    code_u, mod_u, par_u,  # upper MFs (M,), (M,), (M, 10)
-    code_l, mod_l, par_l,  # lower MFs
-    plx, ply,  # piecewise-linear points
+    form, alg, no_fire,
+    out_y, out_yl, out_yr,
+    # the system (fixed per compiled system: packed into few arrays, because each argument
+    # costs the call ~65 ns to check and unpack, more than a row's inference)
+    universe,  # (2, n_inputs): the universes' lower and upper ends
+    sets,  # (5, M) int, per antecedent set: input index, upper code, upper mod, lower code,
+    #        lower mod
+    par,  # (2, M, 10): upper and lower MF parameters
+    pl,  # (2, P): piecewise-linear points x, y
     ante,  # (R, n_inputs) int: antecedent set index, -1 = not used
     weight,  # (R,)
     cons,  # (R,) consequent index
     grid,  # (N,) output points
-    cgrid,  # (K, N) consequent (upper) MFs on the grid
-    slo, shi,  # (K,) support [slo, shi) of each consequent's upper MF on the grid
-    ccent,  # (K,) consequent centroids (centre of sets; the left ends for IT2 consequents)
-    corder,  # (K,) consequents sorted by ccent
-    is_t1, and_prod, imp_prod, form, alg, no_fire,
-    out_y, out_yl, out_yr,
-    cons_t2,  # IT2 consequents: the three arrays below are used (else cgrid, ccent, corder)
-    cgrid_l,  # (K, N) lower consequent MFs on the grid
-    ccent_r,  # (K,) right ends of the consequents' centroid intervals
-    corder_r,  # (K,) consequents sorted by ccent_r
+    cgrid,  # (2, K, N): consequent upper MFs on the grid, and the lower MFs (used with IT2
+    #         consequents; for type-1 consequents a copy of the upper)
+    cons_int,  # (4, K) int: support [slo, shi) of each consequent's upper MF on the grid,
+    #            the consequents sorted by their centroid's left end (corder) and by its right
+    #            end (corder_r)
+    ccent,  # (2, K): the consequents' centroids, left and right ends (centre of sets; equal
+    #         for type-1 consequents)
+    flags,  # (4,) int: is_t1 (every input set type-1), and_prod, imp_prod, cons_t2 (IT2
+    #         consequents)
 ):
+    ulo = universe[0]
+    uhi = universe[1]
+    set_var = sets[0]
+    code_u = sets[1]
+    mod_u = sets[2]
+    code_l = sets[3]
+    mod_l = sets[4]
+    par_u = par[0]
+    par_l = par[1]
+    plx = pl[0]
+    ply = pl[1]
+    cgrid_l = cgrid[1]
+    cgrid_u = cgrid[0]
+    slo = cons_int[0]
+    shi = cons_int[1]
+    corder = cons_int[2]
+    corder_r = cons_int[3]
+    ccent_l = ccent[0]
+    ccent_r = ccent[1]
+    is_t1 = flags[0] != 0
+    and_prod = flags[1] != 0
+    imp_prod = flags[2] != 0
+    cons_t2 = flags[3] != 0
     n = xin.shape[0]
     n_in = xin.shape[1]
     m_sets = set_var.shape[0]
     n_rules = ante.shape[0]
-    k_cons = cgrid.shape[0]
+    k_cons = cgrid_u.shape[0]
     n_grid = grid.shape[0]
     mu_u = np.empty(m_sets)
     mu_l = np.empty(m_sets)
@@ -721,10 +838,19 @@ def infer(
             continue
         for m in range(m_sets):
             v = xr[set_var[m]]
-            mu_u[m] = mf_value(code_u[m], mod_u[m], par_u, m, plx, ply, v)
+            if code_u[m] == 0 and mod_u[m] <= 2:
+                uv = _trap_moved(mod_u[m], par_u[m, 0], par_u[m, 1], par_u[m, 2], par_u[m, 3],
+                                 par_u[m, 4], par_u[m, 5], v)
+            else:
+                uv = mf_value(code_u[m], mod_u[m], par_u, m, plx, ply, v)
+            mu_u[m] = uv
             if not is_t1:  # lower <= upper even where rounding would put it an ulp above
-                lv = mf_value(code_l[m], mod_l[m], par_l, m, plx, ply, v)
-                mu_l[m] = lv if lv < mu_u[m] else mu_u[m]
+                if code_l[m] == 0 and mod_l[m] <= 2:
+                    lv = _trap_moved(mod_l[m], par_l[m, 0], par_l[m, 1], par_l[m, 2],
+                                     par_l[m, 3], par_l[m, 4], par_l[m, 5], v)
+                else:
+                    lv = mf_value(code_l[m], mod_l[m], par_l, m, plx, ply, v)
+                mu_l[m] = lv if lv < uv else uv
         for k in range(k_cons):
             fu[k] = 0.0
             fl[k] = 0.0
@@ -767,7 +893,7 @@ def infer(
             for q in range(k_cons):
                 k = corder[q]
                 if fu[k] > 0.0:
-                    pts[cnt] = ccent[k]
+                    pts[cnt] = ccent_l[k]
                     wu[cnt] = fu[k]
                     wl[cnt] = fl[k]
                     cnt += 1
@@ -792,7 +918,7 @@ def infer(
                     for q in range(k_cons):
                         k = corder[q]
                         if fu[k] > 0.0:
-                            pts[cnt] = 0.5 * (ccent[k] + ccent_r[k])
+                            pts[cnt] = 0.5 * (ccent_l[k] + ccent_r[k])
                             cnt += 1
                     reduce_interval(pts, wl, wu, np.int64(0), cnt, alg, res)
                     out_y[row] = res[0]
@@ -840,7 +966,7 @@ def infer(
                 continue
             a = np.uint64(slo[k])  # unsigned indices: no wraparound, so loops vectorise
             b = np.uint64(shi[k])
-            ck = cgrid[k]
+            ck = cgrid_u[k]
             if imp_prod:
                 for i in range(a, b):
                     v = f_u * ck[i]
@@ -890,3 +1016,56 @@ def infer(
             out_y[row] = res[0]
             out_yl[row] = res[1]
             out_yr[row] = res[2]
+
+
+# ---------------------------------------------------------------------------------------------
+# general type-2: zSlices
+@njit(cache=True, error_model="numpy")
+def combine_slices(z, ys, yls, yrs, x, no_fire, out_y, out_yl, out_yr):
+    """General type-2: per row, the z-weighted means of the fired slices' y, yl, yr (a slice
+    that fired no rule has y = NaN); NaN yl of a fired slice (point methods) -> NaN yl, yr; no
+    slice fired -> no_fire; a NaN input -> NaN."""
+    k_n = ys.shape[0]
+    for i in range(ys.shape[1]):
+        bad = False
+        for j in range(x.shape[1]):
+            if np.isnan(x[i, j]):
+                bad = True
+        if bad:
+            out_y[i] = np.nan
+            out_yl[i] = np.nan
+            out_yr[i] = np.nan
+            continue
+        num = 0.0
+        numl = 0.0
+        numr = 0.0
+        den = 0.0
+        for k in range(k_n):
+            v = ys[k, i]
+            if np.isnan(v):
+                continue
+            num += z[k] * v
+            numl += z[k] * yls[k, i]
+            numr += z[k] * yrs[k, i]
+            den += z[k]
+        if den == 0.0:
+            out_y[i] = no_fire
+            out_yl[i] = no_fire
+            out_yr[i] = no_fire
+        else:
+            out_y[i] = num / den
+            out_yl[i] = numl / den
+            out_yr[i] = numr / den
+
+
+@njit(cache=True, error_model="numpy")
+def infer_slices(x, form, alg, universe, sets, par, pl, ante, weight, cons, grid, cgrid,
+                 cons_int, ccent, flags, ys, yls, yrs):
+    """General type-2 (zSlices, :mod:`floats.fuzzy.zslices`): every slice system through
+    :func:`infer` in one compiled call (the per-slice arrays ``sets`` ... ``flags`` are
+    stacked on a leading axis; universes, rules and the output grid are shared; no_fire is NaN,
+    which marks a slice in which no rule fired). It lives in this module so that numba's cache,
+    which is invalidated per source file, never keeps a copy of an older ``infer``."""
+    for k in range(ys.shape[0]):
+        infer(x, form, alg, np.nan, ys[k], yls[k], yrs[k], universe, sets[k], par[k], pl[k],
+              ante, weight, cons, grid, cgrid[k], cons_int[k], ccent[k], flags[k])

@@ -25,6 +25,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
+from typing import NamedTuple
 
 import numpy as np
 
@@ -242,10 +243,11 @@ def rule_table(row_input: str, col_input: str, row_labels: Sequence[str],
     return tuple(rules)
 
 
-@dataclass(frozen=True)
-class Inference:
+class Inference(NamedTuple):
     """Outputs of :meth:`FuzzySystem.evaluate`: arrays of shape (n,), float64. For a T1 system
-    yl == yr == y; for the point methods nie_tan and bmm yl and yr are NaN."""
+    yl == yr == y; for the point methods nie_tan and bmm yl and yr are NaN. A named tuple
+    (``y, yl, yr = system.evaluate(x)`` works): it is made on every call, and a frozen
+    dataclass costs a microsecond to make, a fifth of a one-row inference."""
 
     y: np.ndarray
     yl: np.ndarray

@@ -26,7 +26,6 @@ from __future__ import annotations
 from dataclasses import replace
 
 import numpy as np
-from numba import njit
 
 from floats.errors import FloatsError
 from floats.fuzzy import _kernels
@@ -60,70 +59,14 @@ class SliceResult:
         self.yr = yr
 
 
-@njit(cache=True, error_model="numpy")
-def _combine(z, ys, yls, yrs, x, no_fire, out_y, out_yl, out_yr):
-    """Per row: the z-weighted means of the fired slices' y, yl, yr (a slice that fired no
-    rule has y = NaN); NaN yl of a fired slice (point methods) -> NaN yl, yr; no slice fired ->
-    no_fire; a NaN input -> NaN."""
-    k_n = ys.shape[0]
-    for i in range(ys.shape[1]):
-        bad = False
-        for j in range(x.shape[1]):
-            if np.isnan(x[i, j]):
-                bad = True
-        if bad:
-            out_y[i] = np.nan
-            out_yl[i] = np.nan
-            out_yr[i] = np.nan
-            continue
-        num = 0.0
-        numl = 0.0
-        numr = 0.0
-        den = 0.0
-        for k in range(k_n):
-            v = ys[k, i]
-            if np.isnan(v):
-                continue
-            num += z[k] * v
-            numl += z[k] * yls[k, i]
-            numr += z[k] * yrs[k, i]
-            den += z[k]
-        if den == 0.0:
-            out_y[i] = no_fire
-            out_yl[i] = no_fire
-            out_yr[i] = no_fire
-        else:
-            out_y[i] = num / den
-            out_yl[i] = numl / den
-            out_yr[i] = numr / den
-
-
-@njit(cache=True, error_model="numpy")
-def _infer_slices(x, ulo, uhi, set_var, code_u, mod_u, par_u, code_l, mod_l, par_l, plx, ply,
-                  ante, weight, cons, grid, cgrid, slo, shi, ccent, corder, is_t1, and_prod,
-                  imp_prod, form, alg, cons_t2, cgrid_l, ccent_r, corder_r, ys, yls, yrs):
-    """Every slice system through the IT2 kernel in one compiled call (the per-slice arrays
-    are stacked on a leading axis; rules, universes and the output grid are shared)."""
-    for k in range(ys.shape[0]):
-        _kernels.infer(
-            x, ulo, uhi, set_var, code_u[k], mod_u[k], par_u[k], code_l[k], mod_l[k], par_l[k],
-            plx[k], ply[k], ante, weight, cons, grid, cgrid[k], slo[k], shi[k], ccent[k],
-            corder[k], is_t1[k], and_prod, imp_prod, form, alg, np.nan, ys[k], yls[k], yrs[k],
-            cons_t2[k], cgrid_l[k], ccent_r[k], corder_r[k],
-        )
-
-
-def _stack(parts, name, fill=None):
-    arrs = []
-    for c in parts:
-        a = getattr(c, name)
-        if fill is not None and a.size == 0:
-            a = getattr(c, fill)
-        arrs.append(a)
-    if arrs[0].ndim == 1 and len({a.shape for a in arrs}) > 1:  # piecewise points: pad
-        n = max(a.shape[0] for a in arrs)
-        arrs = [np.concatenate([a, np.zeros(n - a.shape[0], a.dtype)]) for a in arrs]
-    return np.ascontiguousarray(np.stack(arrs))
+def _stack(arrays):
+    """Per-slice arrays stacked on a leading axis (piecewise-linear points padded with zeros
+    to the longest: each set knows its own count)."""
+    if len({a.shape for a in arrays}) > 1:
+        n = max(a.shape[-1] for a in arrays)
+        arrays = [np.concatenate([a, np.zeros(a.shape[:-1] + (n - a.shape[-1],), a.dtype)],
+                                 axis=-1) for a in arrays]
+    return np.ascontiguousarray(np.stack(arrays))
 
 
 class ZSliceSystem:
@@ -139,16 +82,7 @@ class ZSliceSystem:
         self.no_fire = float(system.no_fire_value)
         self.parts = [compile_system(slice_system(system, k)) for k in range(self.n_slices)]
         p0 = self.parts[0]
-        self.shared = (p0.ulo, p0.uhi, p0.set_var)
-        st = {n: _stack(self.parts, n) for n in (
-            "code_u", "mod_u", "par_u", "code_l", "mod_l", "par_l", "plx", "ply", "cgrid",
-            "slo", "shi", "ccent", "corder")}
-        st["cgrid_l"] = _stack(self.parts, "cgrid_l", fill="cgrid")  # unused where T1
-        st["ccent_r"] = _stack(self.parts, "ccent_r", fill="ccent")
-        st["corder_r"] = _stack(self.parts, "corder_r", fill="corder")
-        self.stacked = st
-        self.is_t1 = np.array([c.is_t1 for c in self.parts])
-        self.cons_t2 = np.array([c.cons_t2 for c in self.parts])
+        self._stacked: dict = {}
         for c in self.parts[1:]:  # what the slices share must really be shared
             for n in ("ulo", "uhi", "set_var", "ante", "weight", "cons", "grid"):
                 if not np.array_equal(getattr(c, n), getattr(p0, n)):
@@ -168,19 +102,18 @@ class ZSliceSystem:
         yrs = np.empty((self.n_slices, n))
         if self.n_slices == 1:
             # the IT2 system's own kernel call: K = 1 is the IT2 answer bit for bit (the same
-            # code compiled inside _infer_slices may round the last bit differently, e.g.
+            # code compiled inside infer_slices may round the last bit differently, e.g.
             # where LLVM fuses a multiply-add)
             p0.run(x, form, alg, np.nan, ys[0], yls[0], yrs[0])
             return ys, yls, yrs
-        st = self.stacked
-        ulo, uhi, set_var = self.shared
-        # no_fire = NaN inside: it marks a slice in which no rule fired
-        _infer_slices(x, ulo, uhi, set_var, st["code_u"], st["mod_u"], st["par_u"],
-                      st["code_l"], st["mod_l"], st["par_l"], st["plx"], st["ply"], p0.ante,
-                      p0.weight, p0.cons, p0.grid, st["cgrid"], st["slo"], st["shi"],
-                      st["ccent"], st["corder"], self.is_t1, p0.and_prod, p0.imp_prod, form,
-                      alg, self.cons_t2, st["cgrid_l"], st["ccent_r"], st["corder_r"],
-                      ys, yls, yrs)
+        st = self._stacked.get(form)
+        if st is None:
+            per_slice = [c._system_arrays(form) for c in self.parts]
+            shared = per_slice[0]
+            st = self._stacked[form] = (
+                shared[0], *(_stack([a[i] for a in per_slice]) for i in (1, 2, 3)),
+                *shared[4:8], *(_stack([a[i] for a in per_slice]) for i in (8, 9, 10, 11)))
+        _kernels.infer_slices(x, form, alg, *st, ys, yls, yrs)
         return ys, yls, yrs
 
     def evaluate_slices(self, x, type_reduction=None) -> SliceResult:
@@ -196,5 +129,5 @@ class ZSliceSystem:
         y = np.empty(n)
         yl = np.empty(n)
         yr = np.empty(n)
-        _combine(self.z, ys, yls, yrs, x, self.no_fire, y, yl, yr)
+        _kernels.combine_slices(self.z, ys, yls, yrs, x, self.no_fire, y, yl, yr)
         return Inference(y, yl, yr)
