@@ -805,21 +805,27 @@ def infer(
     n_rules = ante.shape[0]
     k_cons = cgrid_u.shape[0]
     n_grid = grid.shape[0]
-    mu_u = np.empty(m_sets)
-    mu_l = np.empty(m_sets)
-    fu = np.empty(k_cons)
-    fl = np.empty(k_cons)
-    agg_u = np.zeros(n_grid)
-    agg_l = np.zeros(n_grid)
-    pts = np.empty(k_cons)
-    pts_r = np.empty(k_cons)
-    wl_r = np.empty(k_cons)
-    wu_r = np.empty(k_cons)
-    res_r = np.empty(3)
-    wl = np.empty(k_cons)
-    wu = np.empty(k_cons)
-    res = np.empty(3)
-    xr = np.empty(n_in)
+    # the aggregated sets, and one allocation for the small scratch arrays (each allocation
+    # costs ~70 ns: a one-row call made fifteen); agg_u, agg_l are zeroed per row over the
+    # range they use
+    agg_u = np.empty(n_grid)
+    agg_l = np.empty(n_grid)
+    work = np.empty(2 * m_sets + 8 * k_cons + 6 + n_in)
+    mu_u = work[0:m_sets]
+    mu_l = work[m_sets:2 * m_sets]
+    o = 2 * m_sets
+    fu = work[o:o + k_cons]
+    fl = work[o + k_cons:o + 2 * k_cons]
+    pts = work[o + 2 * k_cons:o + 3 * k_cons]
+    pts_r = work[o + 3 * k_cons:o + 4 * k_cons]
+    wl_r = work[o + 4 * k_cons:o + 5 * k_cons]
+    wu_r = work[o + 5 * k_cons:o + 6 * k_cons]
+    wl = work[o + 6 * k_cons:o + 7 * k_cons]
+    wu = work[o + 7 * k_cons:o + 8 * k_cons]
+    o += 8 * k_cons
+    res = work[o:o + 3]
+    res_r = work[o + 3:o + 6]
+    xr = work[o + 6:o + 6 + n_in]
     for row in range(n):
         bad = False
         for j in range(n_in):
