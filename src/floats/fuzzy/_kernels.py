@@ -965,7 +965,9 @@ def infer(
             continue
         for i in range(np.uint64(lo), np.uint64(hi)):
             agg_u[i] = 0.0
-            agg_l[i] = 0.0
+        if not is_t1 or cons_t2:  # (a type-1 system has no lower set)
+            for i in range(np.uint64(lo), np.uint64(hi)):
+                agg_l[i] = 0.0
         for k in range(k_cons):
             f_u = fu[k]
             if f_u <= 0.0:
