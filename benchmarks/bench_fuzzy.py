@@ -17,6 +17,11 @@ the FOU-10 shift, triangular secondary MF) against one IT2 inference.
 Run:  .venv/bin/python benchmarks/bench_fuzzy.py [--quick] [--repeats N]
 (needs the ``bench`` extra: pyit2fls, scikit-fuzzy + networkx, simpful; a missing peer is
 skipped with a note).
+
+Old against new: ``--old REF`` times the floats rows of this code and of git commit REF
+(its ``src/`` extracted with ``git archive`` into a temporary directory) in separate processes,
+alternately, ``--rounds`` times each (default 2), keeps the best per row and prints both
+columns and the ratio old / new. The peers are left out then.
 """
 
 from __future__ import annotations
@@ -30,7 +35,11 @@ for _v in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_
 import argparse  # noqa: E402
 import contextlib  # noqa: E402
 import io  # noqa: E402
+import json  # noqa: E402
+import shutil  # noqa: E402
+import subprocess  # noqa: E402
 import sys  # noqa: E402
+import tempfile  # noqa: E402
 import time  # noqa: E402
 import warnings  # noqa: E402
 from pathlib import Path  # noqa: E402
@@ -155,20 +164,89 @@ def make_simpful():
     return one
 
 
+def floors_13(res, batches) -> str:
+    lines = []
+    for name, mode, lim in [("floats T1 centroid", f"batch {n:.0e}", 0.5) for n in batches] + [
+            ("floats IT2 exact", f"batch {n:.0e}", 1.0) for n in batches] + [
+            ("floats IT2 exact", "1 row/call", 5.0)]:
+        v = res.get((name, mode))
+        if v is not None:
+            v *= 1e6
+            lines.append(f"  {name[7:]} {mode}: {v:.2f} us  "
+                         f"{'ok' if v <= lim else 'ABOVE FLOOR'}")
+    return "\n".join(lines)
+
+
+def old_against_new(args) -> int:
+    """Time this code's engine and REF's in alternate processes; print both and the ratio."""
+    tmp = Path(tempfile.mkdtemp(prefix="floats-bench-old-"))
+    try:
+        tar = subprocess.run(["git", "-C", str(ROOT), "archive", args.old, "src"],
+                             capture_output=True, check=True).stdout
+        subprocess.run(["tar", "-x", "-C", str(tmp)], input=tar, check=True)
+    except subprocess.CalledProcessError as exc:
+        print(f"bench_fuzzy: error: --old {args.old}: {exc.stderr.decode().strip()}",
+              file=sys.stderr)
+        return 2
+    sides = {"old": str(tmp / "src"), "new": str(ROOT / "src")}
+    best: dict[str, dict[str, float]] = {"old": {}, "new": {}}
+    extra = ["--quick"] if args.quick else []
+    for r in range(max(1, args.rounds)):
+        for side, src in sides.items():
+            out = tmp / f"{side}-{r}.json"
+            env = dict(os.environ, FLOATS_BENCH_SRC=src, PYTHONPATH=src)
+            subprocess.run([sys.executable, __file__, "--repeats", str(args.repeats),
+                            "--json", str(out), *extra], env=env, check=True,
+                           stdout=subprocess.DEVNULL)
+            for k, v in json.loads(out.read_text()).items():
+                best[side][k] = min(best[side].get(k, float("inf")), v)
+    print(f"floats fuzzy engine, {args.old} (old) against this tree (new): best of "
+          f"{args.rounds} processes x {args.repeats} repeats each, alternating, pinned to "
+          f"core 0; microseconds per inference")
+    print()
+    keys = list(best["new"])
+    names = list(dict.fromkeys(k.split("|")[0] for k in keys))
+    modes = list(dict.fromkeys(k.split("|")[1] for k in keys))
+    w = max(len(n) for n in names) + 2
+    head = "".join(f"{m + ' old':>18}{m + ' new':>18}{'old/new':>9}" for m in modes)
+    print("engine".ljust(w) + head)
+    for n in names:
+        cells = []
+        for m in modes:
+            o, v = best["old"].get(f"{n}|{m}"), best["new"].get(f"{n}|{m}")
+            cells.append((f"{o * 1e6:.2f}" if o else "-").rjust(18))
+            cells.append((f"{v * 1e6:.2f}" if v else "-").rjust(18))
+            cells.append((f"{o / v:.2f}x" if o and v else "-").rjust(9))
+        print(n.ljust(w) + "".join(cells))
+    batches = sorted({int(float(m.split()[1])) for m in modes if m.startswith("batch")})
+    res_new = {tuple(k.split("|")): v for k, v in best["new"].items()}
+    print()
+    print("floors (issue 13), new:")
+    print(floors_13(res_new, batches))
+    shutil.rmtree(tmp, ignore_errors=True)
+    return 0
+
+
 # --- main ---------------------------------------------------------------------------------------
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--quick", action="store_true", help="fewer rows (a smoke run)")
     ap.add_argument("--repeats", type=int, default=5, help="repeats per timing (best is kept)")
     ap.add_argument("--peer-rows", type=int, default=None, help="rows per peer, one per call")
+    ap.add_argument("--old", metavar="REF", help="also time this git commit's engine")
+    ap.add_argument("--rounds", type=int, default=2, help="with --old: processes per side")
+    ap.add_argument("--no-peers", action="store_true", help="time floats only")
+    ap.add_argument("--json", type=Path, help=argparse.SUPPRESS)  # (used by --old)
     args = ap.parse_args(argv)
+    if args.old:
+        return old_against_new(args)
     try:
         os.sched_setaffinity(0, {0})
         pinned = "pinned to core 0"
     except (AttributeError, OSError):
         pinned = "not pinned (no sched_setaffinity)"
     warnings.filterwarnings("ignore")
-    sys.path.insert(0, str(ROOT / "src"))
+    sys.path.insert(0, os.environ.get("FLOATS_BENCH_SRC", str(ROOT / "src")))
     from floats.fuzzy import fou_shift, load_system
 
     quick = args.quick
@@ -237,10 +315,15 @@ def main(argv=None) -> int:
                 res[(name, key)] = min(res.get((name, key), float("inf")), v)
 
     notes = []
+    if args.json:
+        args.json.write_text(json.dumps({f"{k[0]}|{k[1]}": v for k, v in res.items()}))
     prow = xs[:peer_rows]
-    peers = [("pyit2fls IT2 KM", make_pyit2fls, it2, "km"),
-             ("scikit-fuzzy T1", make_skfuzzy, t1, None),
-             ("simpful T1", make_simpful, t1, None)]
+    if args.no_peers or args.json:
+        peers = []
+    else:
+        peers = [("pyit2fls IT2 KM", make_pyit2fls, it2, "km"),
+                 ("scikit-fuzzy T1", make_skfuzzy, t1, None),
+                 ("simpful T1", make_simpful, t1, None)]
     agree = {}
     for name, make, ours, tr in peers:
         try:
@@ -326,6 +409,10 @@ def main(argv=None) -> int:
         if r:
             print(f"  pyit2fls / floats IT2 exact ({mode}): {r:.0f}x  "
                   f"{'ok' if r >= 100 else 'BELOW 100x'}")
+    print()
+    print("floors (issue 13): T1 centroid batched <= 0.5 us; IT2 exact batched <= 1 us; "
+          "IT2 exact one row/call <= 5 us")
+    print(floors_13(res, batches))
     print()
     print("floors (issue 14): IT2 consequents <= 1.5x the same IT2 inference with T1 "
           "consequents")
