@@ -421,7 +421,7 @@ def simulate(controller: ControllerSpec, runs: Sequence[RunSetup], *, model: str
         seen = read_sensors(s, readings)
         desired_seen = nav.desired_heading(seen.bearing_deg, seen.wind_dir_deg)
         e_seen = heading_error(desired_seen, seen.heading_deg)
-        r = rudder.step(e_seen, seen.heading_deg)
+        r = rudder.step(e_seen, seen.heading_deg, active=act)
         sheet = sail_trim(seen.wind_angle_deg)
         if readings == "exact":
             desired, e = desired_seen, e_seen
