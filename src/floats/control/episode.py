@@ -39,6 +39,7 @@ from floats.sim import World, get_course, get_wind
 from floats.sim.courses import Course
 from floats.sim.wind import WindConfig
 
+from . import _fast
 from .designs import (
     DEFAULT_DESIGN,
     check_gain,
@@ -51,6 +52,9 @@ from .navigation import Navigator, heading_error
 from .rudder import RUDDER_LIMIT_DEG, FuzzyRudder, PIDRudder, check_de
 from .sail import sail_trim
 
+# simulate's fused per-boat step (control/_fast.py) for the loops it covers; False: the numpy
+# step for every loop (the reference the fused one is tested against)
+FUSED_STEP = True
 CONTROLLER_KINDS = ("t1", "it2", "gt2", "pid", "file")
 FUZZY_DESIGN_KINDS = ("t1", "it2", "gt2")  # the kinds that sail a design
 MODELS = ("tracksail", "dynamic")
@@ -415,9 +419,39 @@ def simulate(controller: ControllerSpec, runs: Sequence[RunSetup], *, model: str
     n_steps = np.zeros(n, dtype=np.int64)
     rows: list[dict] = []
 
+    fused = (FUSED_STEP and isinstance(rudder, FuzzyRudder) and rudder.de == "error"
+             and nav.no_go_deg <= 0.0)
+    tracksail_readings = readings == "tracksail"
     s = world.sensors()
     while s.active.any():
         act = s.active
+        if fused:  # the same arithmetic as below, one numba pass per boat (control/_fast.py)
+            x = np.empty((n, 2))
+            e_seen = np.empty(n)
+            seen_angle = np.empty(n)
+            ok = np.empty(n, dtype=np.bool_)
+            rudder.last_de_deg = np.empty(n)
+            _fast.pre_engine(s.heading_deg, s.waypoint_bearing_deg, s.wind_angle_deg,
+                             tracksail_readings, rudder.prev_e_deg, rudder.last_de_deg, x,
+                             e_seen, seen_angle, ok)
+            delta = rudder.evaluate_rows(x, act)
+            r, sheet, e, desired = (np.empty(n) for _ in range(4))
+            rudder.last_delta_deg = np.empty(n)
+            _fast.post_engine(delta, ok, act, rudder.rudder_deg, rudder.last_delta_deg,
+                              rudder.rudder_limit_deg, s.heading_deg, s.waypoint_bearing_deg,
+                              seen_angle, s.cross_track_m, e_seen, tracksail_readings, sum_e2,
+                              sum_seen2, sum_xte, sum_effort, n_steps, r, sheet, e, desired)
+            if keep_trace:
+                rows.append({
+                    "time_s": s.time_s, "x_m": s.x_m, "y_m": s.y_m,
+                    "heading_deg": s.heading_deg, "desired_heading_deg": desired, "e_deg": e,
+                    "de_deg": rudder.last_de_deg, "rudder_deg": r, "sail_deg": sheet,
+                    "wind_dir_deg": s.wind_dir_deg, "wind_speed_ms": s.wind_speed_ms,
+                    "waypoint_index": s.waypoint_index,
+                })
+            world.step(r, sheet, ticks=k)
+            s = world.sensors()
+            continue
         seen = read_sensors(s, readings)
         desired_seen = nav.desired_heading(seen.bearing_deg, seen.wind_dir_deg)
         e_seen = heading_error(desired_seen, seen.heading_deg)

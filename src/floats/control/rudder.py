@@ -108,20 +108,24 @@ class FuzzyRudder(_RudderState):
         self.de = check_de(de)
         self.reset(0)
 
+    def evaluate_rows(self, x: np.ndarray, active=None) -> np.ndarray:
+        """The system's Δr (n,) for inputs ``x`` (n, 2); with ``active`` (bool (n,)) only
+        those rows are evaluated and the others are 0."""
+        if active is None or active.all():
+            return self.system.evaluate(x, type_reduction=self.type_reduction).y
+        idx = np.flatnonzero(active)
+        delta = np.zeros(x.shape[0])
+        if idx.size:
+            delta[idx] = self.system.evaluate(x[idx], type_reduction=self.type_reduction).y
+        return delta
+
     def step(self, e_deg, heading_deg=None, active=None) -> np.ndarray:
         """Rudder (n,) for heading errors ``e_deg`` (n,); ``heading_deg`` (n,) is needed for
         ``de="heading"`` and ignored otherwise. ``active`` (bool (n,), optional): only these
         boats are steered (the fuzzy system is evaluated for their rows only); the others keep
         their rudder (Δr = 0). Each boat's rudder is the same whatever the other rows are."""
         ok, e, de = self._error_and_change(e_deg, heading_deg)
-        x = np.column_stack([e, de])
-        if active is None or active.all():
-            delta = self.system.evaluate(x, type_reduction=self.type_reduction).y
-        else:
-            idx = np.flatnonzero(active)
-            delta = np.zeros(x.shape[0])
-            if idx.size:
-                delta[idx] = self.system.evaluate(x[idx], type_reduction=self.type_reduction).y
+        delta = self.evaluate_rows(np.column_stack([e, de]), active)
         delta = np.where(ok & np.isfinite(delta), delta, 0.0)
         self.rudder_deg = np.clip(self.rudder_deg + delta,
                                   -self.rudder_limit_deg, self.rudder_limit_deg)
@@ -157,6 +161,17 @@ class PIDRudder(_RudderState):
         self.rudder_limit_deg = float(rudder_limit_deg)
         self.de = check_de(de)
         self.reset(0)
+
+    def evaluate_rows(self, x: np.ndarray, active=None) -> np.ndarray:
+        """The system's Δr (n,) for inputs ``x`` (n, 2); with ``active`` (bool (n,)) only
+        those rows are evaluated and the others are 0."""
+        if active is None or active.all():
+            return self.system.evaluate(x, type_reduction=self.type_reduction).y
+        idx = np.flatnonzero(active)
+        delta = np.zeros(x.shape[0])
+        if idx.size:
+            delta[idx] = self.system.evaluate(x[idx], type_reduction=self.type_reduction).y
+        return delta
 
     def step(self, e_deg, heading_deg=None, active=None) -> np.ndarray:
         """Rudder (n,) for heading errors ``e_deg`` (n,); ``active`` is accepted for the same

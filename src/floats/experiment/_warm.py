@@ -5,22 +5,26 @@ their first batch, as without this module).
 
 When the kernels are not in numba's on-disk cache yet (a first run), they compile here, once,
 on two cores: a helper process compiles the simulator's kernels (a PID-controlled run, no
-fuzzy engine) while this process compiles the fuzzy engine's (the larger part); this process
-then loads the simulator's from the cache the helper wrote.
+fuzzy engine) and the fused control step's (``floats.control._fast``) while this process
+compiles the fuzzy engine's (the larger part); this process then loads the helper's kernels
+from the cache the helper wrote.
 """
 
 from __future__ import annotations
 
-_SIM_ONLY = ("from floats.control import ControllerSpec, RunSetup, simulate; "
-             "simulate(ControllerSpec('pid'), [RunSetup('double-50', 'I', 0)], time_limit_s=5.0)")
+_SIM_ONLY = ("from floats.control import ControllerSpec, RunSetup, _fast, simulate; "
+             "simulate(ControllerSpec('pid'), [RunSetup('double-50', 'I', 0)], time_limit_s=5.0); "
+             "_fast.warm()")
 
 
 def _sim_cached() -> bool:
     try:
+        from floats.control import _fast
         from floats.sim import _common, tracksail
 
         return all(bool(d._cache._cache_file._load_index())
-                   for d in (tracksail.advance, tracksail.drift_velocity, _common.sense))
+                   for d in (tracksail.advance, tracksail.drift_velocity, _common.sense,
+                             _fast.pre_engine, _fast.post_engine))
     except Exception:  # noqa: BLE001 - numba internals: assume cached (no helper)
         return True
 
