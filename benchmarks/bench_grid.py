@@ -1,14 +1,20 @@
-"""The full `paper` grid end to end (13,230 runs): wall time, runs/s, simulated s per wall s.
+"""The paper grid end to end: wall time, runs/s, simulated s per wall s, and where it goes.
 
-    .venv/bin/python benchmarks/bench_grid.py                 # all cores, automatic batches
-    .venv/bin/python benchmarks/bench_grid.py --workers 2 --batch-size 256 --repeat 2
+    .venv/bin/python benchmarks/bench_grid.py                 # the study grid, then both designs
+    .venv/bin/python benchmarks/bench_grid.py --repeat 3      # best of 3
+    .venv/bin/python benchmarks/bench_grid.py --workers 2 --batch-size 256
     .venv/bin/python benchmarks/bench_grid.py --executor dask
     .venv/bin/python benchmarks/bench_grid.py --profile       # where one worker's time goes
 
-Each repeat sails the whole grid into a fresh temporary store (planning, batching, sailing,
-writing, exactly what `floats run --preset paper` does) and reports its numbers; the floor is
-60 s on a 2-core machine. ``--profile`` runs a sample of batches in-process under cProfile and
-prints the functions that take the time (the sim / engine / controller hot paths).
+The measured grid is the `paper` preset for design `tuned` only (7 controllers x 7 courses x 9
+winds x 30 replicates = 13,230 runs, Tracksail readings: the study's grid); its floor is 2.5 s
+of wall time on a 2-core machine (issue 13). The second line is the whole `paper` preset (both
+designs, 26,460 runs), reported without a floor (``--design all`` measures only that one,
+``--no-both`` only the first). Each repeat sails the grid into a fresh temporary store
+(planning, batching, sailing, writing, exactly what `floats run` does) and prints its numbers
+and the phases of ``run_experiment`` (store opened and grid planned, batches built, first batch
+stored, all store writes, final commit). ``--profile`` runs a sample of batches in-process under
+cProfile and prints the functions that take the time (the sim / engine / controller hot paths).
 """
 
 from __future__ import annotations
@@ -23,14 +29,24 @@ import tempfile
 import time
 from pathlib import Path
 
-FLOOR_S = 60.0
+FLOOR_S = 2.5  # the study grid (one design, 13,230 runs) on 2 cores
 
 
-def bench(args) -> list[float]:
+def grid_spec(preset: str, design: str):
+    """The preset, or the preset for one design (``design`` a name; ``all``: as it is)."""
+    from floats.experiment.spec import _parse_toml_text, parse_spec, preset_text
+
+    data = _parse_toml_text(preset_text(preset), f"preset {preset}")
+    if design != "all":
+        data["designs"] = [design]
+    return parse_spec(data, default_name=preset)
+
+
+def bench(args, design: str) -> tuple[list[float], int]:
     from floats.experiment.runner import run_experiment
-    from floats.experiment.spec import load_preset
 
-    spec = load_preset(args.preset)
+    spec = grid_spec(args.preset, design)
+    what = f"{args.preset}" + ("" if design == "all" else f" (design {design})")
     walls = []
     for i in range(args.repeat):
         out = Path(tempfile.mkdtemp(prefix="floats-bench-"))
@@ -42,24 +58,22 @@ def bench(args) -> list[float]:
         finally:
             shutil.rmtree(out, ignore_errors=True)
         walls.append(wall)
-        print(f"[{i + 1}/{args.repeat}] {args.preset}: {s.written} runs ({s.failed} failed) in "
+        print(f"[{i + 1}/{args.repeat}] {what}: {s.written} runs ({s.failed} failed) in "
               f"{wall:.2f} s wall: {s.written / wall:.1f} runs/s, "
               f"{s.simulated_s / wall:,.0f} simulated s per wall s "
               f"({s.simulated_s:,.0f} simulated s; executor {s.executor}, {s.workers} workers, "
               f"{s.batches} batches of <= {s.batch_size})", flush=True)
-    best = min(walls)
-    verdict = "PASS" if best <= FLOOR_S else "FAIL"
-    print(f"best of {len(walls)}: {best:.2f} s (floor {FLOOR_S:.0f} s: {verdict})")
-    return walls
+        print("      phases: " + ", ".join(f"{k} {v:.2f} s" for k, v in s.phases), flush=True)
+    return walls, spec.n_runs
 
 
 def profile(args) -> None:
     """Profile a sample (one batch per controller) in this process."""
     from floats.experiment.executors import sail_batch
     from floats.experiment.runner import _task, auto_batch_size, make_batches
-    from floats.experiment.spec import load_preset, plan_runs
+    from floats.experiment.spec import plan_runs
 
-    spec = load_preset(args.preset)
+    spec = grid_spec(args.preset, args.design)
     plans = [p for p in plan_runs(spec) if not p.keep_trace]
     batches = make_batches(plans, args.batch_size or auto_batch_size(len(plans), 2))
     sample, seen = [], set()
@@ -86,6 +100,10 @@ def profile(args) -> None:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--preset", default="paper")
+    ap.add_argument("--design", default="tuned",
+                    help="the one design to sail (default tuned); all = the preset as it is")
+    ap.add_argument("--no-both", action="store_true",
+                    help="skip the second line (the preset with all its designs)")
     ap.add_argument("--executor", choices=("local", "dask"), default="local")
     ap.add_argument("--workers", type=int, default=None)
     ap.add_argument("--batch-size", type=int, default=None)
@@ -96,8 +114,18 @@ def main(argv=None) -> int:
     if args.profile:
         profile(args)
         return 0
-    walls = bench(args)
-    return 0 if min(walls) <= FLOOR_S else 1
+    walls, n_runs = bench(args, args.design)
+    best = min(walls)
+    verdict = "PASS" if best <= FLOOR_S else "FAIL"
+    if args.design != "all":
+        print(f"best of {len(walls)}: {best:.2f} s, {n_runs / best:.0f} runs/s "
+              f"(floor {FLOOR_S:g} s: {verdict})")
+    else:
+        print(f"best of {len(walls)}: {best:.2f} s")
+    if args.design != "all" and not args.no_both:
+        both, _ = bench(args, "all")
+        print(f"best of {len(both)} (all designs, no floor): {min(both):.2f} s")
+    return 0 if args.design == "all" or best <= FLOOR_S else 1
 
 
 if __name__ == "__main__":

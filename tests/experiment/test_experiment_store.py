@@ -101,6 +101,26 @@ def test_a_run_is_stored_once_and_a_failed_batch_leaves_nothing(tmp_path):
         assert store.stored_keys("done") == {todo[0].key, todo[2].key}
 
 
+def test_failed_runs_are_replaced_in_later_sessions_too(tmp_path):
+    """write_batch looks failed rows up only while the store holds some: the count must follow
+    reopening, replacing and failing again."""
+    with Store.open(tmp_path, _spec()) as store:
+        todo = store.todo()
+        store.write_batch([_row(todo[0].key, 0, "failed"), _row(todo[1].key, 1, "failed")])
+    with Store.open(tmp_path, _spec()) as store:  # a new session: counted from the file
+        store.write_batch([_row(todo[0].key, 0)])  # replaced (the other failed one remains)
+        store.write_batch([_row(todo[1].key, 1, "failed")])  # failed again: replaced too
+    with Store.open(tmp_path, _spec()) as store:
+        store.write_batch([_row(todo[1].key, 1), _row(todo[2].key, 2)])
+        with pytest.raises(sqlite3.IntegrityError):  # done runs are never replaced
+            store.write_batch([_row(todo[0].key, 0)])
+    runs = read_runs(tmp_path)
+    assert sorted(runs["key"]) == sorted(p.key for p in todo[:3])
+    assert set(runs["status"]) == {"done"}
+    st = status(tmp_path, check="full")
+    assert (st["done"], st["failed"]) == (3, 0)
+
+
 def test_different_spec_refused_and_store_untouched(tmp_path):
     with Store.open(tmp_path, _spec()) as store:
         store.write_batch([_row(store.todo()[0].key, 0)])

@@ -71,6 +71,10 @@ class RunSummary:
     interrupted: bool
     warnings: tuple[str, ...] = ()  # e.g. the core code changed since earlier runs
     notes: tuple[str, ...] = ()     # e.g. a half-created store started fresh, runs re-sailed
+    # where the wall time went (seconds): open (store opened / created, grid planned),
+    # batches (tasks built), first_result (the first batch stored, from the start), writes
+    # (all store writes), close (last commit, checkpoint)
+    phases: tuple[tuple[str, float], ...] = ()
 
     @property
     def runs_per_s(self) -> float:
@@ -207,6 +211,7 @@ def run_experiment(
                 and (add or retry_failed or count_missing(exp_dir) != 0)):
             prestart_local_pool()  # warms up in the background while the grid is planned
         store = Store.open(exp_dir, spec, add=add, check=check)
+        phases = {"open": time.perf_counter() - t0}
     except BaseException:
         if client is not None:
             client.close()
@@ -227,6 +232,8 @@ def run_experiment(
         # longest first (the small trace batches fill the gaps at the end); results do not
         # depend on the order
         tasks.sort(key=lambda t: -len(t))
+        phases["batches"] = time.perf_counter() - t0 - phases["open"]
+        t_writes = 0.0
         rate = eff.rate_hz
         store.begin_session(executor, n_workers, bs)
         written = failed = 0
@@ -246,7 +253,10 @@ def run_experiment(
                                     worker_timeout_s=worker_timeout_s)
             try:
                 for outcome in gen:
+                    tw = time.perf_counter()
                     store.write_batch(outcome.rows, outcome.traces, batch_id=outcome.batch_id)
+                    t_writes += time.perf_counter() - tw
+                    phases.setdefault("first_result", time.perf_counter() - t0)
                     written += len(outcome.rows)
                     for r in outcome.rows:
                         if r["status"] == "failed":
@@ -267,8 +277,12 @@ def run_experiment(
                 gen.close()
             interrupted = interrupted or (stop.requested and written < len(todo))
         store.end_session(written, interrupted)
+        phases["writes"] = t_writes
     finally:
+        tc = time.perf_counter()
         store.close()
+        if "writes" in phases:
+            phases["close"] = time.perf_counter() - tc
         if client is not None:
             try:
                 client.close(timeout=5)
@@ -279,4 +293,5 @@ def run_experiment(
         written=written, failed=failed, batches=len(tasks), batch_size=bs, workers=n_workers,
         executor=executor, wall_time_s=time.perf_counter() - t0, simulated_s=simulated,
         interrupted=interrupted, warnings=warnings if written else (), notes=notes,
+        phases=tuple(phases.items()),
     )

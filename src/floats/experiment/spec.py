@@ -1056,7 +1056,8 @@ def plan_runs(spec: ExperimentSpec) -> list[RunPlan]:
     same string, so the same key)."""
     plans: list[RunPlan] = []
     mark = f'"replicate":{_REPLICATE_MARK}'
-    for ctrl in spec.controllers:
+    seeds: dict[tuple[str, str, int], Any] = {}  # one per (course, wind, replicate): common
+    for ctrl in spec.controllers:                 # random numbers for every controller
         for course in spec.courses:
             for wind in spec.winds:
                 template = canonical_json(run_identity(spec, ctrl, course, wind, _REPLICATE_MARK))
@@ -1064,6 +1065,9 @@ def plan_runs(spec: ExperimentSpec) -> list[RunPlan]:
                     text = template.replace(mark, f'"replicate":{r}')
                     key = hashlib.sha256(text.encode("ascii")).hexdigest()[:32]
                     keep = spec.keep_trace == "all" or (spec.keep_trace == "first" and r == 0)
-                    seed = wind_seed(spec.root_seed, course.name, wind.name, r)
+                    seed = seeds.get((course.name, wind.name, r))
+                    if seed is None:
+                        seed = seeds[course.name, wind.name, r] = wind_seed(
+                            spec.root_seed, course.name, wind.name, r)
                     plans.append(RunPlan(len(plans), key, ctrl, course, wind, r, seed, keep))
     return plans

@@ -674,12 +674,19 @@ def _tables(path: Path) -> set[str] | None:
 def _insert_plan(con: sqlite3.Connection, plans: Sequence[RunPlan]) -> None:
     from floats.control.episode import fou_number
 
+    cols: dict[int, tuple] = {}  # the controller's columns, once per controller
+
+    def ctrl(c) -> tuple:
+        t = cols.get(id(c))
+        if t is None:
+            t = cols[id(c)] = (c.label, c.kind, fou_number(c.fou), c.type_reduction, c.system)
+        return t
+
     con.executemany(  # new runs inserted; existing ones get their new position
         "INSERT INTO plan VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?) "
         "ON CONFLICT(key) DO UPDATE SET idx = excluded.idx",
-        [(p.key, p.index, p.controller.label, p.controller.kind, fou_number(p.controller.fou),
-          p.controller.type_reduction, p.controller.system, p.course_name, p.wind_name,
-          p.replicate) for p in plans])
+        [(p.key, p.index, *ctrl(p.controller), p.course_name, p.wind_name, p.replicate)
+         for p in plans])
 
 
 def _fsync(path: Path, directory: bool = False) -> None:
@@ -751,6 +758,7 @@ class Store:
         self._plans: list[RunPlan] | None = None
         self._lock: _Lock | None = None
         self._runs = 0
+        self._failed = 0  # failed runs stored (write_batch replaces them; none: nothing to look up)
         self.warnings: list[str] = []
         self.notes: list[str] = []
 
@@ -866,6 +874,8 @@ class Store:
             except sqlite3.DatabaseError as exc:
                 raise _db_failure(path, exc, "opening") from None
             store._runs = store._count_runs()
+            store._failed = int(con.execute(
+                "SELECT COUNT(*) FROM runs WHERE status = 'failed'").fetchone()[0])
             lock.record(store._runs)
         except BaseException:
             if con is not None:
@@ -1027,14 +1037,16 @@ class Store:
         try:
             con.execute("BEGIN IMMEDIATE")
             keys = [r["key"] for r in rows]
-            con.executemany("DELETE FROM traces WHERE key = ? AND key IN "
-                            "(SELECT key FROM runs WHERE status = 'failed')",
-                            [(k,) for k in keys])
-            replaced = con.execute(
-                f"SELECT COUNT(*) FROM runs WHERE status = 'failed' AND key IN "
-                f"({','.join('?' * len(keys))})", keys).fetchone()[0] if keys else 0
-            con.executemany("DELETE FROM runs WHERE key = ? AND status = 'failed'",
-                            [(k,) for k in keys])
+            replaced = 0
+            if self._failed and keys:  # a failed run sailed again replaces its row
+                con.executemany("DELETE FROM traces WHERE key = ? AND key IN "
+                                "(SELECT key FROM runs WHERE status = 'failed')",
+                                [(k,) for k in keys])
+                replaced = con.execute(
+                    f"SELECT COUNT(*) FROM runs WHERE status = 'failed' AND key IN "
+                    f"({','.join('?' * len(keys))})", keys).fetchone()[0]
+                con.executemany("DELETE FROM runs WHERE key = ? AND status = 'failed'",
+                                [(k,) for k in keys])
             values = [
                 (r["key"], r["status"],
                  *(_num(r.get(m)) for m in ("rmse_deg",)),
@@ -1062,6 +1074,7 @@ class Store:
             self._rollback()
             raise
         self._runs += len(rows) - int(replaced)
+        self._failed += sum(r["status"] == "failed" for r in rows) - int(replaced)
         if self._lock is not None:
             self._lock.record(self._runs)
         return len(rows)
