@@ -169,6 +169,32 @@ def test_trace_codec_round_trip():
     assert all(np.array_equal(back[k], t[k]) and back[k].dtype == t[k].dtype for k in t)
 
 
+def test_trace_blob_is_a_standard_npz_and_old_blobs_still_decode():
+    import io
+    import zipfile
+
+    rng = np.random.default_rng(4)
+    t = {"time_s": np.arange(130) * 1.0, "x_m": rng.normal(size=130),
+         "waypoint_index": rng.integers(0, 3, 130), "empty": np.zeros(0),
+         "flag": rng.random(9) < 0.5, "f4": rng.random(3).astype(np.float32)}
+    blob = encode_trace(t)
+    with zipfile.ZipFile(io.BytesIO(blob)) as z:
+        assert z.testzip() is None  # every member's CRC checks
+        assert z.namelist() == [f"{k}.npy" for k in t]
+        assert {i.compress_type for i in z.infolist()} == {zipfile.ZIP_DEFLATED}
+    with np.load(io.BytesIO(blob), allow_pickle=False) as z:
+        assert list(z.files) == list(t)
+        for k, v in t.items():
+            assert z[k].dtype == v.dtype and z[k].tobytes() == v.tobytes(), k
+    assert encode_trace(t) == blob  # the same bytes whenever written
+    old = io.BytesIO()
+    np.savez_compressed(old, **t)  # what earlier floats stored
+    back = decode_trace(old.getvalue())
+    assert all(back[k].tobytes() == v.tobytes() for k, v in t.items())
+    two_d = decode_trace(encode_trace({"m": np.eye(3)}))  # not 1-D: the general writer
+    assert np.array_equal(two_d["m"], np.eye(3))
+
+
 def test_versions_recorded(tmp_path):
     Store.open(tmp_path, _spec()).close()
     with sqlite3.connect(store_path(tmp_path)) as con:

@@ -261,6 +261,34 @@ def _accepted(rng: np.random.Generator, n: int, z_max: float, uniform: bool) -> 
     return out
 
 
+# Unit streams already drawn in this process, by (seed_key, stream key): the study's grid sails
+# every (course, wind, replicate) seed once per controller (common random numbers), so a worker
+# draws each stream once and reuses it (a prefix when a shorter series is asked; drawn again
+# when a longer one is). Bounded: the oldest streams are dropped past _UNIT_CACHE_LIMIT bytes.
+_UNIT_CACHE: dict[tuple, np.ndarray] = {}
+_UNIT_CACHE_LIMIT = 64 << 20
+_unit_cache_bytes = 0
+
+
+def _cached_units(seed, key: tuple, n: int) -> np.ndarray:
+    """The first ``n`` accepted unit draws of ``seed``'s stream (read-only; key = (seed_key,
+    stream key)); the same values as drawing them afresh."""
+    global _unit_cache_bytes
+    hit = _UNIT_CACHE.get(key)
+    if hit is not None and hit.shape[0] >= n:
+        return hit[:n]
+    units = _accepted(np.random.default_rng(seed), n, key[1][1], key[1][0])
+    units.flags.writeable = False
+    if hit is not None:
+        _unit_cache_bytes -= _UNIT_CACHE.pop(key).nbytes
+    while _UNIT_CACHE and _unit_cache_bytes + units.nbytes > _UNIT_CACHE_LIMIT:
+        _unit_cache_bytes -= _UNIT_CACHE.pop(next(iter(_UNIT_CACHE))).nbytes
+    if units.nbytes <= _UNIT_CACHE_LIMIT:
+        _UNIT_CACHE[key] = units
+        _unit_cache_bytes += units.nbytes
+    return units
+
+
 def _stream_key(wind: WindConfig) -> tuple:
     """What the unit stream depends on besides the seed."""
     uniform = wind.kind == "uniform"
@@ -314,7 +342,7 @@ def wind_table(winds, seeds, n_values: int, keys=None) -> tuple[np.ndarray, np.n
         if w.is_random:
             key = (sk, _stream_key(w))
             if key not in units:
-                units[key] = _accepted(np.random.default_rng(seed), n_values, key[1][1], key[1][0])
+                units[key] = _cached_units(seed, key, n_values)
             unit_rows[i] = units[key]
     for w, rows in rows_by_wind.items():
         r = np.asarray(rows)
