@@ -176,3 +176,33 @@ def test_directions_wrap_into_0_360():
     w = WindConfig("n2", (-30, 30), (5, 5))
     _, d, _ = wind_series(w, 0, 4000)
     assert np.all((d >= 0) & (d < 360)) and np.any(d > 300) and np.any(d < 30)
+
+
+def test_unit_stream_cache_gives_the_values_drawn_afresh(monkeypatch):
+    """World() reuses a seed's unit stream across batches (per process): cold, warm, a longer
+    series than cached, and a cache too small to hold anything all give the same wind."""
+    from floats.sim import wind as wind_mod
+
+    seeds = [np.random.SeedSequence([3, 1, k]) for k in range(5)] + [7, 8]
+    winds = [wind_mod.get_wind(w) for w in "ABCDEFI"]
+
+    def table(n):
+        return wind_mod.wind_table(winds, seeds, n)
+
+    monkeypatch.setattr(wind_mod, "_UNIT_CACHE", {})
+    monkeypatch.setattr(wind_mod, "_unit_cache_bytes", 0)
+    cold = table(300)
+    assert wind_mod._UNIT_CACHE  # filled
+    warm = table(300)
+    short = table(40)     # a prefix of the cached streams
+    longer = table(700)   # longer than cached: drawn again, replaces the entry
+    monkeypatch.setattr(wind_mod, "_UNIT_CACHE_LIMIT", 1)  # nothing fits: no caching at all
+    wind_mod._UNIT_CACHE.clear()
+    monkeypatch.setattr(wind_mod, "_unit_cache_bytes", 0)
+    uncached = table(700)
+    assert not wind_mod._UNIT_CACHE
+    for i, (w, s) in enumerate(zip(winds, seeds)):
+        _, d, v = wind_mod.wind_series(w, s, 699 * w.period_s)
+        for tab, n in ((cold, 300), (warm, 300), (short, 40), (longer, 700), (uncached, 700)):
+            assert tab[0][i].tobytes() == d[:n].tobytes()
+            assert tab[1][i].tobytes() == v[:n].tobytes()
