@@ -63,7 +63,11 @@ def bench(args, design: str) -> tuple[list[float], int]:
               f"{s.simulated_s / wall:,.0f} simulated s per wall s "
               f"({s.simulated_s:,.0f} simulated s; executor {s.executor}, {s.workers} workers, "
               f"{s.batches} batches of <= {s.batch_size})", flush=True)
-        print("      phases: " + ", ".join(f"{k} {v:.2f} s" for k, v in s.phases), flush=True)
+        phases = getattr(s, "phases", ())  # (older floats: none)
+        if phases:
+            print("      phases: " + ", ".join(f"{k} {v:.2f} s" for k, v in phases)
+                  + f"; CPU: sailing {s.sail_cpu_s:.2f} s (all workers), this process "
+                  f"{s.main_cpu_s:.2f} s", flush=True)
     return walls, spec.n_runs
 
 

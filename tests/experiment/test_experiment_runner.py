@@ -155,7 +155,8 @@ def test_batches_group_one_controller_and_trace_policy():
     assert sorted(p.index for b in batches for p in b) == list(range(len(plans)))
     for b in batches:
         assert len({(p.controller, p.keep_trace) for p in b}) == 1 and len(b) <= 7
-    assert auto_batch_size(13230, 2) == 256 and auto_batch_size(24, 2) == 16
+    assert auto_batch_size(13230, 2) == 512 and auto_batch_size(24, 2) == 16
+    assert auto_batch_size(3000, 2) == 375
     # whole (course, wind) cells while they fit: 4 runs per cell (replicates 1..4), so
     # batches of 10 hold 2 whole cells
     by_cell = make_batches([p for p in plans if not p.keep_trace], 10)

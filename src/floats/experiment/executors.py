@@ -82,6 +82,7 @@ class BatchOutcome:
     rows: tuple[dict, ...]
     traces: dict[str, bytes]
     wall_time_s: float
+    cpu_time_s: float = 0.0  # CPU time of the sailing thread for this batch
 
 
 def _one_line(exc: BaseException) -> str:
@@ -127,6 +128,7 @@ def sail_batch(task: BatchTask) -> BatchOutcome:
     from floats.experiment.store import encode_trace
 
     t0 = time.perf_counter()
+    c0 = time.thread_time()
     rows: list[dict] = []
     traces: dict[str, bytes] = {}
     n = len(task.keys)
@@ -151,7 +153,8 @@ def sail_batch(task: BatchTask) -> BatchOutcome:
             rows.append(_done_row(key, res, time.perf_counter() - t1))
             if task.keep_trace and res.trace is not None:
                 traces[key] = encode_trace(res.trace)
-    return BatchOutcome(task.batch_id, tuple(rows), traces, time.perf_counter() - t0)
+    return BatchOutcome(task.batch_id, tuple(rows), traces, time.perf_counter() - t0,
+                        time.thread_time() - c0)
 
 
 def default_workers() -> int:

@@ -38,7 +38,7 @@ from floats.experiment.store import Store, count_missing
 __all__ = ["RunSummary", "Progress", "run_experiment", "make_batches", "auto_batch_size"]
 
 MIN_AUTO_BATCH = 16
-MAX_AUTO_BATCH = 256
+MAX_AUTO_BATCH = 512
 
 
 @dataclass(frozen=True)
@@ -75,6 +75,8 @@ class RunSummary:
     # batches (tasks built), first_result (the first batch stored, from the start), writes
     # (all store writes), close (last commit, checkpoint)
     phases: tuple[tuple[str, float], ...] = ()
+    sail_cpu_s: float = 0.0  # CPU time spent sailing the batches (all workers)
+    main_cpu_s: float = 0.0  # CPU time of this process (planning, writing; sailing if in-process)
 
     @property
     def runs_per_s(self) -> float:
@@ -82,9 +84,11 @@ class RunSummary:
 
 
 def auto_batch_size(n_runs: int, workers: int) -> int:
-    """About four batches per worker, between 16 and 256 runs each. On the paper grid (2 cores)
-    CPU time per run falls with batch size (1.33 CPU-s per 3,654 runs at 256 vs 2.6 at 29) while
-    1024-run batches left a worker idle at the end; 256 gives 63 batches."""
+    """About four batches per worker, between 16 and 512 runs each. On the paper grid (design
+    tuned, 13,230 runs, 2 cores) the CPU time of sailing falls with the batch size (the per-step
+    Python and numba-call overhead is shared by more boats): 4.6 CPU-s at 128, 4.35 at 256,
+    4.0 at 512, 4.1 at 1024 (one process, this session's code); 512 gives 35 batches, and the
+    small trace batches, sailed last, fill the gaps at the end."""
     if n_runs <= 0:
         return MIN_AUTO_BATCH
     return int(min(MAX_AUTO_BATCH, max(MIN_AUTO_BATCH, math.ceil(n_runs / (4 * workers)))))
@@ -204,6 +208,8 @@ def run_experiment(
     if not (isinstance(worker_timeout_s, int | float) and worker_timeout_s > 0):
         raise FloatsError("--worker-timeout: must be a number of seconds > 0")
     t0 = time.perf_counter()
+    c0 = time.process_time()
+    sail_cpu = 0.0
     n_workers = workers or default_workers()
     client = connect_scheduler(scheduler) if executor == "dask" and scheduler else None
     try:
@@ -258,6 +264,7 @@ def run_experiment(
                     t_writes += time.perf_counter() - tw
                     phases.setdefault("first_result", time.perf_counter() - t0)
                     written += len(outcome.rows)
+                    sail_cpu += getattr(outcome, "cpu_time_s", 0.0)
                     for r in outcome.rows:
                         if r["status"] == "failed":
                             failed += 1
@@ -293,5 +300,6 @@ def run_experiment(
         written=written, failed=failed, batches=len(tasks), batch_size=bs, workers=n_workers,
         executor=executor, wall_time_s=time.perf_counter() - t0, simulated_s=simulated,
         interrupted=interrupted, warnings=warnings if written else (), notes=notes,
-        phases=tuple(phases.items()),
+        phases=tuple(phases.items()), sail_cpu_s=sail_cpu,
+        main_cpu_s=time.process_time() - c0,
     )

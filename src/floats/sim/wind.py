@@ -338,13 +338,13 @@ def wind_table(winds, seeds, n_values: int, keys=None) -> tuple[np.ndarray, np.n
     if keys is None:
         keys = [seed_key(s) for s in seeds]
     for i, (w, seed, sk) in enumerate(zip(winds, seeds, keys)):
-        rows_by_wind.setdefault(w, []).append(i)
+        rows_by_wind.setdefault(id(w), (w, []))[1].append(i)  # by identity: no hash per boat
         if w.is_random:
             key = (sk, _stream_key(w))
             if key not in units:
                 units[key] = _cached_units(seed, key, n_values)
             unit_rows[i] = units[key]
-    for w, rows in rows_by_wind.items():
+    for w, rows in rows_by_wind.values():
         r = np.asarray(rows)
         if w.is_random:
             dirs[r], speeds[r] = _scale(unit_rows[r], w)

@@ -122,22 +122,24 @@ def _finite_number(value, field: str) -> float:
 
 def _resolve_courses(course_list: list) -> tuple:
     """Course objects for a per-boat list, each distinct value resolved once."""
-    cache: dict = {}
+    cache: dict = {}  # names and paths (a Course is used as it is: no hashing per boat)
     for c in course_list:
-        if isinstance(c, (str, Course, Path)) and c not in cache:
+        if isinstance(c, (str, Path)) and c not in cache:
             cache[c] = get_course(c)
     return tuple(
-        cache[c] if isinstance(c, (str, Course, Path)) else get_course(c) for c in course_list
+        c if isinstance(c, Course) else cache[c] if isinstance(c, (str, Path)) else get_course(c)
+        for c in course_list
     )
 
 
 def _resolve_winds(wind_list: list) -> tuple:
     """WindConfig objects for a per-boat list, each distinct value resolved once."""
-    cache: dict = {}
+    cache: dict = {}  # names (a WindConfig is used as it is)
     for w in wind_list:
-        if isinstance(w, (str, WindConfig)) and w not in cache:
+        if isinstance(w, str) and w not in cache:
             cache[w] = get_wind(w)
-    return tuple(cache[w] if isinstance(w, (str, WindConfig)) else get_wind(w) for w in wind_list)
+    return tuple(w if isinstance(w, WindConfig) else cache[w] if isinstance(w, str)
+                 else get_wind(w) for w in wind_list)
 
 
 def _pack_courses(courses: Sequence[Course], min_width: int = 1) -> tuple:
@@ -146,10 +148,11 @@ def _pack_courses(courses: Sequence[Course], min_width: int = 1) -> tuple:
     and ``n_waypoints`` (n,). Each distinct course is packed once, then rows are gathered."""
     n_waypoints = np.array([len(c.waypoints) for c in courses], dtype=np.int64)
     m = max(int(n_waypoints.max()), int(min_width))
-    uniq: dict = {}
-    idx = np.array([uniq.setdefault(c, len(uniq)) for c in courses], dtype=np.int64)
+    uniq: dict = {}  # by identity (hashing a Course per boat is slow; equal copies: same rows)
+    idx = np.array([uniq.setdefault(id(c), (len(uniq), c))[0] for c in courses],
+                   dtype=np.int64)
     table = np.zeros((len(uniq), 4, m))  # wpx, wpy, legx (start of each leg), legy
-    for c, u in uniq.items():
+    for u, c in uniq.values():
         k = len(c.waypoints)
         pts = np.asarray(c.waypoints, dtype=float)
         starts = np.vstack([np.asarray(c.start_xy, float)[None, :], pts[:-1]])
