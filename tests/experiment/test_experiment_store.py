@@ -220,3 +220,23 @@ def test_a_store_of_another_schema_is_not_written(tmp_path):
     with pytest.raises(FloatsError, match=r"^--out: .* has store schema 99"):
         Store.open(tmp_path, _spec())
     assert status(tmp_path)["total"] == 16  # still readable
+
+
+def test_reading_a_store_does_not_load_the_simulator(tmp_path):
+    """read_runs / read_spec / status label runs without importing numba (the report's start)."""
+    import subprocess
+    import sys
+
+    spec = _spec(controllers=[{"kind": "t1"}, {"kind": "it2", "fou": [{"e": 20, "de": 10}]}],
+                 designs=["tuned", "weaving"])
+    with Store.open(tmp_path, spec) as store:
+        store.write_batch([_row(p.key, i) for i, p in enumerate(store.todo())])
+    code = ("import sys; from floats.experiment.store import read_runs, read_spec, status; "
+            f"r = read_runs({str(tmp_path)!r}); read_spec({str(tmp_path)!r}); "
+            f"status({str(tmp_path)!r}); "
+            "print(' '.join(sorted(set(r['fou_spec']) | set(r['design']))), "
+            "'numba' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout.split()
+    assert out[-1] == "False", out
+    assert out == ["0", "de=10,e=20", "tuned", "weaving", "False"], out

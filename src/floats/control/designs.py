@@ -27,9 +27,7 @@ from pathlib import Path
 
 from floats.errors import FloatsError
 from floats.fuzzy import Gaussian, PiecewiseLinear, Term, Trapezoid, Triangle, load_system
-
-DESIGNS = {"tuned": "rudder_t1.toml", "weaving": "rudder_weaving.toml"}
-DEFAULT_DESIGN = "tuned"
+from floats.labels import DEFAULT_DESIGN, DESIGNS, design_label  # noqa: F401 - re-exported
 
 
 def design_names() -> tuple[str, ...]:
@@ -62,9 +60,6 @@ def design_sha256(design: str) -> str:
         raise FloatsError(f"design: cannot read {path!r} ({exc.strerror})") from None
 
 
-def design_label(design: str) -> str:
-    """Short name of a design for labels: the shipped name, or the file's stem."""
-    return design if design in DESIGNS else Path(design).stem
 
 
 @lru_cache(maxsize=32)

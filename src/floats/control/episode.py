@@ -35,6 +35,14 @@ import numpy as np
 
 from floats.errors import FloatsError
 from floats.fuzzy import fou_shift, load_system
+from floats.labels import (  # noqa: F401 - fou_number, design_label re-exported here
+    design_label,
+    fou_is_zero,
+    fou_label,
+    fou_number,
+    fou_text,
+    variant_suffix,
+)
 from floats.sim import World, get_course, get_wind
 from floats.sim.courses import Course
 from floats.sim.wind import WindConfig
@@ -43,7 +51,6 @@ from . import _fast
 from .designs import (
     DEFAULT_DESIGN,
     check_gain,
-    design_label,
     design_path,
     load_design,
     scale_output,
@@ -102,29 +109,6 @@ def _check_fou(fou):
         return tuple((name, _fou_size(items[name], f"fou: size for {name!r} must be a finite "
                                       "number >= 0")) for name in sorted(items))
     return _fou_size(fou, "fou: must be a finite number >= 0")
-
-
-def fou_text(fou) -> str:
-    """A FOU size as text: ``10`` or ``e=20,de=10``."""
-    if isinstance(fou, tuple):
-        return ",".join(f"{k}={v:g}" for k, v in fou)
-    return f"{fou:g}"
-
-
-def fou_label(fou) -> str:
-    """A FOU size for labels: ``10`` or ``(de=10,e=20)``."""
-    return f"({fou_text(fou)})" if isinstance(fou, tuple) else fou_text(fou)
-
-
-def fou_number(fou) -> float:
-    """One number for a FOU: the size, or the largest size of a per-input FOU (what the store's
-    ``fou`` column holds)."""
-    return max(v for _, v in fou) if isinstance(fou, tuple) else float(fou)
-
-
-def fou_is_zero(fou) -> bool:
-    """True for FOU 0 (one number, or every per-input size 0)."""
-    return all(v == 0.0 for _, v in fou) if isinstance(fou, tuple) else fou == 0.0
 
 
 def fou_argument(fou):
@@ -226,22 +210,6 @@ class ControllerSpec:
             base += f"-cfou{self.consequent_fou:g}"
         design = self.design if self.kind in FUZZY_DESIGN_KINDS else DEFAULT_DESIGN
         return base + variant_suffix(design, self.gain, self.de)
-
-
-def variant_suffix(design: str = DEFAULT_DESIGN, gain: float = 1.0, de: str = "error",
-                   readings: str = "exact") -> str:
-    """``[weaving,g2,de=heading,tracksail]``: the non-default variant settings of a controller,
-    or ``""``."""
-    parts = []
-    if design != DEFAULT_DESIGN:
-        parts.append(design_label(design))
-    if gain != 1.0:
-        parts.append(f"g{gain:g}")
-    if de != "error":
-        parts.append(f"de={de}")
-    if readings != "exact":
-        parts.append(readings)
-    return f"[{','.join(parts)}]" if parts else ""
 
 
 def fuzzy_system_for(spec: ControllerSpec):

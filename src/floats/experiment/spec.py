@@ -50,6 +50,7 @@ from typing import Any
 from floats import __version__
 from floats.errors import FloatsError
 from floats.experiment.seeding import RESULTS_VERSION, canonical_json, wind_seed
+from floats.labels import fou_label, variant_suffix
 
 __all__ = [
     "ControllerEntry",
@@ -150,8 +151,6 @@ class ControllerEntry:
     def label(self) -> str:
         """Short human name: ``t1``, ``it2-fou10``, ``pid``, ``file:rudder.toml``, with the
         non-default design, gain, de and readings in brackets (``t1[weaving,g2,tracksail]``)."""
-        from floats.control.episode import fou_label, variant_suffix
-
         base = self.kind
         if self.kind in ("it2", "gt2") or (self.kind == "file" and self.fou):
             base = f"{self.kind}-fou{fou_label(self.fou)}"

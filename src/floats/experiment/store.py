@@ -48,6 +48,7 @@ from floats.experiment.spec import (
     plan_runs,
     spec_from_canonical,
 )
+from floats.labels import fou_number, fou_text
 
 __all__ = [
     "DB_NAME",
@@ -527,7 +528,6 @@ VARIANT_COLUMNS = ("design", "gain", "de", "readings", "fou_spec")
 def _variant_columns(exp_dir, labels: np.ndarray) -> dict[str, np.ndarray]:
     """design, gain, de, readings and fou_spec (``10`` or ``de=10,e=20``) of every run, from the
     spec's controller entries matched by label (defaults for labels the spec does not know)."""
-    from floats.control.episode import fou_text
     from floats.experiment.spec import spec_from_canonical
 
     by_label = {}
@@ -713,8 +713,6 @@ def _tables(path: Path) -> set[str] | None:
 
 
 def _insert_plan(con: sqlite3.Connection, plans: Sequence[RunPlan]) -> None:
-    from floats.control.episode import fou_number
-
     cols: dict[int, tuple] = {}  # the controller's columns, once per controller
 
     def ctrl(c) -> tuple:

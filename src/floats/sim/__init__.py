@@ -16,7 +16,22 @@ from floats.sim.wind import (
     uniform_wind,
     wind_series,
 )
-from floats.sim.world import MODELS, Sensors, World
+
+_LAZY = {"World": "floats.sim.world", "Sensors": "floats.sim.world", "MODELS": "floats.sim.world"}
+
+
+def __getattr__(name: str):
+    """``World``, ``Sensors`` and ``MODELS`` are imported on first use: they load numba and the
+    boat kernels, which reading a store (courses and winds only) does not need."""
+    mod = _LAZY.get(name)
+    if mod is None:
+        raise AttributeError(f"module 'floats.sim' has no attribute {name!r}")
+    import importlib
+
+    value = getattr(importlib.import_module(mod), name)
+    globals()[name] = value
+    return value
+
 
 __all__ = [
     "Course",

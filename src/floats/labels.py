@@ -1,0 +1,57 @@
+"""Names and labels of controllers: the FOU as text, the variant suffix, design names.
+
+Plain functions with no heavy imports (no numpy, numba, fuzzy engine or simulator), so that
+reading a store (``floats.experiment.store.read_runs``, the report) can label its runs without
+loading the simulator. ``floats.control`` re-exports them where they were defined before.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+DESIGNS = {"tuned": "rudder_t1.toml", "weaving": "rudder_weaving.toml"}  # shipped designs
+DEFAULT_DESIGN = "tuned"
+
+
+def design_label(design: str) -> str:
+    """Short name of a design for labels: the shipped name, or the file's stem."""
+    return design if design in DESIGNS else Path(design).stem
+
+
+def fou_text(fou) -> str:
+    """A FOU size as text: ``10`` or ``e=20,de=10``."""
+    if isinstance(fou, tuple):
+        return ",".join(f"{k}={v:g}" for k, v in fou)
+    return f"{fou:g}"
+
+
+def fou_label(fou) -> str:
+    """A FOU size for labels: ``10`` or ``(de=10,e=20)``."""
+    return f"({fou_text(fou)})" if isinstance(fou, tuple) else fou_text(fou)
+
+
+def fou_number(fou) -> float:
+    """One number for a FOU: the size, or the largest size of a per-input FOU (what the store's
+    ``fou`` column holds)."""
+    return max(v for _, v in fou) if isinstance(fou, tuple) else float(fou)
+
+
+def fou_is_zero(fou) -> bool:
+    """True for FOU 0 (one number, or every per-input size 0)."""
+    return all(v == 0.0 for _, v in fou) if isinstance(fou, tuple) else fou == 0.0
+
+
+def variant_suffix(design: str = DEFAULT_DESIGN, gain: float = 1.0, de: str = "error",
+                   readings: str = "exact") -> str:
+    """``[weaving,g2,de=heading,tracksail]``: the non-default variant settings of a controller,
+    or ``""``."""
+    parts = []
+    if design != DEFAULT_DESIGN:
+        parts.append(design_label(design))
+    if gain != 1.0:
+        parts.append(f"g{gain:g}")
+    if de != "error":
+        parts.append(f"de={de}")
+    if readings != "exact":
+        parts.append(readings)
+    return f"[{','.join(parts)}]" if parts else ""
