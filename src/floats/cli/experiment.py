@@ -23,6 +23,22 @@ def _exp_cmd_presets(args) -> int:
     return 0
 
 
+def _prestart_workers(args) -> None:
+    """Start the local pool's forkserver (it imports floats and loads the kernels, ~1 s) now,
+    so that it overlaps reading and checking the grid; not when nothing is left to sail."""
+    if args.executor != "local" or (args.workers is not None and args.workers <= 1):
+        return
+    from floats.experiment.executors import prestart_local_pool
+    from floats.experiment.store import count_missing
+
+    try:
+        if count_missing(args.out) == 0 and not args.add and not args.retry_failed:
+            return
+    except Exception:  # noqa: BLE001 - the run itself reports a damaged store
+        return
+    prestart_local_pool()
+
+
 def _exp_cmd_run(args) -> int:
     from floats.experiment.progress import ProgressReporter
     from floats.experiment.runner import run_experiment
@@ -30,6 +46,7 @@ def _exp_cmd_run(args) -> int:
 
     if args.config and args.preset:
         raise FloatsError("--preset: give either CONFIG.toml or --preset, not both")
+    _prestart_workers(args)
     spec = None  # neither: resume the experiment stored in --out
     if args.preset:
         spec = load_preset(args.preset)

@@ -375,14 +375,16 @@ def _check_rate(rate_hz: float, dt_s: float) -> None:
 
 def _check_world(model: str, options: tuple, course, wind, time_limit_s: float,
                  dt_s: float) -> None:
-    """Build a one-boat World once so that bad model options fail now, naming the field."""
+    """Check the model options now, as a World would (the same functions), so that bad ones
+    fail before anything is written, naming the field, without loading the boat kernels (a
+    World's first use of them costs ~0.5 s of CPU in a process that sails nothing)."""
     try:
-        from floats.sim import World
+        from floats.sim import dynamic, tracksail
     except ImportError:  # pragma: no cover - sim not importable
         return
+    check = tracksail.tracksail_options if model == "tracksail" else dynamic.dynamic_options
     try:
-        World([course], [wind], [0], model=model, time_limit_s=time_limit_s, dt_s=dt_s,
-              **dict(options))
+        check(float(dt_s), **dict(options))
     except FloatsError as exc:
         raise FloatsError(f"model_options: {exc}") from None
     except (TypeError, ValueError) as exc:
