@@ -97,6 +97,12 @@ def test_resume_and_add_sail_only_what_is_missing(tmp_path):
     spec = parse_spec(SMALL, check=False)
     first = run_experiment(spec, tmp_path, workers=1, simulate=fake_simulate)
     assert first.written == spec.n_runs == 24
+    # where the time went: every phase, in order, within the run's wall time
+    phases = dict(first.phases)
+    assert list(phases) == ["open", "batches", "first_result", "writes", "close"]
+    assert all(0.0 <= v <= first.wall_time_s for v in phases.values())
+    assert phases["open"] <= phases["first_result"]
+    assert 0.0 < first.sail_cpu_s <= first.main_cpu_s + 1e-3  # sailed in this process
     again = run_experiment(spec, tmp_path, workers=1, simulate=fake_simulate)
     assert again.todo == 0 and again.written == 0 and again.already == 24
     with pytest.raises(FloatsError, match="holds a different experiment"):
