@@ -43,6 +43,7 @@ Randomness and common random numbers
 from __future__ import annotations
 
 import math
+import threading
 from dataclasses import dataclass
 
 import numpy as np
@@ -268,6 +269,7 @@ def _accepted(rng: np.random.Generator, n: int, z_max: float, uniform: bool) -> 
 _UNIT_CACHE: dict[tuple, np.ndarray] = {}
 _UNIT_CACHE_LIMIT = 64 << 20
 _unit_cache_bytes = 0
+_UNIT_CACHE_LOCK = threading.Lock()  # Worlds may be built in several threads (the TCP server)
 
 
 def _cached_units(seed, key: tuple, n: int) -> np.ndarray:
@@ -279,13 +281,15 @@ def _cached_units(seed, key: tuple, n: int) -> np.ndarray:
         return hit[:n]
     units = _accepted(np.random.default_rng(seed), n, key[1][1], key[1][0])
     units.flags.writeable = False
-    if hit is not None:
-        _unit_cache_bytes -= _UNIT_CACHE.pop(key).nbytes
-    while _UNIT_CACHE and _unit_cache_bytes + units.nbytes > _UNIT_CACHE_LIMIT:
-        _unit_cache_bytes -= _UNIT_CACHE.pop(next(iter(_UNIT_CACHE))).nbytes
-    if units.nbytes <= _UNIT_CACHE_LIMIT:
-        _UNIT_CACHE[key] = units
-        _unit_cache_bytes += units.nbytes
+    with _UNIT_CACHE_LOCK:
+        old = _UNIT_CACHE.pop(key, None)
+        if old is not None:
+            _unit_cache_bytes -= old.nbytes
+        while _UNIT_CACHE and _unit_cache_bytes + units.nbytes > _UNIT_CACHE_LIMIT:
+            _unit_cache_bytes -= _UNIT_CACHE.pop(next(iter(_UNIT_CACHE))).nbytes
+        if units.nbytes <= _UNIT_CACHE_LIMIT:
+            _UNIT_CACHE[key] = units
+            _unit_cache_bytes += units.nbytes
     return units
 
 
