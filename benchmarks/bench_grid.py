@@ -120,16 +120,15 @@ def main(argv=None) -> int:
         return 0
     walls, n_runs = bench(args, args.design)
     best = min(walls)
-    verdict = "PASS" if best <= FLOOR_S else "FAIL"
-    if args.design != "all":
-        print(f"best of {len(walls)}: {best:.2f} s, {n_runs / best:.0f} runs/s "
-              f"(floor {FLOOR_S:g} s: {verdict})")
-    else:
-        print(f"best of {len(walls)}: {best:.2f} s")
+    floored = args.preset == "paper" and args.design == "tuned"  # the floor's grid
+    ok = best <= FLOOR_S or not floored
+    floor = f" (floor {FLOOR_S:g} s: {'PASS' if ok else 'FAIL'})" if floored else ""
+    print(f"best of {len(walls)}: {best:.2f} s, {n_runs / best:.0f} runs/s{floor}")
     if args.design != "all" and not args.no_both:
-        both, _ = bench(args, "all")
-        print(f"best of {len(both)} (all designs, no floor): {min(both):.2f} s")
-    return 0 if args.design == "all" or best <= FLOOR_S else 1
+        both, n_both = bench(args, "all")
+        print(f"best of {len(both)} (all designs, no floor): {min(both):.2f} s, "
+              f"{n_both / min(both):.0f} runs/s")
+    return 0 if ok else 1
 
 
 if __name__ == "__main__":
