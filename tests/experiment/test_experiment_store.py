@@ -101,6 +101,26 @@ def test_a_run_is_stored_once_and_a_failed_batch_leaves_nothing(tmp_path):
         assert store.stored_keys("done") == {todo[0].key, todo[2].key}
 
 
+def test_failed_runs_are_replaced_in_later_sessions_too(tmp_path):
+    """write_batch looks failed rows up only while the store holds some: the count must follow
+    reopening, replacing and failing again."""
+    with Store.open(tmp_path, _spec()) as store:
+        todo = store.todo()
+        store.write_batch([_row(todo[0].key, 0, "failed"), _row(todo[1].key, 1, "failed")])
+    with Store.open(tmp_path, _spec()) as store:  # a new session: counted from the file
+        store.write_batch([_row(todo[0].key, 0)])  # replaced (the other failed one remains)
+        store.write_batch([_row(todo[1].key, 1, "failed")])  # failed again: replaced too
+    with Store.open(tmp_path, _spec()) as store:
+        store.write_batch([_row(todo[1].key, 1), _row(todo[2].key, 2)])
+        with pytest.raises(sqlite3.IntegrityError):  # done runs are never replaced
+            store.write_batch([_row(todo[0].key, 0)])
+    runs = read_runs(tmp_path)
+    assert sorted(runs["key"]) == sorted(p.key for p in todo[:3])
+    assert set(runs["status"]) == {"done"}
+    st = status(tmp_path, check="full")
+    assert (st["done"], st["failed"]) == (3, 0)
+
+
 def test_different_spec_refused_and_store_untouched(tmp_path):
     with Store.open(tmp_path, _spec()) as store:
         store.write_batch([_row(store.todo()[0].key, 0)])
@@ -149,6 +169,32 @@ def test_trace_codec_round_trip():
     assert all(np.array_equal(back[k], t[k]) and back[k].dtype == t[k].dtype for k in t)
 
 
+def test_trace_blob_is_a_standard_npz_and_old_blobs_still_decode():
+    import io
+    import zipfile
+
+    rng = np.random.default_rng(4)
+    t = {"time_s": np.arange(130) * 1.0, "x_m": rng.normal(size=130),
+         "waypoint_index": rng.integers(0, 3, 130), "empty": np.zeros(0),
+         "flag": rng.random(9) < 0.5, "f4": rng.random(3).astype(np.float32)}
+    blob = encode_trace(t)
+    with zipfile.ZipFile(io.BytesIO(blob)) as z:
+        assert z.testzip() is None  # every member's CRC checks
+        assert z.namelist() == [f"{k}.npy" for k in t]
+        assert {i.compress_type for i in z.infolist()} == {zipfile.ZIP_DEFLATED}
+    with np.load(io.BytesIO(blob), allow_pickle=False) as z:
+        assert list(z.files) == list(t)
+        for k, v in t.items():
+            assert z[k].dtype == v.dtype and z[k].tobytes() == v.tobytes(), k
+    assert encode_trace(t) == blob  # the same bytes whenever written
+    old = io.BytesIO()
+    np.savez_compressed(old, **t)  # what earlier floats stored
+    back = decode_trace(old.getvalue())
+    assert all(back[k].tobytes() == v.tobytes() for k, v in t.items())
+    two_d = decode_trace(encode_trace({"m": np.eye(3)}))  # not 1-D: the general writer
+    assert np.array_equal(two_d["m"], np.eye(3))
+
+
 def test_versions_recorded(tmp_path):
     Store.open(tmp_path, _spec()).close()
     with sqlite3.connect(store_path(tmp_path)) as con:
@@ -174,3 +220,23 @@ def test_a_store_of_another_schema_is_not_written(tmp_path):
     with pytest.raises(FloatsError, match=r"^--out: .* has store schema 99"):
         Store.open(tmp_path, _spec())
     assert status(tmp_path)["total"] == 16  # still readable
+
+
+def test_reading_a_store_does_not_load_the_simulator(tmp_path):
+    """read_runs / read_spec / status label runs without importing numba (the report's start)."""
+    import subprocess
+    import sys
+
+    spec = _spec(controllers=[{"kind": "t1"}, {"kind": "it2", "fou": [{"e": 20, "de": 10}]}],
+                 designs=["tuned", "weaving"])
+    with Store.open(tmp_path, spec) as store:
+        store.write_batch([_row(p.key, i) for i, p in enumerate(store.todo())])
+    code = ("import sys; from floats.experiment.store import read_runs, read_spec, status; "
+            f"r = read_runs({str(tmp_path)!r}); read_spec({str(tmp_path)!r}); "
+            f"status({str(tmp_path)!r}); "
+            "print(' '.join(sorted(set(r['fou_spec']) | set(r['design']))), "
+            "'numba' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout.split()
+    assert out[-1] == "False", out
+    assert out == ["0", "de=10,e=20", "tuned", "weaving", "False"], out

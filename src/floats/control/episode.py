@@ -35,14 +35,22 @@ import numpy as np
 
 from floats.errors import FloatsError
 from floats.fuzzy import fou_shift, load_system
+from floats.labels import (  # noqa: F401 - fou_number, design_label re-exported here
+    design_label,
+    fou_is_zero,
+    fou_label,
+    fou_number,
+    fou_text,
+    variant_suffix,
+)
 from floats.sim import World, get_course, get_wind
 from floats.sim.courses import Course
 from floats.sim.wind import WindConfig
 
+from . import _fast
 from .designs import (
     DEFAULT_DESIGN,
     check_gain,
-    design_label,
     design_path,
     load_design,
     scale_output,
@@ -51,6 +59,9 @@ from .navigation import Navigator, heading_error
 from .rudder import RUDDER_LIMIT_DEG, FuzzyRudder, PIDRudder, check_de
 from .sail import sail_trim
 
+# simulate's fused per-boat step (control/_fast.py) for the loops it covers; False: the numpy
+# step for every loop (the reference the fused one is tested against)
+FUSED_STEP = True
 CONTROLLER_KINDS = ("t1", "it2", "gt2", "pid", "file")
 FUZZY_DESIGN_KINDS = ("t1", "it2", "gt2")  # the kinds that sail a design
 MODELS = ("tracksail", "dynamic")
@@ -98,29 +109,6 @@ def _check_fou(fou):
         return tuple((name, _fou_size(items[name], f"fou: size for {name!r} must be a finite "
                                       "number >= 0")) for name in sorted(items))
     return _fou_size(fou, "fou: must be a finite number >= 0")
-
-
-def fou_text(fou) -> str:
-    """A FOU size as text: ``10`` or ``e=20,de=10``."""
-    if isinstance(fou, tuple):
-        return ",".join(f"{k}={v:g}" for k, v in fou)
-    return f"{fou:g}"
-
-
-def fou_label(fou) -> str:
-    """A FOU size for labels: ``10`` or ``(de=10,e=20)``."""
-    return f"({fou_text(fou)})" if isinstance(fou, tuple) else fou_text(fou)
-
-
-def fou_number(fou) -> float:
-    """One number for a FOU: the size, or the largest size of a per-input FOU (what the store's
-    ``fou`` column holds)."""
-    return max(v for _, v in fou) if isinstance(fou, tuple) else float(fou)
-
-
-def fou_is_zero(fou) -> bool:
-    """True for FOU 0 (one number, or every per-input size 0)."""
-    return all(v == 0.0 for _, v in fou) if isinstance(fou, tuple) else fou == 0.0
 
 
 def fou_argument(fou):
@@ -222,22 +210,6 @@ class ControllerSpec:
             base += f"-cfou{self.consequent_fou:g}"
         design = self.design if self.kind in FUZZY_DESIGN_KINDS else DEFAULT_DESIGN
         return base + variant_suffix(design, self.gain, self.de)
-
-
-def variant_suffix(design: str = DEFAULT_DESIGN, gain: float = 1.0, de: str = "error",
-                   readings: str = "exact") -> str:
-    """``[weaving,g2,de=heading,tracksail]``: the non-default variant settings of a controller,
-    or ``""``."""
-    parts = []
-    if design != DEFAULT_DESIGN:
-        parts.append(design_label(design))
-    if gain != 1.0:
-        parts.append(f"g{gain:g}")
-    if de != "error":
-        parts.append(f"de={de}")
-    if readings != "exact":
-        parts.append(readings)
-    return f"[{','.join(parts)}]" if parts else ""
 
 
 def fuzzy_system_for(spec: ControllerSpec):
@@ -415,13 +387,43 @@ def simulate(controller: ControllerSpec, runs: Sequence[RunSetup], *, model: str
     n_steps = np.zeros(n, dtype=np.int64)
     rows: list[dict] = []
 
+    fused = (FUSED_STEP and isinstance(rudder, FuzzyRudder) and rudder.de == "error"
+             and nav.no_go_deg <= 0.0)
+    tracksail_readings = readings == "tracksail"
     s = world.sensors()
     while s.active.any():
         act = s.active
+        if fused:  # the same arithmetic as below, one numba pass per boat (control/_fast.py)
+            x = np.empty((n, 2))
+            e_seen = np.empty(n)
+            seen_angle = np.empty(n)
+            ok = np.empty(n, dtype=np.bool_)
+            rudder.last_de_deg = np.empty(n)
+            _fast.pre_engine(s.heading_deg, s.waypoint_bearing_deg, s.wind_angle_deg,
+                             tracksail_readings, rudder.prev_e_deg, rudder.last_de_deg, x,
+                             e_seen, seen_angle, ok)
+            delta = rudder.evaluate_rows(x, act)
+            r, sheet, e, desired = (np.empty(n) for _ in range(4))
+            rudder.last_delta_deg = np.empty(n)
+            _fast.post_engine(delta, ok, act, rudder.rudder_deg, rudder.last_delta_deg,
+                              rudder.rudder_limit_deg, s.heading_deg, s.waypoint_bearing_deg,
+                              seen_angle, s.cross_track_m, e_seen, tracksail_readings, sum_e2,
+                              sum_seen2, sum_xte, sum_effort, n_steps, r, sheet, e, desired)
+            if keep_trace:
+                rows.append({
+                    "time_s": s.time_s, "x_m": s.x_m, "y_m": s.y_m,
+                    "heading_deg": s.heading_deg, "desired_heading_deg": desired, "e_deg": e,
+                    "de_deg": rudder.last_de_deg, "rudder_deg": r, "sail_deg": sheet,
+                    "wind_dir_deg": s.wind_dir_deg, "wind_speed_ms": s.wind_speed_ms,
+                    "waypoint_index": s.waypoint_index,
+                })
+            world.step(r, sheet, ticks=k)
+            s = world.sensors()
+            continue
         seen = read_sensors(s, readings)
         desired_seen = nav.desired_heading(seen.bearing_deg, seen.wind_dir_deg)
         e_seen = heading_error(desired_seen, seen.heading_deg)
-        r = rudder.step(e_seen, seen.heading_deg)
+        r = rudder.step(e_seen, seen.heading_deg, active=act)
         sheet = sail_trim(seen.wind_angle_deg)
         if readings == "exact":
             desired, e = desired_seen, e_seen

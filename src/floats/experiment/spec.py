@@ -50,6 +50,7 @@ from typing import Any
 from floats import __version__
 from floats.errors import FloatsError
 from floats.experiment.seeding import RESULTS_VERSION, canonical_json, wind_seed
+from floats.labels import fou_label, variant_suffix
 
 __all__ = [
     "ControllerEntry",
@@ -150,8 +151,6 @@ class ControllerEntry:
     def label(self) -> str:
         """Short human name: ``t1``, ``it2-fou10``, ``pid``, ``file:rudder.toml``, with the
         non-default design, gain, de and readings in brackets (``t1[weaving,g2,tracksail]``)."""
-        from floats.control.episode import fou_label, variant_suffix
-
         base = self.kind
         if self.kind in ("it2", "gt2") or (self.kind == "file" and self.fou):
             base = f"{self.kind}-fou{fou_label(self.fou)}"
@@ -376,14 +375,16 @@ def _check_rate(rate_hz: float, dt_s: float) -> None:
 
 def _check_world(model: str, options: tuple, course, wind, time_limit_s: float,
                  dt_s: float) -> None:
-    """Build a one-boat World once so that bad model options fail now, naming the field."""
+    """Check the model options now, as a World would (the same functions), so that bad ones
+    fail before anything is written, naming the field, without loading the boat kernels (a
+    World's first use of them costs ~0.5 s of CPU in a process that sails nothing)."""
     try:
-        from floats.sim import World
+        from floats.sim import dynamic, tracksail
     except ImportError:  # pragma: no cover - sim not importable
         return
+    check = tracksail.tracksail_options if model == "tracksail" else dynamic.dynamic_options
     try:
-        World([course], [wind], [0], model=model, time_limit_s=time_limit_s, dt_s=dt_s,
-              **dict(options))
+        check(float(dt_s), **dict(options))
     except FloatsError as exc:
         raise FloatsError(f"model_options: {exc}") from None
     except (TypeError, ValueError) as exc:
@@ -1056,7 +1057,8 @@ def plan_runs(spec: ExperimentSpec) -> list[RunPlan]:
     same string, so the same key)."""
     plans: list[RunPlan] = []
     mark = f'"replicate":{_REPLICATE_MARK}'
-    for ctrl in spec.controllers:
+    seeds: dict[tuple[str, str, int], Any] = {}  # one per (course, wind, replicate): common
+    for ctrl in spec.controllers:                 # random numbers for every controller
         for course in spec.courses:
             for wind in spec.winds:
                 template = canonical_json(run_identity(spec, ctrl, course, wind, _REPLICATE_MARK))
@@ -1064,6 +1066,9 @@ def plan_runs(spec: ExperimentSpec) -> list[RunPlan]:
                     text = template.replace(mark, f'"replicate":{r}')
                     key = hashlib.sha256(text.encode("ascii")).hexdigest()[:32]
                     keep = spec.keep_trace == "all" or (spec.keep_trace == "first" and r == 0)
-                    seed = wind_seed(spec.root_seed, course.name, wind.name, r)
+                    seed = seeds.get((course.name, wind.name, r))
+                    if seed is None:
+                        seed = seeds[course.name, wind.name, r] = wind_seed(
+                            spec.root_seed, course.name, wind.name, r)
                     plans.append(RunPlan(len(plans), key, ctrl, course, wind, r, seed, keep))
     return plans

@@ -29,7 +29,9 @@ import json
 import os
 import platform
 import sqlite3
+import struct
 import time
+import zlib
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 
@@ -46,6 +48,7 @@ from floats.experiment.spec import (
     plan_runs,
     spec_from_canonical,
 )
+from floats.labels import fou_number, fou_text
 
 __all__ = [
     "DB_NAME",
@@ -198,11 +201,50 @@ def has_store(exp_dir: str | Path) -> bool:
     return store_path(exp_dir).is_file()
 
 
+_ZIP_LOCAL = struct.Struct("<IHHHHHIIIHH")
+_ZIP_CENTRAL = struct.Struct("<IHHHHHHIIIHHHHHII")
+_ZIP_END = struct.Struct("<IHHHHIIH")
+_DOS_DATE = (1 << 5) | 1  # 1980-01-01 00:00, the zip epoch (the blob does not depend on when)
+
+
+def _npy(a: np.ndarray) -> bytes:
+    """``a`` in the .npy format, version 1.0 (what ``numpy.save`` writes for it)."""
+    descr = np.lib.format.dtype_to_descr(a.dtype)
+    d = f"{{'descr': {descr!r}, 'fortran_order': False, 'shape': {a.shape!r}, }}"
+    h = (d + " " * (-(10 + len(d) + 1) % 64) + "\n").encode("latin1")
+    return b"\x93NUMPY\x01\x00" + struct.pack("<H", len(h)) + h + a.tobytes()
+
+
 def encode_trace(trace: dict) -> bytes:
-    """A trace (dict of 1-D arrays) as ``numpy.savez_compressed`` bytes."""
-    buf = io.BytesIO()
-    np.savez_compressed(buf, **{k: np.asarray(v) for k, v in trace.items()})
-    return buf.getvalue()
+    """A trace (dict of 1-D arrays) as .npz bytes: a zip archive of one ``NAME.npy`` member per
+    field, deflated (what ``numpy.savez_compressed`` writes, read back by ``numpy.load``), built
+    directly: ``savez_compressed`` spent ~1 ms per trace in ``zipfile``'s bookkeeping and
+    deflate level 6, this ~0.3 ms for the same size (float data barely compresses; level 1)."""
+    arrays = {k: np.ascontiguousarray(v) for k, v in trace.items()}
+    if (any(a.dtype.hasobject or a.ndim != 1 for a in arrays.values())
+            or sum(a.nbytes for a in arrays.values()) > 1 << 30):  # no zip64 records here
+        buf = io.BytesIO()  # not a trace of plain columns: the general writer
+        np.savez_compressed(buf, **arrays)
+        return buf.getvalue()
+    parts: list[bytes] = []
+    central: list[bytes] = []
+    offset = 0
+    for k, a in arrays.items():
+        raw = _npy(a)
+        comp = zlib.compress(raw, 1, -15)  # raw deflate, as zip stores it
+        crc = zlib.crc32(raw)
+        name = f"{k}.npy".encode()
+        head = _ZIP_LOCAL.pack(0x04034B50, 20, 0, 8, 0, _DOS_DATE, crc, len(comp), len(raw),
+                               len(name), 0)
+        central.append(_ZIP_CENTRAL.pack(0x02014B50, 20, 20, 0, 8, 0, _DOS_DATE, crc,
+                                         len(comp), len(raw), len(name), 0, 0, 0, 0, 0,
+                                         offset) + name)
+        parts += (head, name, comp)
+        offset += len(head) + len(name) + len(comp)
+    cd = b"".join(central)
+    parts += (cd, _ZIP_END.pack(0x06054B50, 0, 0, len(central), len(central), len(cd), offset,
+                                0))
+    return b"".join(parts)
 
 
 def decode_trace(blob: bytes) -> dict[str, np.ndarray]:
@@ -486,7 +528,6 @@ VARIANT_COLUMNS = ("design", "gain", "de", "readings", "fou_spec")
 def _variant_columns(exp_dir, labels: np.ndarray) -> dict[str, np.ndarray]:
     """design, gain, de, readings and fou_spec (``10`` or ``de=10,e=20``) of every run, from the
     spec's controller entries matched by label (defaults for labels the spec does not know)."""
-    from floats.control.episode import fou_text
     from floats.experiment.spec import spec_from_canonical
 
     by_label = {}
@@ -672,14 +713,19 @@ def _tables(path: Path) -> set[str] | None:
 
 
 def _insert_plan(con: sqlite3.Connection, plans: Sequence[RunPlan]) -> None:
-    from floats.control.episode import fou_number
+    cols: dict[int, tuple] = {}  # the controller's columns, once per controller
+
+    def ctrl(c) -> tuple:
+        t = cols.get(id(c))
+        if t is None:
+            t = cols[id(c)] = (c.label, c.kind, fou_number(c.fou), c.type_reduction, c.system)
+        return t
 
     con.executemany(  # new runs inserted; existing ones get their new position
         "INSERT INTO plan VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?) "
         "ON CONFLICT(key) DO UPDATE SET idx = excluded.idx",
-        [(p.key, p.index, p.controller.label, p.controller.kind, fou_number(p.controller.fou),
-          p.controller.type_reduction, p.controller.system, p.course_name, p.wind_name,
-          p.replicate) for p in plans])
+        [(p.key, p.index, *ctrl(p.controller), p.course_name, p.wind_name, p.replicate)
+         for p in plans])
 
 
 def _fsync(path: Path, directory: bool = False) -> None:
@@ -751,6 +797,7 @@ class Store:
         self._plans: list[RunPlan] | None = None
         self._lock: _Lock | None = None
         self._runs = 0
+        self._failed = 0  # failed runs stored (write_batch replaces them; none: nothing to look up)
         self.warnings: list[str] = []
         self.notes: list[str] = []
 
@@ -866,6 +913,8 @@ class Store:
             except sqlite3.DatabaseError as exc:
                 raise _db_failure(path, exc, "opening") from None
             store._runs = store._count_runs()
+            store._failed = int(con.execute(
+                "SELECT COUNT(*) FROM runs WHERE status = 'failed'").fetchone()[0])
             lock.record(store._runs)
         except BaseException:
             if con is not None:
@@ -1027,14 +1076,16 @@ class Store:
         try:
             con.execute("BEGIN IMMEDIATE")
             keys = [r["key"] for r in rows]
-            con.executemany("DELETE FROM traces WHERE key = ? AND key IN "
-                            "(SELECT key FROM runs WHERE status = 'failed')",
-                            [(k,) for k in keys])
-            replaced = con.execute(
-                f"SELECT COUNT(*) FROM runs WHERE status = 'failed' AND key IN "
-                f"({','.join('?' * len(keys))})", keys).fetchone()[0] if keys else 0
-            con.executemany("DELETE FROM runs WHERE key = ? AND status = 'failed'",
-                            [(k,) for k in keys])
+            replaced = 0
+            if self._failed and keys:  # a failed run sailed again replaces its row
+                con.executemany("DELETE FROM traces WHERE key = ? AND key IN "
+                                "(SELECT key FROM runs WHERE status = 'failed')",
+                                [(k,) for k in keys])
+                replaced = con.execute(
+                    f"SELECT COUNT(*) FROM runs WHERE status = 'failed' AND key IN "
+                    f"({','.join('?' * len(keys))})", keys).fetchone()[0]
+                con.executemany("DELETE FROM runs WHERE key = ? AND status = 'failed'",
+                                [(k,) for k in keys])
             values = [
                 (r["key"], r["status"],
                  *(_num(r.get(m)) for m in ("rmse_deg",)),
@@ -1062,6 +1113,7 @@ class Store:
             self._rollback()
             raise
         self._runs += len(rows) - int(replaced)
+        self._failed += sum(r["status"] == "failed" for r in rows) - int(replaced)
         if self._lock is not None:
             self._lock.record(self._runs)
         return len(rows)

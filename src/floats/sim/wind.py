@@ -43,6 +43,7 @@ Randomness and common random numbers
 from __future__ import annotations
 
 import math
+import threading
 from dataclasses import dataclass
 
 import numpy as np
@@ -261,6 +262,37 @@ def _accepted(rng: np.random.Generator, n: int, z_max: float, uniform: bool) -> 
     return out
 
 
+# Unit streams already drawn in this process, by (seed_key, stream key): the study's grid sails
+# every (course, wind, replicate) seed once per controller (common random numbers), so a worker
+# draws each stream once and reuses it (a prefix when a shorter series is asked; drawn again
+# when a longer one is). Bounded: the oldest streams are dropped past _UNIT_CACHE_LIMIT bytes.
+_UNIT_CACHE: dict[tuple, np.ndarray] = {}
+_UNIT_CACHE_LIMIT = 64 << 20
+_unit_cache_bytes = 0
+_UNIT_CACHE_LOCK = threading.Lock()  # Worlds may be built in several threads (the TCP server)
+
+
+def _cached_units(seed, key: tuple, n: int) -> np.ndarray:
+    """The first ``n`` accepted unit draws of ``seed``'s stream (read-only; key = (seed_key,
+    stream key)); the same values as drawing them afresh."""
+    global _unit_cache_bytes
+    hit = _UNIT_CACHE.get(key)
+    if hit is not None and hit.shape[0] >= n:
+        return hit[:n]
+    units = _accepted(np.random.default_rng(seed), n, key[1][1], key[1][0])
+    units.flags.writeable = False
+    with _UNIT_CACHE_LOCK:
+        old = _UNIT_CACHE.pop(key, None)
+        if old is not None:
+            _unit_cache_bytes -= old.nbytes
+        while _UNIT_CACHE and _unit_cache_bytes + units.nbytes > _UNIT_CACHE_LIMIT:
+            _unit_cache_bytes -= _UNIT_CACHE.pop(next(iter(_UNIT_CACHE))).nbytes
+        if units.nbytes <= _UNIT_CACHE_LIMIT:
+            _UNIT_CACHE[key] = units
+            _unit_cache_bytes += units.nbytes
+    return units
+
+
 def _stream_key(wind: WindConfig) -> tuple:
     """What the unit stream depends on besides the seed."""
     uniform = wind.kind == "uniform"
@@ -310,13 +342,13 @@ def wind_table(winds, seeds, n_values: int, keys=None) -> tuple[np.ndarray, np.n
     if keys is None:
         keys = [seed_key(s) for s in seeds]
     for i, (w, seed, sk) in enumerate(zip(winds, seeds, keys)):
-        rows_by_wind.setdefault(w, []).append(i)
+        rows_by_wind.setdefault(id(w), (w, []))[1].append(i)  # by identity: no hash per boat
         if w.is_random:
             key = (sk, _stream_key(w))
             if key not in units:
-                units[key] = _accepted(np.random.default_rng(seed), n_values, key[1][1], key[1][0])
+                units[key] = _cached_units(seed, key, n_values)
             unit_rows[i] = units[key]
-    for w, rows in rows_by_wind.items():
+    for w, rows in rows_by_wind.values():
         r = np.asarray(rows)
         if w.is_random:
             dirs[r], speeds[r] = _scale(unit_rows[r], w)
