@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import math
 import re
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -238,9 +239,16 @@ def _fmt_fou(fou: float) -> str:
 # the analysis
 
 
-def analyse(runs, config: AnalysisConfig | None = None, *, course_defs=None) -> Analysis:
+def analyse(runs, config: AnalysisConfig | None = None, *, course_defs=None,
+            early: Callable[[Analysis], None] | None = None) -> Analysis:
     """Compute every number of the study from a columnar runs dict. ``course_defs`` (name ->
-    mapping with ``waypoints``, as the spec's ``course_defs``) tells which courses turn."""
+    mapping with ``waypoints``, as the spec's ``course_defs``) tells which courses turn.
+
+    ``early(partial)``, if given, is called once the cells are known and before the tests run
+    (scipy's import and the tests are most of the time): ``partial`` has the courses, winds,
+    FOUs, turn courses, cells and the chosen FOU (from the cell medians, as the full analysis
+    picks it), and empty comparisons, sanity, best and counts. The report draws the figures
+    that need no test while the tests run."""
     config = config or AnalysisConfig()
     r = check_runs(runs)
     n = r["key"].shape[0]
@@ -271,10 +279,16 @@ def analyse(runs, config: AnalysisConfig | None = None, *, course_defs=None) -> 
     groups = _group(r["course"], r["wind"], r["controller"], r["fou"], t1_tr)
 
     cells = _cells(r, groups, usable, courses, winds, show_tr)
-    comparisons = _comparisons(r, groups, usable, score, courses, winds, fous, trs, config)
-    sanity = _sanity(r, groups, usable, courses, winds, trs)
     course_defs = course_defs or {}
     turn_courses = tuple(c for c in courses if course_has_turns(c, course_defs.get(c)))
+    if early is not None and (config.fou is None or float(config.fou) in fous):
+        pre = _choose_fou(config, fous, _best_from_cells(cells, courses, winds, trs),
+                          turn_courses)
+        early(Analysis(config=config, courses=courses, winds=winds, fous=fous, chosen_fou=pre,
+                       turn_courses=turn_courses, cells=cells, comparisons={}, sanity={},
+                       best={}, counts={}))
+    comparisons = _comparisons(r, groups, usable, score, courses, winds, fous, trs, config)
+    sanity = _sanity(r, groups, usable, courses, winds, trs)
     best = _best(comparisons, courses, winds, trs)
     chosen = _choose_fou(config, fous, best, turn_courses)
     if config.fou is not None and float(config.fou) not in fous:
@@ -631,6 +645,29 @@ def _best(comparisons, courses, winds, trs) -> dict[str, np.ndarray]:
     if not rows:
         return _empty(BEST_COLUMNS, ("course", "wind", "type_reduction", "verdict"))
     return _columns(rows, BEST_COLUMNS)
+
+
+def _best_from_cells(cells, courses, winds, trs) -> dict[str, np.ndarray]:
+    """The ``course`` and ``best_fou`` columns of :func:`_best`, from the cells alone (the same
+    medians and DNF counts the comparisons hold, the same ties), before any test has run."""
+    c = cells
+    t1 = {(str(a), str(b)) for a, b, k in zip(c["course"], c["wind"], c["controller"])
+          if k == "t1"}
+    rows_c, rows_f = [], []
+    it2 = (c["controller"] == "it2") & (c["fou"] > 0.0) & np.isfinite(c["median_rmse_deg"])
+    for course in courses:
+        for wind in winds:
+            if (course, wind) not in t1:
+                continue
+            for tr in trs:
+                idx = np.flatnonzero(it2 & (c["course"] == course) & (c["wind"] == wind)
+                                     & (c["type_reduction"] == tr))
+                if idx.size == 0:
+                    continue
+                key = np.lexsort((c["fou"][idx], c["dnf"][idx], c["median_rmse_deg"][idx]))
+                rows_c.append(course)
+                rows_f.append(float(c["fou"][idx[key[0]]]))
+    return {"course": np.array(rows_c, dtype=str), "best_fou": np.array(rows_f, dtype=float)}
 
 
 def _choose_fou(config, fous, best, turn_courses) -> float | None:

@@ -38,8 +38,8 @@ from floats.analysis.figures import (
 from floats.analysis.tables import Table, fmt_fou, study_tables, write_tables
 from floats.errors import FloatsError
 
-__all__ = ["Report", "build_report", "figure_tasks", "reproduce", "summary_text",
-           "write_report"]
+__all__ = ["Report", "ReportJob", "build_report", "figure_tasks", "reproduce",
+           "start_report", "summary_text", "write_report"]
 
 TraceReader = Callable[[str], Mapping[str, np.ndarray] | None]
 
@@ -93,12 +93,11 @@ def build_report(exp_dir, *, fou: float | None = None, alpha: float = 0.0005,
 
     found = variants.variants_of(runs)
     with _TrackReader(exp_dir) as reader:
-        if len(found) > 1:
-            if pool is not None:  # each variant's report draws with its own pool
-                pool.close(cancel=True)
+        if len(found) > 1:  # every variant's page and the overview draw in this one pool
             return variants.write_variant_report(runs, spec, exp_dir / "report",
                                                  config=config, trace_reader=reader,
-                                                 extra_notes=tuple(extra), figures=figures)
+                                                 extra_notes=tuple(extra), figures=figures,
+                                                 pool=pool, progress=progress)
         system = variants._system_of(found[0]) if found else None
         return write_report(runs, spec, exp_dir / "report", config=config, trace_reader=reader,
                             rudder_system=system, extra_notes=tuple(extra), figures=figures,
@@ -210,61 +209,113 @@ def write_report(
     the report takes over a second (None: when stderr is a terminal). ``pool``: a started
     :class:`FigurePool` to draw in (closed on return). ``analysis``: ``analyse(runs, config)``
     when the caller has it already (it is not computed again)."""
+    own = pool is None and figures
+    if own:
+        pool = FigurePool(workers).start()
+    try:
+        job = start_report(runs, spec, out_dir, config=config, trace_reader=trace_reader,
+                           rudder_system=rudder_system, extra_notes=extra_notes,
+                           pool=pool if figures else None, analysis=analysis)
+        bar = _progress_bar(job.n_steps, progress)
+        try:
+            return job.finish(bar)
+        finally:
+            bar.close()
+    finally:
+        if pool is not None:
+            pool.close(cancel=True)
+
+
+class ReportJob:
+    """A report whose tables are written and whose figures are being drawn (in ``pool``);
+    :meth:`finish` waits for the figures and writes the page. Made by :func:`start_report`,
+    so that several reports (the variant pages) can share one pool and draw at once."""
+
+    def __init__(self, out: Path, spec, runs, analysis: Analysis, tables, table_files,
+                 tasks, futures, notes, fig_notes):
+        self.out, self.spec, self.runs, self.analysis = out, spec, runs, analysis
+        self.tables, self.table_files = tables, table_files
+        self.tasks, self.futures = tasks, futures
+        self.notes, self.fig_notes = notes, fig_notes
+
+    @property
+    def n_steps(self) -> int:
+        """Progress steps: the tables, then each figure."""
+        return len(self.tasks) + 1
+
+    def finish(self, bar=None) -> Report:
+        if bar is not None:
+            bar.update(1)  # the tables are written
+        figs: list[FigureFile] = []
+        fig_notes = list(self.fig_notes)
+        for task in self.tasks:
+            try:
+                f = self.futures[task.name].result()
+            except (ImportError, FloatsError) as exc:  # e.g. no readable rudder system
+                fig_notes.insert(0, f"Figure {task.name} skipped: {exc}.")
+                f = None
+            if bar is not None:
+                bar.update(1)
+            if f is not None:
+                figs.append(f)
+        notes = tuple(self.notes + fig_notes)
+        a = self.analysis
+        summary = summary_text(a, self.runs)
+        index = self.out / "index.html"
+        index.write_text(render_html(a, self.spec, summary, self.tables, figs, notes, self.out),
+                         encoding="utf-8")
+        return Report(index, a, self.tables, self.table_files, tuple(figs), summary, notes)
+
+
+def start_report(runs, spec: Mapping, out_dir, *, config: AnalysisConfig | None = None,
+                 trace_reader: TraceReader | None = None, rudder_system=None,
+                 extra_notes: tuple[str, ...] = (), pool: FigurePool | None = None,
+                 analysis: Analysis | None = None, early: Mapping | None = None) -> ReportJob:
+    """Analyse, submit every figure to ``pool`` (None: no figures), write the tables; the
+    returned :class:`ReportJob` finishes the page. The figures that need no test (RMSE
+    against FOU, the course plots, RMSE per wind) are submitted as soon as the cells are
+    known, while the tests run; ``early`` maps task names to futures already submitted (the
+    membership figure, which needs no statistics)."""
     config = config or AnalysisConfig()
     out = Path(out_dir)
     (out / "tables").mkdir(parents=True, exist_ok=True)
     (out / "figures").mkdir(parents=True, exist_ok=True)
     fig_dir = out / "figures"
-    if pool is None and figures:
-        pool = FigurePool(workers).start()
-    try:
-        early = {}
-        if pool is not None:  # needs no statistics: drawn while they are computed
-            mf_task = FigureTask("membership_functions", _membership_task,
-                                 (rudder_system, fig_dir))
-            early[mf_task.name] = pool.submit(mf_task)
-        course_defs = dict(spec.get("course_defs") or {})
-        if analysis is None:
-            analysis = analyse(dict(runs), config, course_defs=course_defs)
-        notes = list(extra_notes) + list(analysis.notes)
+    course_defs = dict(spec.get("course_defs") or {})
+    futures = dict(early or {})
+    if pool is not None and "membership_functions" not in futures:
+        futures["membership_functions"] = pool.submit(
+            FigureTask("membership_functions", _membership_task, (rudder_system, fig_dir)))
+    pre: dict = {}  # name -> the task submitted from the partial analysis
 
-        figs: list[FigureFile] = []
-        if pool is not None:
-            tasks, fig_notes = figure_tasks(analysis, runs, course_defs, fig_dir, trace_reader,
-                                            rudder_system)
-        else:
-            tasks, fig_notes = [], ["Figures not drawn (figures=False)."]
-        bar = _progress_bar(len(tasks) + 1, progress)
-        try:
-            futures = {t.name: early.get(t.name) or pool.submit(t) for t in tasks}
-            from floats.analysis.variants import wind_table
+    def _early(partial: Analysis) -> None:
+        for t in _tasks_without_tests(partial, runs, course_defs, fig_dir, trace_reader, {})[0]:
+            pre[t.name] = t
+            futures[t.name] = pool.submit(t)
 
-            tables = tuple(study_tables(analysis)) + (wind_table(spec, analysis.winds),)
-            table_files = tuple(write_tables(tables, out / "tables"))
-            bar.update(1)
-            for task in tasks:
-                try:
-                    f = futures[task.name].result()
-                except (ImportError, FloatsError) as exc:  # e.g. no readable rudder system
-                    fig_notes.insert(0, f"Figure {task.name} skipped: {exc}.")
-                    f = None
-                bar.update(1)
-                if f is not None:
-                    figs.append(f)
-        finally:
-            bar.close()
-        notes += fig_notes
-    finally:
-        if pool is not None:
-            pool.close(cancel=True)
+    if analysis is None:
+        analysis = analyse(dict(runs), config, course_defs=course_defs,
+                           early=_early if pool is not None else None)
+    notes = list(extra_notes) + list(analysis.notes)
+    if pool is not None:
+        tasks, fig_notes = figure_tasks(analysis, runs, course_defs, fig_dir, trace_reader,
+                                        rudder_system, _reuse=pre)
+        names = {t.name for t in tasks}
+        for name in [n for n in pre if n not in names]:  # the early FOU was not the final one
+            _drop(futures.pop(name), fig_dir, name)
+        for t in tasks:
+            if t.name in pre and pre[t.name] is not t:  # same file, drawn for another FOU
+                _drop(futures.pop(t.name), None, t.name)
+            if t.name not in futures:
+                futures[t.name] = pool.submit(t)
+    else:
+        tasks, fig_notes = [], ["Figures not drawn (figures=False)."]
+    from floats.analysis.variants import wind_table
 
-    summary = summary_text(analysis, runs)
-    index = out / "index.html"
-    index.write_text(
-        render_html(analysis, spec, summary, tables, figs, tuple(notes), out),
-        encoding="utf-8",
-    )
-    return Report(index, analysis, tables, table_files, tuple(figs), summary, tuple(notes))
+    tables = tuple(study_tables(analysis)) + (wind_table(spec, analysis.winds),)
+    table_files = tuple(write_tables(tables, out / "tables"))
+    return ReportJob(out, spec, runs, analysis, tables, table_files, tasks, futures, notes,
+                     fig_notes)
 
 
 def _progress_bar(total: int, progress: bool | None):
@@ -286,35 +337,93 @@ def _membership_task(system, fig_dir) -> FigureFile:
 
 
 def figure_tasks(analysis: Analysis, runs, course_defs, fig_dir, trace_reader=None,
-                 rudder_system=None) -> tuple[list[FigureTask], list[str]]:
+                 rudder_system=None, *, _reuse: Mapping | None = None
+                 ) -> tuple[list[FigureTask], list[str]]:
     """The report's figures as independent tasks (in page order), and notes on figures left
     out. Each task is a picklable (function, arguments) pair, so they can be drawn in
-    parallel processes; add a figure by appending a task here."""
+    parallel processes; add a figure by appending a task here (and, if it needs no test, in
+    :func:`_tasks_without_tests`)."""
     tasks = [FigureTask("membership_functions", _membership_task, (rudder_system, fig_dir))]
-    notes: list[str] = []
+    pre, notes = _tasks_without_tests(analysis, runs, course_defs, fig_dir, trace_reader,
+                                      _reuse or {})
+    by_name = {t.name: t for t in pre}
     for course in analysis.courses:
         slug = _course_slug(course)
-        tasks.append(FigureTask(f"rmse_vs_fou_{slug}", rmse_vs_fou_figure,
-                                (analysis, course, fig_dir)))
+        tasks.append(by_name[f"rmse_vs_fou_{slug}"])
         tasks.append(FigureTask(f"rmse_diff_{slug}", rmse_diff_figure,
                                 (analysis, course, fig_dir)))
-    if analysis.chosen_fou is not None:
-        tasks.append(FigureTask(f"rmse_by_wind_fou{fmt_fou(analysis.chosen_fou)}",
-                                rmse_by_wind_figure, (analysis, analysis.chosen_fou, fig_dir)))
+    tasks += [t for t in pre if not t.name.startswith("rmse_vs_fou_")]
+    return tasks, notes
+
+
+def _cells_view(a: Analysis) -> Analysis:
+    """What the figures without tests read (courses, winds, FOUs, cells): a smaller pickle."""
+    import dataclasses
+
+    return dataclasses.replace(a, comparisons={}, sanity={}, best={}, counts={}, notes=())
+
+
+def _tasks_without_tests(a: Analysis, runs, course_defs, fig_dir, trace_reader,
+                         reuse: Mapping) -> tuple[list[FigureTask], list[str]]:
+    """The figures that read only the cells and the chosen FOU, in page order: RMSE against
+    FOU per course, RMSE per wind at the chosen FOU, the course plots. A task in ``reuse``
+    (by name) with the same FOU is kept as it is (its traces are not read again)."""
+    view = _cells_view(a)
+
+    def same(name: str):
+        t = reuse.get(name)
+        return t if t is not None and t.kwargs.get("fou_key") == a.chosen_fou else None
+
+    tasks = []
+    for course in a.courses:
+        name = f"rmse_vs_fou_{_course_slug(course)}"
+        tasks.append(reuse.get(name) or FigureTask(name, rmse_vs_fou_figure,
+                                                   (view, course, fig_dir)))
+    if a.chosen_fou is not None:
+        name = f"rmse_by_wind_fou{fmt_fou(a.chosen_fou)}"
+        tasks.append(same(name) or FigureTask(name, _by_wind_task, (view, a.chosen_fou,
+                                                                    fig_dir),
+                                              {"fou_key": a.chosen_fou}))
+    notes: list[str] = []
     n_course_figs = 0
     if trace_reader is not None:
-        for course in analysis.courses:
-            traces = _course_traces(runs, analysis, course, trace_reader)
-            if any(traces.values()):
-                tasks.append(FigureTask(f"course_{_course_slug(course)}", course_figure,
-                                        (course, course_defs.get(course), traces,
-                                         analysis.winds, fig_dir)))
+        for course in a.courses:
+            name = f"course_{_course_slug(course)}"
+            t = same(name)
+            if t is None:
+                traces = _course_traces(runs, a, course, trace_reader)
+                if any(traces.values()):
+                    t = FigureTask(name, _course_task, (course, course_defs.get(course), traces,
+                                                        a.winds, fig_dir),
+                                   {"fou_key": a.chosen_fou})
+            if t is not None:
+                tasks.append(t)
                 n_course_figs += 1
-    if n_course_figs < len(analysis.courses):
-        notes.append(f"Course plots drawn for {n_course_figs} of {len(analysis.courses)} "
+    if n_course_figs < len(a.courses):
+        notes.append(f"Course plots drawn for {n_course_figs} of {len(a.courses)} "
                      "courses: the others have no kept traces (keep_trace = \"first\" keeps "
                      "replicate 0 of every cell).")
     return tasks, notes
+
+
+def _drop(future, fig_dir, name: str) -> None:
+    """Wait for a figure that is not needed after all (so that it cannot overwrite its
+    replacement), and remove its files when ``fig_dir`` is given."""
+    try:
+        future.result()
+    except Exception:  # noqa: BLE001 - not shown anyway
+        pass
+    if fig_dir is not None:
+        for ext in ("png", "svg"):
+            (Path(fig_dir) / f"{name}.{ext}").unlink(missing_ok=True)
+
+
+def _by_wind_task(a, fou, fig_dir, fou_key=None):
+    return rmse_by_wind_figure(a, fou, fig_dir)
+
+
+def _course_task(course, course_def, traces, winds, fig_dir, fou_key=None):
+    return course_figure(course, course_def, traces, winds, fig_dir)
 
 
 def _course_traces(runs, a: Analysis, course: str, reader: TraceReader) -> dict:

@@ -351,11 +351,29 @@ def heatmap_figure(group: list[tuple[Variant, Analysis]], course: str, out_dir, 
     return _save(fig, out_dir, name, title, caption)
 
 
+def _heatmap_view(group: list[tuple[Variant, Analysis]]) -> list[tuple[Variant, Analysis]]:
+    """What :func:`heatmap_figure` reads of each analysis (winds, config, comparisons): a
+    smaller pickle for the figure process."""
+    import dataclasses
+
+    return [(v, dataclasses.replace(a, cells={}, sanity={}, best={}, counts={}, notes=()))
+            for v, a in group]
+
+
 def weaving_trajectory_figure(runs, trace_reader, out_dir, *, course="single-25",
                               fou=20.0, design="weaving"):
     """T1 vs IT2 FOU ``fou`` of a design on one course: replicate 0 of each wind with kept
     traces (track over the waypoints, and heading error against time)."""
-    from floats.analysis.figures import _new_figure, _save, _wind_colours
+    task = weaving_trajectory_task(runs, trace_reader, out_dir, course=course, fou=fou,
+                                   design=design)
+    return task.run() if task is not None else None
+
+
+def weaving_trajectory_task(runs, trace_reader, out_dir, *, course="single-25", fou=20.0,
+                            design="weaving"):
+    """:func:`weaving_trajectory_figure` as a :class:`floats.analysis.figures.FigureTask`
+    (the traces read here, the drawing in a figure process), or None without such runs."""
+    from floats.analysis.figures import FigureTask
 
     r = _with_defaults(runs)
     base = ((r["course"] == course) & (r["replicate"] == 0) & (r["design"] == design)
@@ -373,9 +391,21 @@ def weaving_trajectory_figure(runs, trace_reader, out_dir, *, course="single-25"
         for i in np.flatnonzero(m):
             t = trace_reader(str(r["key"][i]))
             if t is not None:
-                traces[(label, str(r["wind"][i]))] = (t, float(r["rmse_deg"][i]))
+                traces[(label, str(r["wind"][i]))] = (
+                    {k: np.asarray(t[k]) for k in ("x_m", "y_m", "time_s", "e_deg")},
+                    float(r["rmse_deg"][i]))
     if not traces:
         return None
+    name = f"trajectory_{design}_{re.sub(r'[^A-Za-z0-9]+', '-', course)}"
+    return FigureTask(name, _weaving_draw, (tuple(label for label, _ in arms), winds, traces,
+                                            readings[0], course, fou, design, out_dir))
+
+
+def _weaving_draw(arm_labels, winds, traces, reading, course, fou, design, out_dir):
+    from floats.analysis.figures import _new_figure, _save, _wind_colours
+
+    arms = [(label, None) for label in arm_labels]
+    readings = [reading]
     colours = _wind_colours(winds)
     fig = _new_figure(11.0, 6.2)
     axes = fig.subplots(2, 2, gridspec_kw={"height_ratios": [1.4, 1.0]})
@@ -488,36 +518,80 @@ def _system_of(v: Variant):
 
 def write_variant_report(runs, spec: Mapping, out_dir, *, config: AnalysisConfig,
                          trace_reader=None, extra_notes: tuple[str, ...] = (),
-                         figures: bool = True):
+                         figures: bool = True, pool=None, progress: bool | None = False,
+                         workers: int | None = None):
     """The report of an experiment with several variants: ``out_dir/index.html`` (overview) and
     one classic report per variant (gain 1 only when gains are swept) under
     ``out_dir/variants/<slug>/``. Returns the overview's :class:`floats.analysis.report.Report`
-    (its ``analysis`` is the first variant's)."""
-    from floats.analysis.report import CSS, Report, _figure_block, _table_block, write_report
+    (its ``analysis`` is the first variant's).
+
+    Every figure, of every page, is drawn in one :class:`floats.analysis.figures.FigurePool`
+    (``pool``, closed on return, or one of ``workers`` processes): each variant's figures are
+    submitted as soon as its numbers are known, so they are drawn while the next variant is
+    analysed, and the overview's heatmaps and trajectory figure join the same queue."""
+    from floats.analysis.figures import FigurePool, FigureTask
+    from floats.analysis.report import (
+        CSS,
+        Report,
+        _figure_block,
+        _membership_task,
+        _progress_bar,
+        _table_block,
+        start_report,
+    )
     from floats.analysis.tables import write_tables
 
+    if pool is None and figures:
+        pool = FigurePool(workers).start()
+    try:
+        return _write_variant_report(runs, spec, out_dir, config, trace_reader, extra_notes,
+                                     pool if figures else None, progress, FigureTask, CSS,
+                                     Report, _figure_block, _membership_task, _progress_bar,
+                                     _table_block, start_report, write_tables)
+    finally:
+        if pool is not None:
+            pool.close(cancel=True)
+
+
+def _write_variant_report(runs, spec, out_dir, config, trace_reader, extra_notes, pool,
+                          progress, FigureTask, CSS, Report, _figure_block, _membership_task,
+                          _progress_bar, _table_block, start_report, write_tables):
     out = Path(out_dir)
     (out / "tables").mkdir(parents=True, exist_ok=True)
     (out / "figures").mkdir(parents=True, exist_ok=True)
     course_defs = dict(spec.get("course_defs") or {})
-    items = variant_runs_pairs(runs, config, course_defs)
-    swept = len({v.gain for v, _ in items}) > 1
-    full = [(v, a) for v, a in items if v.gain == 1.0] if swept else list(items)
-    subs = []
-    for v, a in full:
-        note = (f"This page covers one variant of the experiment: {v.label}. The overview "
-                "with every variant side by side is ../../index.html.")
-        rep = write_report(runs_of_variant(runs, v), spec, out / "variants" / v.slug,
-                           config=config, trace_reader=trace_reader, rudder_system=_system_of(v),
-                           extra_notes=(note, *extra_notes), figures=figures, analysis=a)
-        subs.append((v, rep))
+    found = variants_of(runs)
+    swept = len({v.gain for v in found}) > 1
+    full = {v for v in found if v.gain == 1.0} if swept else set(found)
+    early = {}
+    if pool is not None:  # the membership figures need no statistics: drawn first
+        for v in found:
+            if v in full:
+                fig_dir = out / "variants" / v.slug / "figures"
+                fig_dir.mkdir(parents=True, exist_ok=True)
+                early[v] = {"membership_functions": pool.submit(FigureTask(
+                    "membership_functions", _membership_task, (_system_of(v), fig_dir)))}
+    items, jobs = [], []
+    for v in found:
+        rv = runs_of_variant(runs, v)
+        if v in full:
+            note = (f"This page covers one variant of the experiment: {v.label}. The overview "
+                    "with every variant side by side is ../../index.html.")
+            job = start_report(rv, spec, out / "variants" / v.slug, config=config,
+                               trace_reader=trace_reader, rudder_system=_system_of(v),
+                               extra_notes=(note, *extra_notes), pool=pool,
+                               early=early.get(v))
+            jobs.append((v, job))
+            items.append((v, job.analysis))
+        else:
+            items.append((v, analyse(rv, config, course_defs=course_defs)))
 
     a0 = items[0][1]
     tables = [variant_table(items), wind_table(spec, a0.winds)]
     write_tables(tables, out / "tables")
-    figs = []
+    tasks = []
     notes = list(extra_notes)
-    if figures:
+    if pool is not None:
         groups: dict[tuple, list] = {}
         for v, a in items:
             groups.setdefault((v.design, v.de, v.readings), []).append((v, a))
@@ -527,12 +601,24 @@ def write_variant_report(runs, spec: Mapping, out_dir, *, config: AnalysisConfig
             for course in a0.turn_courses:
                 name = "heatmap_" + re.sub(r"[^A-Za-z0-9.]+", "-",
                                            f"{Path(design).stem}-{de}-{readings}-{course}")
-                f = heatmap_figure(group, course, out / "figures", name)
-                if f is not None:
-                    figs.append(f)
-        f = weaving_trajectory_figure(runs, trace_reader, out / "figures")
-        if f is not None:
-            figs.append(f)
+                tasks.append(FigureTask(name, heatmap_figure,
+                                        (_heatmap_view(group), course, out / "figures", name)))
+        t = weaving_trajectory_task(runs, trace_reader, out / "figures")
+        if t is not None:
+            tasks.append(t)
+    futures = {t.name: pool.submit(t) for t in tasks}
+    bar = _progress_bar(sum(j.n_steps for _, j in jobs) + len(tasks) + 1, progress)
+    try:
+        subs = [(v, job.finish(bar)) for v, job in jobs]
+        figs = []
+        for t in tasks:
+            f = futures[t.name].result()
+            bar.update(1)
+            if f is not None:
+                figs.append(f)
+        bar.update(1)
+    finally:
+        bar.close()
     paragraphs = [variant_paragraph(v, a) for v, a in items]
     why = why_paragraph(items)
     summary = "\n\n".join(paragraphs + ([why] if why else []))
