@@ -39,6 +39,26 @@ def _env(src: Path | None) -> dict:
     return env
 
 
+def _subreaper() -> None:
+    """Linux: become the reaper of orphaned descendants (the figure pool's forkserver outlives
+    the report's main process by a moment and is not its child's to wait for), so that their
+    CPU time is counted too (:func:`_reap`)."""
+    try:
+        import ctypes
+
+        ctypes.CDLL(None, use_errno=True).prctl(36, 1, 0, 0, 0)  # PR_SET_CHILD_SUBREAPER
+    except Exception:  # noqa: BLE001 - CPU then misses the forkserver's processes
+        pass
+
+
+def _reap() -> None:
+    while True:
+        try:
+            os.waitpid(-1, 0)
+        except ChildProcessError:
+            return
+
+
 def _cpu() -> float:
     r = resource.getrusage(resource.RUSAGE_CHILDREN)  # every waited-for descendant
     return r.ru_utime + r.ru_stime
@@ -53,6 +73,7 @@ def _time_report(store: Path, src: Path | None, repeat: int,
         subprocess.run([sys.executable, "-m", "floats.cli", "report", str(store)], check=True,
                        env=_env(src), stdout=subprocess.DEVNULL)
         walls.append(time.perf_counter() - t0)
+        _reap()  # the forkserver and its workers, reparented here
         if cpus is not None:
             cpus.append(_cpu() - c0)
     return walls
@@ -92,6 +113,7 @@ def main(argv=None) -> int:
     ap.add_argument("--top", type=int, default=25)
     ap.add_argument("--floor", type=float, default=3.0, help="seconds (6 for twice the runs)")
     args = ap.parse_args(argv)
+    _subreaper()
     if args.make and not (args.store / "floats.sqlite").is_file():
         subprocess.run([sys.executable, "-m", "floats.cli", "run", "--preset", "paper",
                         "--out", str(args.store), "--quiet"], check=True)

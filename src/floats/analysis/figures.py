@@ -21,7 +21,6 @@ matplotlib is imported inside the functions (the analysis package imports withou
 from __future__ import annotations
 
 import os
-import threading
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -89,18 +88,50 @@ def _run_task(task: FigureTask) -> FigureFile | None:
     return task.run()
 
 
+_PRELOAD = ["floats.analysis._figure_warm"]
+
+
 def _mp_context():
-    """``fork`` when this process runs a single thread (workers start in milliseconds with
-    numpy already imported), else ``forkserver`` (fork with threads alive can deadlock), else
-    ``spawn``."""
+    """``forkserver`` where available: a fresh process that imports matplotlib and floats'
+    figure code and warms their caches once (:mod:`floats.analysis._figure_warm`), from which
+    every worker is forked ready to draw (forked from this process, each worker would import
+    matplotlib itself). When the forkserver already runs (the experiment rig started it, with
+    its own preload), the workers fork from it and import matplotlib in their initializer.
+    Else ``spawn``."""
     import multiprocessing as mp
 
-    methods = mp.get_all_start_methods()
-    if "fork" in methods and threading.active_count() == 1:
-        return mp.get_context("fork")
-    if "forkserver" in methods:
-        return mp.get_context("forkserver")
-    return mp.get_context("spawn")  # pragma: no cover - not POSIX
+    if "forkserver" not in mp.get_all_start_methods():  # pragma: no cover - not POSIX
+        return mp.get_context("spawn")
+    from multiprocessing import forkserver
+
+    ctx = mp.get_context("forkserver")
+    if getattr(forkserver._forkserver, "_forkserver_pid", None) is None:
+        ctx.set_forkserver_preload(_PRELOAD)
+    return ctx
+
+
+def _ensure_forkserver() -> None:
+    """Start the forkserver with SIGINT blocked (the mask survives exec): a Ctrl-C while it
+    preloads stays pending there and is dropped once it ignores SIGINT, instead of printing a
+    traceback from the forkserver. Best effort."""
+    import multiprocessing as mp
+    import signal
+
+    if "forkserver" not in mp.get_all_start_methods():  # pragma: no cover - not POSIX
+        return
+    from multiprocessing import forkserver, resource_tracker
+
+    try:
+        resource_tracker.ensure_running()  # it unblocks SIGINT when it starts: start it first
+        can_mask = hasattr(signal, "pthread_sigmask")
+        was = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT}) if can_mask else set()
+        try:
+            forkserver.ensure_running()
+        finally:
+            if can_mask and signal.SIGINT not in was:
+                signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+    except Exception:  # noqa: BLE001 - the pool starts it itself then
+        pass
 
 
 def default_figure_workers() -> int:
@@ -126,7 +157,10 @@ class FigurePool:
         if self.workers > 1 and self._pool is None:
             from concurrent.futures import ProcessPoolExecutor
 
-            self._pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=_mp_context(),
+            ctx = _mp_context()
+            if ctx.get_start_method() == "forkserver":
+                _ensure_forkserver()
+            self._pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=ctx,
                                              initializer=_worker_init)
             for _ in range(self.workers):  # start every worker now, not on demand
                 self._pool.submit(os.getpid)

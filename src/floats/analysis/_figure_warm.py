@@ -1,0 +1,50 @@
+"""Imported by the figure pool's forkserver (preload): matplotlib, floats' figure code and the
+membership-function kernel are loaded, and one small figure with text is drawn to PNG and SVG
+(font files, glyph caches), once; every figure worker forked from the forkserver then starts
+warm instead of paying that in each worker (about 0.5 s of CPU per worker on a 2-core
+machine). Best effort: any failure is ignored (workers then warm up on their first figure)."""
+
+from __future__ import annotations
+
+
+def _warm() -> None:
+    import signal
+
+    try:  # a Ctrl-C while warming must not kill the forkserver
+        old = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    except ValueError:  # not the main thread
+        old = None
+    try:
+        import io
+
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.backends.backend_agg  # noqa: F401
+        import matplotlib.backends.backend_svg  # noqa: F401
+        import numpy as np
+
+        import floats.analysis.figures  # noqa: F401 - what the tasks run
+        import floats.analysis.report  # noqa: F401
+        import floats.analysis.variants  # noqa: F401
+        from floats.analysis.figures import _new_figure
+        from floats.fuzzy import Triangle, upper_lower
+
+        upper_lower(Triangle(-1.0, 0.0, 1.0), np.linspace(-1.0, 1.0, 5))  # loads the kernel
+        fig = _new_figure(2.0, 1.5, left=0.5, bottom=0.4)
+        ax = fig.add_subplot()
+        ax.plot([0.0, 1.0], [0.0, 1.0], "o-", label="warm")
+        ax.set_title("warm")
+        ax.legend()
+        ax.grid(alpha=0.3)
+        with matplotlib.rc_context({"svg.hashsalt": "floats", "svg.fonttype": "none"}):
+            fig.savefig(io.BytesIO(), format="png", dpi=110)
+            fig.savefig(io.BytesIO(), format="svg")
+    except Exception:  # noqa: BLE001 - warming is an optimisation only
+        pass
+    finally:
+        if old is not None:
+            signal.signal(signal.SIGINT, old)
+
+
+_warm()
