@@ -1,0 +1,138 @@
+"""The report's pipeline: the figures that need no test are submitted from the cells, before
+the tests run, with the FOU the full analysis then chooses (and replaced if it did not); every
+figure is drawn once; an experiment with several variants draws every page's figures and the
+overview's heatmaps in one pool, and every page links only files that exist."""
+
+import numpy as np
+import pytest
+
+from floats.analysis import cells as cells_mod
+from floats.analysis import figures as figures_mod
+from floats.analysis.cells import AnalysisConfig, analyse
+from floats.analysis.report import write_report
+
+from .reportcheck import check_figure, check_page_refs, page_refs
+from .synthetic import make_runs
+from .test_report import COURSE_DEFS, SPEC, _reader, _two_type_reductions
+
+
+def _cases():
+    yield make_runs(), AnalysisConfig()
+    yield make_runs(seed=3, dnf_fraction=0.2, failed=3), AnalysisConfig(dnf="rmse")
+    yield make_runs(seed=5, ties=True, n_rep=8), AnalysisConfig(test="signedrank")
+    yield make_runs(seed=9, fous=(0.0, 5.0, 10.0)), AnalysisConfig(fou=5.0)
+    yield _two_type_reductions(), AnalysisConfig()
+    t1_missing = make_runs(seed=11)
+    keep = ~((t1_missing["controller"] == "t1") & (t1_missing["wind"] == "I"))
+    yield {k: v[keep] for k, v in t1_missing.items()}, AnalysisConfig()
+
+
+@pytest.mark.parametrize("case", range(6))
+def test_the_early_analysis_has_the_final_cells_and_fou(case):
+    runs, config = list(_cases())[case]
+    seen = []
+    a = analyse(runs, config, course_defs=COURSE_DEFS, early=seen.append)
+    assert len(seen) == 1
+    pre = seen[0]
+    assert pre.chosen_fou == a.chosen_fou
+    assert (pre.courses, pre.winds, pre.fous, pre.turn_courses) == \
+        (a.courses, a.winds, a.fous, a.turn_courses)
+    assert pre.cells.keys() == a.cells.keys()
+    for k, v in a.cells.items():
+        assert np.array_equal(pre.cells[k], v, equal_nan=v.dtype.kind == "f"), k
+    assert pre.comparisons == {} and pre.best == {}
+    best = cells_mod._best_from_cells(a.cells, a.courses, a.winds,
+                                      sorted(set(a.best["type_reduction"].tolist())))
+    assert best["course"].tolist() == a.best["course"].tolist()
+    assert best["best_fou"].tolist() == a.best["best_fou"].tolist()
+
+
+class _Recording(figures_mod.FigurePool):
+    """An in-process pool that records what it is asked to draw."""
+
+    def __init__(self):
+        super().__init__(1)
+        self.names = []
+
+    def submit(self, task):
+        self.names.append(task.name)
+        return super().submit(task)
+
+
+def test_every_figure_is_drawn_once_and_linked(tmp_path):
+    runs = make_runs(dnf_fraction=0.1, failed=1)
+    pool = _Recording()
+    rep = write_report(runs, SPEC, tmp_path / "r", trace_reader=_reader(runs), pool=pool)
+    assert sorted(pool.names) == sorted(f.name for f in rep.figures)
+    assert len(set(pool.names)) == len(pool.names) > 10
+    files = check_page_refs(rep.index)
+    for f in rep.figures:
+        assert f"figures/{f.name}.png" in files and f"figures/{f.name}.svg" in files
+    on_disk = sorted(p.name for p in (tmp_path / "r" / "figures").iterdir())
+    assert on_disk == sorted(f"{f.name}.{x}" for f in rep.figures for x in ("png", "svg"))
+
+
+def test_a_stale_early_fou_is_redrawn_and_its_files_removed(tmp_path, monkeypatch):
+    runs = make_runs()
+    final = analyse(runs, course_defs=COURSE_DEFS).chosen_fou
+    wrong = next(f for f in (5.0, 10.0, 20.0) if f != final)
+
+    def stale(cells, courses, winds, trs):  # the early guess picks another FOU everywhere
+        return {"course": np.array(courses, dtype=str),
+                "best_fou": np.full(len(courses), wrong)}
+
+    monkeypatch.setattr(cells_mod, "_best_from_cells", stale)
+    pool = _Recording()
+    rep = write_report(runs, SPEC, tmp_path / "r", trace_reader=_reader(runs), pool=pool)
+    assert rep.analysis.chosen_fou == final
+    assert f"rmse_by_wind_fou{int(wrong)}" in pool.names  # drawn early, then dropped
+    assert {f.name for f in rep.figures} >= {f"rmse_by_wind_fou{int(final)}"}
+    figs = tmp_path / "r" / "figures"
+    assert not (figs / f"rmse_by_wind_fou{int(wrong)}.png").exists()
+    assert pool.names.count("course_double-50") == 2  # redrawn with the final FOU
+    check_page_refs(rep.index)
+    fresh = write_report(runs, SPEC, tmp_path / "fresh", trace_reader=_reader(runs), workers=1)
+    for f in fresh.figures:  # the files are those of a report that guessed right
+        assert (figs / f.svg.name).read_bytes() == f.svg.read_bytes(), f.name
+
+
+def test_variant_pages_and_overview_share_one_pool(tmp_path, monkeypatch):
+    from floats.cli import main
+
+    cfg = tmp_path / "g.toml"
+    cfg.write_text(
+        'name = "g"\nreplicates = 2\ncourses = ["single-25", "double-25"]\nwinds = ["A"]\n'
+        'designs = ["tuned"]\ngains = [0.5, 1]\nreadings = "tracksail"\n'
+        '[[controllers]]\nkind = "t1"\n[[controllers]]\nkind = "it2"\nfou = [0, 10]\n')
+    out = tmp_path / "exp"
+    assert main(["run", str(cfg), "--out", str(out), "--workers", "1", "--quiet"]) == 0
+    starts, names = [], []
+    start, submit = figures_mod.FigurePool.start, figures_mod.FigurePool.submit
+
+    def counting_start(self):
+        if self._pool is None:
+            starts.append(self.workers)
+        return start(self)
+
+    def recording_submit(self, task):
+        names.append(task.name)
+        return submit(self, task)
+
+    monkeypatch.setattr(figures_mod.FigurePool, "start", counting_start)
+    monkeypatch.setattr(figures_mod.FigurePool, "submit", recording_submit)
+    assert main(["report", str(out)]) == 0
+    assert len(starts) == 1  # one pool for the overview and every variant page
+    index = out / "report" / "index.html"
+    refs = check_page_refs(index)
+    heatmaps = [f"heatmap_tuned-error-tracksail-{c}" for c in ("single-25", "double-25")]
+    for name in heatmaps:  # every course with turns, in the overview, drawn
+        assert f"figures/{name}.png" in refs and f"figures/{name}.svg" in refs
+        assert name in names
+        check_figure(out / "report" / "figures" / f"{name}.png",
+                     out / "report" / "figures" / f"{name}.svg")
+    page = out / "report" / "variants" / "tuned-g1-de-error-tracksail" / "index.html"
+    sub_refs = check_page_refs(page)
+    assert "figures/membership_functions.png" in sub_refs
+    assert "figures/rmse_diff_double-25.svg" in sub_refs
+    assert not (out / "report" / "variants" / "tuned-g0.5-de-error-tracksail").exists()
+    assert page_refs(index)[0].count("variants/tuned-g1-de-error-tracksail/index.html") == 1
