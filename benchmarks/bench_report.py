@@ -10,10 +10,11 @@ tables, figures, page), timed from outside; the best of ``--repeat`` is the figu
 machine may be shared). ``--old REF`` extracts ``REF``'s ``src/`` with ``git archive`` into a
 temporary directory and times it the same way, one after the other (PYTHONPATH points there),
 so old and new are measured in the same session; the CPU time of the whole process tree is
-printed too (less sensitive to a shared machine's load than wall time). ``--profile`` runs
-the report once more under cProfile (for both codes) and prints the top lines by cumulative
-time; for the new code that profile covers the main process only (the figures are drawn in
-worker processes).
+printed too (on Linux the benchmark adopts orphaned descendants, so that the figure pool's
+forkserver and its workers are counted). ``--profile`` runs the report under cProfile (for both
+codes) twice and prints the top lines by cumulative time: the main process as it runs (the
+figures are drawn in worker processes), then everything in one process
+(``FLOATS_REPORT_WORKERS=1``), which shows where the figure workers' time goes.
 The floor: 3 s for the paper grid (13,230 runs), 6 s for twice as many runs.
 """
 
@@ -79,19 +80,27 @@ def _time_report(store: Path, src: Path | None, repeat: int,
     return walls
 
 
-def _profile(store: Path, src: Path | None, top: int, label: str) -> None:
+def _profile(store: Path, src: Path | None, top: int, label: str, one_process: bool) -> None:
+    """cProfile's top lines of one report: the main process as it runs (figures in worker
+    processes), or with ``one_process`` everything drawn in the main process
+    (``FLOATS_REPORT_WORKERS=1``), which shows where the figure workers' time goes."""
+    env = _env(src)
+    if one_process:
+        env["FLOATS_REPORT_WORKERS"] = "1"
     with tempfile.TemporaryDirectory(prefix="floats-prof-") as tmp:
         out = Path(tmp) / "prof.out"
         subprocess.run([sys.executable, "-m", "cProfile", "-o", str(out), "-m", "floats.cli",
-                        "report", str(store)], check=True, env=_env(src),
-                       stdout=subprocess.DEVNULL)
+                        "report", str(store)], check=True, env=env, stdout=subprocess.DEVNULL)
+        _reap()
         import io
         import pstats
 
         buf = io.StringIO()
         pstats.Stats(str(out), stream=buf).sort_stats("cumulative").print_stats(top)
         lines = [ln for ln in buf.getvalue().splitlines() if ln.strip()]
-        print(f"--- cProfile of {label} (top {top} by cumulative time, main process) ---")
+        where = ("everything in one process, FLOATS_REPORT_WORKERS=1" if one_process
+                 else "main process; figures in worker processes")
+        print(f"--- cProfile of {label} (top {top} by cumulative time, {where}) ---")
         print("\n".join(lines[-(top + 2):]))
 
 
@@ -142,8 +151,9 @@ def main(argv=None) -> int:
         new = best["new (this tree)"]
         print(f"floor {args.floor:.1f} s: {'PASS' if new <= args.floor else 'FAIL'}")
         if args.profile:
-            for label, src in codes:
-                _profile(args.store, src, args.top, label)
+            for one in (False, True):
+                for label, src in codes:
+                    _profile(args.store, src, args.top, label, one)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     return 0 if best["new (this tree)"] <= args.floor else 1
