@@ -571,6 +571,8 @@ def _write_variant_report(runs, spec, out_dir, config, trace_reader, extra_notes
                 fig_dir.mkdir(parents=True, exist_ok=True)
                 early[v] = {"membership_functions": pool.submit(FigureTask(
                     "membership_functions", _membership_task, (_system_of(v), fig_dir)))}
+    traj = weaving_trajectory_task(runs, trace_reader, out / "figures") if pool else None
+    traj_future = pool.submit(traj) if traj is not None else None  # needs no statistics either
     items, jobs = [], []
     for v in found:
         rv = runs_of_variant(runs, v)
@@ -603,10 +605,10 @@ def _write_variant_report(runs, spec, out_dir, config, trace_reader, extra_notes
                                            f"{Path(design).stem}-{de}-{readings}-{course}")
                 tasks.append(FigureTask(name, heatmap_figure,
                                         (_heatmap_view(group), course, out / "figures", name)))
-        t = weaving_trajectory_task(runs, trace_reader, out / "figures")
-        if t is not None:
-            tasks.append(t)
     futures = {t.name: pool.submit(t) for t in tasks}
+    if traj is not None:
+        tasks.append(traj)
+        futures[traj.name] = traj_future
     bar = _progress_bar(sum(j.n_steps for _, j in jobs) + len(tasks) + 1, progress)
     try:
         subs = [(v, job.finish(bar)) for v, job in jobs]
