@@ -1,8 +1,10 @@
-"""Imported by the figure pool's forkserver (preload): matplotlib, floats' figure code and the
-membership-function kernel are loaded, and one small figure with text is drawn to PNG and SVG
-(font files, glyph caches), once; every figure worker forked from the forkserver then starts
-warm instead of paying that in each worker (about 0.5 s of CPU per worker on a 2-core
-machine). Best effort: any failure is ignored (workers then warm up on their first figure)."""
+"""Imported by the figure pool's forkserver (preload): matplotlib and floats' figure code are
+loaded, and one small figure with text is drawn to PNG and SVG (font files, glyph caches,
+mathtext's parser), once; every figure worker forked from the forkserver then starts warm
+instead of paying that in each worker (about 0.45 s of CPU per worker). No numba: the figure
+tasks need none (the report computes the membership curves in its main process, which has the
+fuzzy engine loaded). Best effort: any failure is ignored (workers then warm up on their first
+figure)."""
 
 from __future__ import annotations
 
@@ -28,12 +30,12 @@ def _warm() -> None:
         import floats.analysis.report  # noqa: F401
         import floats.analysis.variants  # noqa: F401
         from floats.analysis.figures import _new_figure
-        from floats.fuzzy import Triangle, upper_lower
 
-        upper_lower(Triangle(-1.0, 0.0, 1.0), np.linspace(-1.0, 1.0, 5))  # loads the kernel
         fig = _new_figure(2.0, 1.5, left=0.5, bottom=0.4)
         ax = fig.add_subplot()
         ax.plot([0.0, 1.0], [0.0, 1.0], "o-", label="warm")
+        ax.plot([0.5], [0.5], marker="$\\#$", ls="none")  # mathtext's parser
+        ax.fill_between(np.array([0.0, 1.0]), 0.0, 0.5, alpha=0.25)
         ax.set_title("warm")
         ax.legend()
         ax.grid(alpha=0.3)

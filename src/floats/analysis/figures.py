@@ -34,6 +34,8 @@ __all__ = [
     "FigureFile",
     "FigureTask",
     "course_figure",
+    "draw_membership",
+    "membership_curves",
     "membership_figure",
     "render_figures",
     "rmse_by_wind_figure",
@@ -454,35 +456,54 @@ def course_figure(
 def membership_figure(system, out_dir, fous: Sequence[float] = (10.0, 20.0)) -> FigureFile:
     """The T1 rudder system's input sets, and the IT2 systems' at each FOU with the
     footprint (between lower and upper MF) shaded."""
+    return draw_membership(membership_curves(system, fous), out_dir, fous)
+
+
+def membership_curves(system, fous: Sequence[float] = (10.0, 20.0)) -> list:
+    """What :func:`membership_figure` draws, computed by the engine's own kernel: for T1 and
+    the IT2 system at each FOU (``floats.fuzzy.fou_shift``), per input ``(name, lo, hi, x,
+    [(set label, lower, upper), ...])``. The report computes these in its main process (which
+    has the fuzzy engine loaded) so that the figure processes need no numba."""
     from floats.fuzzy import fou_shift
 
     systems = [("T1", system)] + [(f"IT2 FOU {fmt_fou(f)}", fou_shift(system, f)) for f in fous]
-    inputs = list(_input_variables(system))
-    fig = _new_figure(4.0 * len(systems), 2.6 * len(inputs), left=0.65, bottom=0.5, top=0.3,
+    out = []
+    for label, sys_ in systems:
+        rows = []
+        for var in _input_variables(sys_):
+            lo, hi = _universe(var)
+            x = np.linspace(lo, hi, 1201)
+            rows.append((_var_name(var), lo, hi, x, list(_set_curves(var, x))))
+        out.append((label, rows))
+    return out
+
+
+def draw_membership(curves: list, out_dir, fous: Sequence[float] = (10.0, 20.0)) -> FigureFile:
+    """The membership figure from :func:`membership_curves`."""
+    n_inputs = len(curves[0][1])
+    fig = _new_figure(4.0 * len(curves), 2.6 * n_inputs, left=0.65, bottom=0.5, top=0.3,
                       wspace=0.06, hspace=0.45)
-    axes = np.atleast_2d(fig.subplots(len(inputs), len(systems), sharey=True, squeeze=False))
+    axes = np.atleast_2d(fig.subplots(n_inputs, len(curves), sharey=True, squeeze=False))
     from matplotlib import colormaps
 
     cmap = colormaps["tab10"]
-    for col, (label, sys_) in enumerate(systems):
-        for row, var in enumerate(_input_variables(sys_)):
+    for col, (label, rows) in enumerate(curves):
+        for row, (name, lo, hi, x, sets) in enumerate(rows):
             ax = axes[row, col]
-            lo, hi = _universe(var)
-            x = np.linspace(lo, hi, 1201)
-            for k, (name, lower, upper) in enumerate(_set_curves(var, x)):
+            for k, (set_label, lower, upper) in enumerate(sets):
                 colour = cmap(k % 10)
-                ax.plot(x, upper, color=colour, lw=1.2, label=name)
+                ax.plot(x, upper, color=colour, lw=1.2, label=set_label)
                 if not np.array_equal(lower, upper):
                     ax.plot(x, lower, color=colour, lw=0.8, ls="--")
                     ax.fill_between(x, lower, upper, color=colour, alpha=0.25, lw=0)
             ax.set_xlim(lo, hi)
             ax.set_ylim(0, 1.05)
-            ax.set_title(f"{label}: {_var_name(var)}", fontsize=9)
+            ax.set_title(f"{label}: {name}", fontsize=9)
             ax.grid(alpha=0.3)
             if col == 0:
                 ax.set_ylabel("membership")
-            ax.set_xlabel(_INPUT_LABELS.get(_var_name(var), _var_name(var)), fontsize=8)
-            if col == len(systems) - 1:
+            ax.set_xlabel(_INPUT_LABELS.get(name, name), fontsize=8)
+            if col == len(curves) - 1:
                 ax.legend(fontsize=6, loc="upper right")
     return _save(fig, out_dir, "membership_functions", "Membership functions",
                  "The rudder controller's input sets: T1 (left) and IT2 made by shifting each "

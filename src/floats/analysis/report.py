@@ -30,6 +30,8 @@ from floats.analysis.figures import (
     FigurePool,
     FigureTask,
     course_figure,
+    draw_membership,
+    membership_curves,
     membership_figure,
     rmse_by_wind_figure,
     rmse_diff_figure,
@@ -39,7 +41,7 @@ from floats.analysis.tables import Table, fmt_fou, study_tables, write_tables
 from floats.errors import FloatsError
 
 __all__ = ["Report", "ReportJob", "build_report", "figure_tasks", "reproduce",
-           "start_report", "summary_text", "write_report"]
+           "membership_task", "start_report", "summary_text", "write_report"]
 
 TraceReader = Callable[[str], Mapping[str, np.ndarray] | None]
 
@@ -284,8 +286,7 @@ def start_report(runs, spec: Mapping, out_dir, *, config: AnalysisConfig | None 
     course_defs = dict(spec.get("course_defs") or {})
     futures = dict(early or {})
     if pool is not None and "membership_functions" not in futures:
-        futures["membership_functions"] = pool.submit(
-            FigureTask("membership_functions", _membership_task, (rudder_system, fig_dir)))
+        futures["membership_functions"] = pool.submit(membership_task(rudder_system, fig_dir))
     pre: dict = {}  # name -> the task submitted from the partial analysis
 
     def _early(partial: Analysis) -> None:
@@ -334,6 +335,26 @@ def _membership_task(system, fig_dir) -> FigureFile:
 
         system = default_rudder_system()
     return membership_figure(system, fig_dir)
+
+
+def membership_task(system, fig_dir) -> FigureTask:
+    """The membership figure as a task whose curves are computed here, in the calling process
+    (by the fuzzy engine's kernel, already loaded there), so that the figure process only
+    draws. A system that cannot be evaluated gives a task that raises its error (the report
+    then notes the figure as skipped)."""
+    try:
+        if system is None:
+            from floats.control import default_rudder_system
+
+            system = default_rudder_system()
+        curves = membership_curves(system)
+    except (ImportError, FloatsError) as exc:
+        return FigureTask("membership_functions", _raise, (exc,))
+    return FigureTask("membership_functions", draw_membership, (curves, fig_dir))
+
+
+def _raise(exc: BaseException):
+    raise exc
 
 
 def figure_tasks(analysis: Analysis, runs, course_defs, fig_dir, trace_reader=None,

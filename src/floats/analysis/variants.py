@@ -396,12 +396,18 @@ def weaving_trajectory_task(runs, trace_reader, out_dir, *, course="single-25", 
                     float(r["rmse_deg"][i]))
     if not traces:
         return None
+    try:
+        from floats.sim import get_course
+
+        wps = np.array(get_course(course).waypoints)
+    except Exception:  # noqa: BLE001
+        wps = None
     name = f"trajectory_{design}_{re.sub(r'[^A-Za-z0-9]+', '-', course)}"
     return FigureTask(name, _weaving_draw, (tuple(label for label, _ in arms), winds, traces,
-                                            readings[0], course, fou, design, out_dir))
+                                            readings[0], course, fou, design, out_dir, wps))
 
 
-def _weaving_draw(arm_labels, winds, traces, reading, course, fou, design, out_dir):
+def _weaving_draw(arm_labels, winds, traces, reading, course, fou, design, out_dir, wps):
     from floats.analysis.figures import _new_figure, _save, _wind_colours
 
     arms = [(label, None) for label in arm_labels]
@@ -409,12 +415,6 @@ def _weaving_draw(arm_labels, winds, traces, reading, course, fou, design, out_d
     colours = _wind_colours(winds)
     fig = _new_figure(11.0, 6.2)
     axes = fig.subplots(2, 2, gridspec_kw={"height_ratios": [1.4, 1.0]})
-    try:
-        from floats.sim import get_course
-
-        wps = np.array(get_course(course).waypoints)
-    except Exception:  # noqa: BLE001
-        wps = None
     for col, (label, _) in enumerate(arms):
         ax, ax_e = axes[0, col], axes[1, col]
         for w in winds:
@@ -534,11 +534,11 @@ def write_variant_report(runs, spec: Mapping, out_dir, *, config: AnalysisConfig
         CSS,
         Report,
         _figure_block,
-        _membership_task,
         _progress_bar,
         _table_block,
         start_report,
     )
+    from floats.analysis.report import membership_task as _membership_task
     from floats.analysis.tables import write_tables
 
     if pool is None and figures:
@@ -569,8 +569,8 @@ def _write_variant_report(runs, spec, out_dir, config, trace_reader, extra_notes
             if v in full:
                 fig_dir = out / "variants" / v.slug / "figures"
                 fig_dir.mkdir(parents=True, exist_ok=True)
-                early[v] = {"membership_functions": pool.submit(FigureTask(
-                    "membership_functions", _membership_task, (_system_of(v), fig_dir)))}
+                early[v] = {"membership_functions": pool.submit(
+                    _membership_task(_system_of(v), fig_dir))}
     traj = weaving_trajectory_task(runs, trace_reader, out / "figures") if pool else None
     traj_future = pool.submit(traj) if traj is not None else None  # needs no statistics either
     items, jobs = [], []
