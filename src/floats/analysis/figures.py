@@ -21,6 +21,7 @@ matplotlib is imported inside the functions (the analysis package imports withou
 from __future__ import annotations
 
 import os
+import threading
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -148,8 +149,10 @@ def default_figure_workers() -> int:
 
 
 class FigurePool:
-    """Worker processes for figures, started early (``start()``) so that their matplotlib
-    import overlaps the main process's statistics. ``workers <= 1`` draws in-process."""
+    """Worker processes for figures, started early (``start()``) so that they are ready when
+    the first figure can be drawn. ``workers <= 1`` draws in-process. Starting does not block:
+    the workers are started by a thread (:class:`_Dispatcher`), and tasks submitted before they
+    are up wait in a queue."""
 
     def __init__(self, workers: int | None = None):
         self.workers = default_figure_workers() if workers is None else max(1, int(workers))
@@ -157,15 +160,7 @@ class FigurePool:
 
     def start(self) -> FigurePool:
         if self.workers > 1 and self._pool is None:
-            from concurrent.futures import ProcessPoolExecutor
-
-            ctx = _mp_context()
-            if ctx.get_start_method() == "forkserver":
-                _ensure_forkserver()
-            self._pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=ctx,
-                                             initializer=_worker_init)
-            for _ in range(self.workers):  # start every worker now, not on demand
-                self._pool.submit(os.getpid)
+            self._pool = _Dispatcher(self.workers)
         return self
 
     def submit(self, task: FigureTask):
@@ -178,11 +173,11 @@ class FigurePool:
             except BaseException as exc:  # noqa: BLE001 - re-raised by fut.result()
                 fut.set_exception(exc)
             return fut
-        return self._pool.submit(_run_task, task)
+        return self._pool.submit(task)
 
     def close(self, cancel: bool = False) -> None:
         if self._pool is not None:
-            self._pool.shutdown(wait=True, cancel_futures=cancel)
+            self._pool.close(cancel)
             self._pool = None
 
     def __enter__(self) -> FigurePool:
@@ -190,6 +185,79 @@ class FigurePool:
 
     def __exit__(self, exc_type, exc, tb) -> None:
         self.close(cancel=exc_type is not None)
+
+
+class _Dispatcher:
+    """A process pool created, and every worker started, in a thread: starting a worker waits
+    until the forkserver has finished its preload (most of a second), which the main process
+    spends reading the runs instead. Tasks are forwarded to the pool in submission order."""
+
+    def __init__(self, workers: int):
+        import queue
+
+        self._queue: queue.SimpleQueue = queue.SimpleQueue()
+        self._cancel = False
+        self._thread = threading.Thread(target=self._run, args=(workers,), daemon=True,
+                                        name="floats-figure-pool")
+        self._thread.start()
+
+    def submit(self, task: FigureTask):
+        from concurrent.futures import Future
+
+        fut: Future = Future()
+        self._queue.put((task, fut))
+        return fut
+
+    def _run(self, workers: int) -> None:
+        from concurrent.futures import ProcessPoolExecutor
+
+        pool, error = None, None
+        try:
+            ctx = _mp_context()
+            if ctx.get_start_method() == "forkserver":
+                _ensure_forkserver()
+            pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx,
+                                       initializer=_worker_init)
+            for _ in range(workers):  # start every worker now, not on demand
+                pool.submit(os.getpid)
+        except BaseException as exc:  # noqa: BLE001 - every task then fails with it
+            error = exc
+        try:
+            while True:
+                item = self._queue.get()
+                if item is None:
+                    break
+                task, fut = item
+                if self._cancel or not fut.set_running_or_notify_cancel():
+                    fut.cancel()
+                    continue
+                try:
+                    if error is not None:
+                        raise error
+                    inner = pool.submit(_run_task, task)
+                except BaseException as exc:  # noqa: BLE001 - re-raised by fut.result()
+                    fut.set_exception(exc)
+                    continue
+                inner.add_done_callback(lambda f, outer=fut: _copy_result(f, outer))
+        finally:
+            if pool is not None:
+                pool.shutdown(wait=True, cancel_futures=self._cancel)
+
+    def close(self, cancel: bool = False) -> None:
+        self._cancel = cancel
+        self._queue.put(None)
+        self._thread.join()
+
+
+def _copy_result(inner, outer) -> None:
+    from concurrent.futures import CancelledError
+
+    if inner.cancelled():
+        outer.set_exception(CancelledError())
+    elif inner.exception() is not None:
+        outer.set_exception(inner.exception())
+    else:
+        outer.set_result(inner.result())
 
 
 def render_figures(tasks: Sequence[FigureTask], *, pool: FigurePool | None = None,

@@ -285,19 +285,24 @@ def start_report(runs, spec: Mapping, out_dir, *, config: AnalysisConfig | None 
     fig_dir = out / "figures"
     course_defs = dict(spec.get("course_defs") or {})
     futures = dict(early or {})
-    if pool is not None and "membership_functions" not in futures:
-        futures["membership_functions"] = pool.submit(membership_task(rudder_system, fig_dir))
     pre: dict = {}  # name -> the task submitted from the partial analysis
+
+    def _membership() -> None:  # its curves are computed here (a fraction of a second)
+        if pool is not None and "membership_functions" not in futures:
+            futures["membership_functions"] = pool.submit(membership_task(rudder_system,
+                                                                          fig_dir))
 
     def _early(partial: Analysis) -> None:
         for t in _tasks_without_tests(partial, runs, course_defs, fig_dir, trace_reader, {})[0]:
             pre[t.name] = t
             futures[t.name] = pool.submit(t)
+        _membership()  # after the cell figures: the workers start on those first
 
     if analysis is None:
         analysis = analyse(dict(runs), config, course_defs=course_defs,
                            early=_early if pool is not None else None)
     notes = list(extra_notes) + list(analysis.notes)
+    _membership()
     if pool is not None:
         tasks, fig_notes = figure_tasks(analysis, runs, course_defs, fig_dir, trace_reader,
                                         rudder_system, _reuse=pre)
