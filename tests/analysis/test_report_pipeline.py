@@ -136,3 +136,32 @@ def test_variant_pages_and_overview_share_one_pool(tmp_path, monkeypatch):
     assert "figures/rmse_diff_double-25.svg" in sub_refs
     assert not (out / "report" / "variants" / "tuned-g0.5-de-error-tracksail").exists()
     assert page_refs(index)[0].count("variants/tuned-g1-de-error-tracksail/index.html") == 1
+
+
+def test_the_pool_queues_tasks_until_its_workers_are_up_and_cancels_on_close():
+    import math
+    import operator
+    import time
+
+    from floats.analysis.figures import FigurePool, FigureTask
+
+    pool = FigurePool(2).start()  # returns at once; the workers start in a thread
+    try:
+        futs = [pool.submit(FigureTask(f"t{i}", operator.mul, (i, 3))) for i in range(6)]
+        bad = pool.submit(FigureTask("bad", math.sqrt, (-1.0,)))
+        assert [f.result(timeout=120) for f in futs] == [0, 3, 6, 9, 12, 15]
+        with pytest.raises(ValueError):
+            bad.result(timeout=120)
+    finally:
+        pool.close()
+    pool = FigurePool(2).start()
+    slow = [pool.submit(FigureTask(f"s{i}", time.sleep, (0.3,))) for i in range(12)]
+    pool.close(cancel=True)
+    assert all(f.done() for f in slow)  # nobody waiting on them can hang
+
+    def not_run(f):
+        from concurrent.futures import CancelledError
+
+        return f.cancelled() or isinstance(f.exception(), CancelledError)
+
+    assert any(not_run(f) for f in slow)  # 12 x 0.3 s on 2 workers: most never start
