@@ -9,7 +9,8 @@ Each repeat is one whole `python -m floats.cli report DIR` process (imports, sta
 tables, figures, page), timed from outside; the best of ``--repeat`` is the figure (the
 machine may be shared). ``--old REF`` extracts ``REF``'s ``src/`` with ``git archive`` into a
 temporary directory and times it the same way, one after the other (PYTHONPATH points there),
-so old and new are measured in the same session; the CPU time of the whole process tree is
+so old and new are measured in the same session, their repeats interleaved (old, new, new,
+old, ...: a change of the machine's load hits both); the CPU time of the whole process tree is
 printed too (on Linux the benchmark adopts orphaned descendants, so that the figure pool's
 forkserver and its workers are counted). ``--profile`` runs the report under cProfile (for both
 codes) twice and prints the top lines by cumulative time: the main process as it runs (the
@@ -24,6 +25,7 @@ import argparse
 import os
 import resource
 import shutil
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -137,14 +139,19 @@ def main(argv=None) -> int:
         if args.old:
             codes.insert(0, (f"old ({args.old})", _extract(args.old, tmp)))
         _time_report(args.store, None, 1)  # warm the disk cache and numba's
+        walls: dict[str, list[float]] = {label: [] for label, _ in codes}
+        cpus: dict[str, list[float]] = {label: [] for label, _ in codes}
+        for i in range(args.repeat):  # interleaved: a change of the machine's load hits both
+            for label, src in (codes if i % 2 == 0 else codes[::-1]):
+                walls[label] += _time_report(args.store, src, 1, cpus[label])
         best = {}
-        for label, src in codes:
-            cpus: list[float] = []
-            walls = _time_report(args.store, src, args.repeat, cpus)
-            best[label] = min(walls)
-            print(f"{label:>22}: best {min(walls):.2f} s wall  (all: "
-                  f"{', '.join(f'{w:.2f}' for w in walls)}); CPU (all processes) best "
-                  f"{min(cpus):.2f} s; load average now {os.getloadavg()[0]:.2f}", flush=True)
+        for label, _ in codes:
+            w, c = walls[label], cpus[label]
+            best[label] = min(w)
+            print(f"{label:>22}: best {min(w):.2f} s wall, median {statistics.median(w):.2f} "
+                  f"(all: {', '.join(f'{x:.2f}' for x in w)}); CPU (all processes) best "
+                  f"{min(c):.2f} s, median {statistics.median(c):.2f}", flush=True)
+        print(f"load average now {os.getloadavg()[0]:.2f}")
         if len(best) == 2:
             (lo, a), (ln, b) = best.items()
             print(f"speed-up {a / b:.1f}x ({a:.2f} s -> {b:.2f} s)")
