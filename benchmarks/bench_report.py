@@ -9,11 +9,13 @@ Each repeat is one whole `python -m floats.cli report DIR` process (imports, sta
 tables, figures, page), timed from outside; the best of ``--repeat`` is the figure (the
 machine may be shared). ``--old REF`` extracts ``REF``'s ``src/`` with ``git archive`` into a
 temporary directory and times it the same way, one after the other (PYTHONPATH points there),
-so old and new are measured in the same session; the CPU time of the whole process tree is
-printed too (less sensitive to a shared machine's load than wall time). ``--profile`` runs
-the report once more under cProfile (for both codes) and prints the top lines by cumulative
-time; for the new code that profile covers the main process only (the figures are drawn in
-worker processes).
+so old and new are measured in the same session, their repeats interleaved (old, new, new,
+old, ...: a change of the machine's load hits both); the CPU time of the whole process tree is
+printed too (on Linux the benchmark adopts orphaned descendants, so that the figure pool's
+forkserver and its workers are counted). ``--profile`` runs the report under cProfile (for both
+codes) twice and prints the top lines by cumulative time: the main process as it runs (the
+figures are drawn in worker processes), then everything in one process
+(``FLOATS_REPORT_WORKERS=1``), which shows where the figure workers' time goes.
 The floor: 3 s for the paper grid (13,230 runs), 6 s for twice as many runs.
 """
 
@@ -23,6 +25,7 @@ import argparse
 import os
 import resource
 import shutil
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -39,6 +42,26 @@ def _env(src: Path | None) -> dict:
     return env
 
 
+def _subreaper() -> None:
+    """Linux: become the reaper of orphaned descendants (the figure pool's forkserver outlives
+    the report's main process by a moment and is not its child's to wait for), so that their
+    CPU time is counted too (:func:`_reap`)."""
+    try:
+        import ctypes
+
+        ctypes.CDLL(None, use_errno=True).prctl(36, 1, 0, 0, 0)  # PR_SET_CHILD_SUBREAPER
+    except Exception:  # noqa: BLE001 - CPU then misses the forkserver's processes
+        pass
+
+
+def _reap() -> None:
+    while True:
+        try:
+            os.waitpid(-1, 0)
+        except ChildProcessError:
+            return
+
+
 def _cpu() -> float:
     r = resource.getrusage(resource.RUSAGE_CHILDREN)  # every waited-for descendant
     return r.ru_utime + r.ru_stime
@@ -53,24 +76,33 @@ def _time_report(store: Path, src: Path | None, repeat: int,
         subprocess.run([sys.executable, "-m", "floats.cli", "report", str(store)], check=True,
                        env=_env(src), stdout=subprocess.DEVNULL)
         walls.append(time.perf_counter() - t0)
+        _reap()  # the forkserver and its workers, reparented here
         if cpus is not None:
             cpus.append(_cpu() - c0)
     return walls
 
 
-def _profile(store: Path, src: Path | None, top: int, label: str) -> None:
+def _profile(store: Path, src: Path | None, top: int, label: str, one_process: bool) -> None:
+    """cProfile's top lines of one report: the main process as it runs (figures in worker
+    processes), or with ``one_process`` everything drawn in the main process
+    (``FLOATS_REPORT_WORKERS=1``), which shows where the figure workers' time goes."""
+    env = _env(src)
+    if one_process:
+        env["FLOATS_REPORT_WORKERS"] = "1"
     with tempfile.TemporaryDirectory(prefix="floats-prof-") as tmp:
         out = Path(tmp) / "prof.out"
         subprocess.run([sys.executable, "-m", "cProfile", "-o", str(out), "-m", "floats.cli",
-                        "report", str(store)], check=True, env=_env(src),
-                       stdout=subprocess.DEVNULL)
+                        "report", str(store)], check=True, env=env, stdout=subprocess.DEVNULL)
+        _reap()
         import io
         import pstats
 
         buf = io.StringIO()
         pstats.Stats(str(out), stream=buf).sort_stats("cumulative").print_stats(top)
         lines = [ln for ln in buf.getvalue().splitlines() if ln.strip()]
-        print(f"--- cProfile of {label} (top {top} by cumulative time, main process) ---")
+        where = ("everything in one process, FLOATS_REPORT_WORKERS=1" if one_process
+                 else "main process; figures in worker processes")
+        print(f"--- cProfile of {label} (top {top} by cumulative time, {where}) ---")
         print("\n".join(lines[-(top + 2):]))
 
 
@@ -92,6 +124,7 @@ def main(argv=None) -> int:
     ap.add_argument("--top", type=int, default=25)
     ap.add_argument("--floor", type=float, default=3.0, help="seconds (6 for twice the runs)")
     args = ap.parse_args(argv)
+    _subreaper()
     if args.make and not (args.store / "floats.sqlite").is_file():
         subprocess.run([sys.executable, "-m", "floats.cli", "run", "--preset", "paper",
                         "--out", str(args.store), "--quiet"], check=True)
@@ -106,22 +139,28 @@ def main(argv=None) -> int:
         if args.old:
             codes.insert(0, (f"old ({args.old})", _extract(args.old, tmp)))
         _time_report(args.store, None, 1)  # warm the disk cache and numba's
+        walls: dict[str, list[float]] = {label: [] for label, _ in codes}
+        cpus: dict[str, list[float]] = {label: [] for label, _ in codes}
+        for i in range(args.repeat):  # interleaved: a change of the machine's load hits both
+            for label, src in (codes if i % 2 == 0 else codes[::-1]):
+                walls[label] += _time_report(args.store, src, 1, cpus[label])
         best = {}
-        for label, src in codes:
-            cpus: list[float] = []
-            walls = _time_report(args.store, src, args.repeat, cpus)
-            best[label] = min(walls)
-            print(f"{label:>22}: best {min(walls):.2f} s wall  (all: "
-                  f"{', '.join(f'{w:.2f}' for w in walls)}); CPU (all processes) best "
-                  f"{min(cpus):.2f} s; load average now {os.getloadavg()[0]:.2f}", flush=True)
+        for label, _ in codes:
+            w, c = walls[label], cpus[label]
+            best[label] = min(w)
+            print(f"{label:>22}: best {min(w):.2f} s wall, median {statistics.median(w):.2f} "
+                  f"(all: {', '.join(f'{x:.2f}' for x in w)}); CPU (all processes) best "
+                  f"{min(c):.2f} s, median {statistics.median(c):.2f}", flush=True)
+        print(f"load average now {os.getloadavg()[0]:.2f}")
         if len(best) == 2:
             (lo, a), (ln, b) = best.items()
             print(f"speed-up {a / b:.1f}x ({a:.2f} s -> {b:.2f} s)")
         new = best["new (this tree)"]
         print(f"floor {args.floor:.1f} s: {'PASS' if new <= args.floor else 'FAIL'}")
         if args.profile:
-            for label, src in codes:
-                _profile(args.store, src, args.top, label)
+            for one in (False, True):
+                for label, src in codes:
+                    _profile(args.store, src, args.top, label, one)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     return 0 if best["new (this tree)"] <= args.floor else 1

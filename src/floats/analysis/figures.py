@@ -35,6 +35,8 @@ __all__ = [
     "FigureFile",
     "FigureTask",
     "course_figure",
+    "draw_membership",
+    "membership_curves",
     "membership_figure",
     "render_figures",
     "rmse_by_wind_figure",
@@ -89,18 +91,50 @@ def _run_task(task: FigureTask) -> FigureFile | None:
     return task.run()
 
 
+_PRELOAD = ["floats.analysis._figure_warm"]
+
+
 def _mp_context():
-    """``fork`` when this process runs a single thread (workers start in milliseconds with
-    numpy already imported), else ``forkserver`` (fork with threads alive can deadlock), else
-    ``spawn``."""
+    """``forkserver`` where available: a fresh process that imports matplotlib and floats'
+    figure code and warms their caches once (:mod:`floats.analysis._figure_warm`), from which
+    every worker is forked ready to draw (forked from this process, each worker would import
+    matplotlib itself). When the forkserver already runs (the experiment rig started it, with
+    its own preload), the workers fork from it and import matplotlib in their initializer.
+    Else ``spawn``."""
     import multiprocessing as mp
 
-    methods = mp.get_all_start_methods()
-    if "fork" in methods and threading.active_count() == 1:
-        return mp.get_context("fork")
-    if "forkserver" in methods:
-        return mp.get_context("forkserver")
-    return mp.get_context("spawn")  # pragma: no cover - not POSIX
+    if "forkserver" not in mp.get_all_start_methods():  # pragma: no cover - not POSIX
+        return mp.get_context("spawn")
+    from multiprocessing import forkserver
+
+    ctx = mp.get_context("forkserver")
+    if getattr(forkserver._forkserver, "_forkserver_pid", None) is None:
+        ctx.set_forkserver_preload(_PRELOAD)
+    return ctx
+
+
+def _ensure_forkserver() -> None:
+    """Start the forkserver with SIGINT blocked (the mask survives exec): a Ctrl-C while it
+    preloads stays pending there and is dropped once it ignores SIGINT, instead of printing a
+    traceback from the forkserver. Best effort."""
+    import multiprocessing as mp
+    import signal
+
+    if "forkserver" not in mp.get_all_start_methods():  # pragma: no cover - not POSIX
+        return
+    from multiprocessing import forkserver, resource_tracker
+
+    try:
+        resource_tracker.ensure_running()  # it unblocks SIGINT when it starts: start it first
+        can_mask = hasattr(signal, "pthread_sigmask")
+        was = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT}) if can_mask else set()
+        try:
+            forkserver.ensure_running()
+        finally:
+            if can_mask and signal.SIGINT not in was:
+                signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+    except Exception:  # noqa: BLE001 - the pool starts it itself then
+        pass
 
 
 def default_figure_workers() -> int:
@@ -115,8 +149,10 @@ def default_figure_workers() -> int:
 
 
 class FigurePool:
-    """Worker processes for figures, started early (``start()``) so that their matplotlib
-    import overlaps the main process's statistics. ``workers <= 1`` draws in-process."""
+    """Worker processes for figures, started early (``start()``) so that they are ready when
+    the first figure can be drawn. ``workers <= 1`` draws in-process. Starting does not block:
+    the workers are started by a thread (:class:`_Dispatcher`), and tasks submitted before they
+    are up wait in a queue."""
 
     def __init__(self, workers: int | None = None):
         self.workers = default_figure_workers() if workers is None else max(1, int(workers))
@@ -124,12 +160,7 @@ class FigurePool:
 
     def start(self) -> FigurePool:
         if self.workers > 1 and self._pool is None:
-            from concurrent.futures import ProcessPoolExecutor
-
-            self._pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=_mp_context(),
-                                             initializer=_worker_init)
-            for _ in range(self.workers):  # start every worker now, not on demand
-                self._pool.submit(os.getpid)
+            self._pool = _Dispatcher(self.workers)
         return self
 
     def submit(self, task: FigureTask):
@@ -142,11 +173,11 @@ class FigurePool:
             except BaseException as exc:  # noqa: BLE001 - re-raised by fut.result()
                 fut.set_exception(exc)
             return fut
-        return self._pool.submit(_run_task, task)
+        return self._pool.submit(task)
 
     def close(self, cancel: bool = False) -> None:
         if self._pool is not None:
-            self._pool.shutdown(wait=True, cancel_futures=cancel)
+            self._pool.close(cancel)
             self._pool = None
 
     def __enter__(self) -> FigurePool:
@@ -154,6 +185,79 @@ class FigurePool:
 
     def __exit__(self, exc_type, exc, tb) -> None:
         self.close(cancel=exc_type is not None)
+
+
+class _Dispatcher:
+    """A process pool created, and every worker started, in a thread: starting a worker waits
+    until the forkserver has finished its preload (most of a second), which the main process
+    spends reading the runs instead. Tasks are forwarded to the pool in submission order."""
+
+    def __init__(self, workers: int):
+        import queue
+
+        self._queue: queue.SimpleQueue = queue.SimpleQueue()
+        self._cancel = False
+        self._thread = threading.Thread(target=self._run, args=(workers,), daemon=True,
+                                        name="floats-figure-pool")
+        self._thread.start()
+
+    def submit(self, task: FigureTask):
+        from concurrent.futures import Future
+
+        fut: Future = Future()
+        self._queue.put((task, fut))
+        return fut
+
+    def _run(self, workers: int) -> None:
+        from concurrent.futures import ProcessPoolExecutor
+
+        pool, error = None, None
+        try:
+            ctx = _mp_context()
+            if ctx.get_start_method() == "forkserver":
+                _ensure_forkserver()
+            pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx,
+                                       initializer=_worker_init)
+            for _ in range(workers):  # start every worker now, not on demand
+                pool.submit(os.getpid)
+        except BaseException as exc:  # noqa: BLE001 - every task then fails with it
+            error = exc
+        try:
+            while True:
+                item = self._queue.get()
+                if item is None:
+                    break
+                task, fut = item
+                if self._cancel or not fut.set_running_or_notify_cancel():
+                    fut.cancel()
+                    continue
+                try:
+                    if error is not None:
+                        raise error
+                    inner = pool.submit(_run_task, task)
+                except BaseException as exc:  # noqa: BLE001 - re-raised by fut.result()
+                    fut.set_exception(exc)
+                    continue
+                inner.add_done_callback(lambda f, outer=fut: _copy_result(f, outer))
+        finally:
+            if pool is not None:
+                pool.shutdown(wait=True, cancel_futures=self._cancel)
+
+    def close(self, cancel: bool = False) -> None:
+        self._cancel = cancel
+        self._queue.put(None)
+        self._thread.join()
+
+
+def _copy_result(inner, outer) -> None:
+    from concurrent.futures import CancelledError
+
+    if inner.cancelled():
+        outer.set_exception(CancelledError())
+    elif inner.exception() is not None:
+        outer.set_exception(inner.exception())
+    else:
+        outer.set_result(inner.result())
 
 
 def render_figures(tasks: Sequence[FigureTask], *, pool: FigurePool | None = None,
@@ -420,35 +524,54 @@ def course_figure(
 def membership_figure(system, out_dir, fous: Sequence[float] = (10.0, 20.0)) -> FigureFile:
     """The T1 rudder system's input sets, and the IT2 systems' at each FOU with the
     footprint (between lower and upper MF) shaded."""
+    return draw_membership(membership_curves(system, fous), out_dir, fous)
+
+
+def membership_curves(system, fous: Sequence[float] = (10.0, 20.0)) -> list:
+    """What :func:`membership_figure` draws, computed by the engine's own kernel: for T1 and
+    the IT2 system at each FOU (``floats.fuzzy.fou_shift``), per input ``(name, lo, hi, x,
+    [(set label, lower, upper), ...])``. The report computes these in its main process (which
+    has the fuzzy engine loaded) so that the figure processes need no numba."""
     from floats.fuzzy import fou_shift
 
     systems = [("T1", system)] + [(f"IT2 FOU {fmt_fou(f)}", fou_shift(system, f)) for f in fous]
-    inputs = list(_input_variables(system))
-    fig = _new_figure(4.0 * len(systems), 2.6 * len(inputs), left=0.65, bottom=0.5, top=0.3,
+    out = []
+    for label, sys_ in systems:
+        rows = []
+        for var in _input_variables(sys_):
+            lo, hi = _universe(var)
+            x = np.linspace(lo, hi, 1201)
+            rows.append((_var_name(var), lo, hi, x, list(_set_curves(var, x))))
+        out.append((label, rows))
+    return out
+
+
+def draw_membership(curves: list, out_dir, fous: Sequence[float] = (10.0, 20.0)) -> FigureFile:
+    """The membership figure from :func:`membership_curves`."""
+    n_inputs = len(curves[0][1])
+    fig = _new_figure(4.0 * len(curves), 2.6 * n_inputs, left=0.65, bottom=0.5, top=0.3,
                       wspace=0.06, hspace=0.45)
-    axes = np.atleast_2d(fig.subplots(len(inputs), len(systems), sharey=True, squeeze=False))
+    axes = np.atleast_2d(fig.subplots(n_inputs, len(curves), sharey=True, squeeze=False))
     from matplotlib import colormaps
 
     cmap = colormaps["tab10"]
-    for col, (label, sys_) in enumerate(systems):
-        for row, var in enumerate(_input_variables(sys_)):
+    for col, (label, rows) in enumerate(curves):
+        for row, (name, lo, hi, x, sets) in enumerate(rows):
             ax = axes[row, col]
-            lo, hi = _universe(var)
-            x = np.linspace(lo, hi, 1201)
-            for k, (name, lower, upper) in enumerate(_set_curves(var, x)):
+            for k, (set_label, lower, upper) in enumerate(sets):
                 colour = cmap(k % 10)
-                ax.plot(x, upper, color=colour, lw=1.2, label=name)
+                ax.plot(x, upper, color=colour, lw=1.2, label=set_label)
                 if not np.array_equal(lower, upper):
                     ax.plot(x, lower, color=colour, lw=0.8, ls="--")
                     ax.fill_between(x, lower, upper, color=colour, alpha=0.25, lw=0)
             ax.set_xlim(lo, hi)
             ax.set_ylim(0, 1.05)
-            ax.set_title(f"{label}: {_var_name(var)}", fontsize=9)
+            ax.set_title(f"{label}: {name}", fontsize=9)
             ax.grid(alpha=0.3)
             if col == 0:
                 ax.set_ylabel("membership")
-            ax.set_xlabel(_INPUT_LABELS.get(_var_name(var), _var_name(var)), fontsize=8)
-            if col == len(systems) - 1:
+            ax.set_xlabel(_INPUT_LABELS.get(name, name), fontsize=8)
+            if col == len(curves) - 1:
                 ax.legend(fontsize=6, loc="upper right")
     return _save(fig, out_dir, "membership_functions", "Membership functions",
                  "The rudder controller's input sets: T1 (left) and IT2 made by shifting each "

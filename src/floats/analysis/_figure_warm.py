@@ -1,0 +1,52 @@
+"""Imported by the figure pool's forkserver (preload): matplotlib and floats' figure code are
+loaded, and one small figure with text is drawn to PNG and SVG (font files, glyph caches,
+mathtext's parser), once; every figure worker forked from the forkserver then starts warm
+instead of paying that in each worker (about 0.45 s of CPU per worker). No numba: the figure
+tasks need none (the report computes the membership curves in its main process, which has the
+fuzzy engine loaded). Best effort: any failure is ignored (workers then warm up on their first
+figure)."""
+
+from __future__ import annotations
+
+
+def _warm() -> None:
+    import signal
+
+    try:  # a Ctrl-C while warming must not kill the forkserver
+        old = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    except ValueError:  # not the main thread
+        old = None
+    try:
+        import io
+
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.backends.backend_agg  # noqa: F401
+        import matplotlib.backends.backend_svg  # noqa: F401
+        import numpy as np
+
+        import floats.analysis.figures  # noqa: F401 - what the tasks run
+        import floats.analysis.report  # noqa: F401
+        import floats.analysis.variants  # noqa: F401
+        from floats.analysis.figures import _new_figure
+
+        fig = _new_figure(2.0, 1.5, left=0.5, bottom=0.4)
+        ax = fig.add_subplot()
+        ax.plot([0.0, 1.0], [0.0, 1.0], "o-", label="warm")
+        ax.plot([0.5], [0.5], marker="$\\#$", ls="none")  # mathtext's parser
+        ax.fill_between(np.array([0.0, 1.0]), 0.0, 0.5, alpha=0.25)
+        ax.set_title("warm")
+        ax.legend()
+        ax.grid(alpha=0.3)
+        with matplotlib.rc_context({"svg.hashsalt": "floats", "svg.fonttype": "none"}):
+            fig.savefig(io.BytesIO(), format="png", dpi=110)
+            fig.savefig(io.BytesIO(), format="svg")
+    except Exception:  # noqa: BLE001 - warming is an optimisation only
+        pass
+    finally:
+        if old is not None:
+            signal.signal(signal.SIGINT, old)
+
+
+_warm()
