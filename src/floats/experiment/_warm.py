@@ -4,17 +4,21 @@ worker forked from it starts warm. Best effort: any failure is ignored (workers 
 their first batch, as without this module).
 
 When the kernels are not in numba's on-disk cache yet (a first run), they compile here, once,
-on two cores: a helper process compiles the simulator's kernels (a PID-controlled run, no
-fuzzy engine) and the fused control step's (``floats.control._fast``) while this process
-compiles the fuzzy engine's (the larger part); this process then loads the helper's kernels
-from the cache the helper wrote.
+on two cores: a helper process compiles the fuzzy engine's type-reduction kernels (about half
+of the engine) and the fused control step's (``floats.control._fast``), while this process
+compiles the engine's membership kernels and the simulator's (a PID-controlled run), then
+waits for the helper's type-reduction kernels and compiles the inference around them (it loads
+what the helper compiled from the cache the helper wrote). With only one part to compile, the
+helper compiles it.
 """
 
 from __future__ import annotations
 
-_SIM_ONLY = ("from floats.control import ControllerSpec, RunSetup, _fast, simulate; "
-             "simulate(ControllerSpec('pid'), [RunSetup('double-50', 'I', 0)], time_limit_s=5.0); "
-             "_fast.warm()")
+_FUZZY_PART = ("from floats.fuzzy import _kernels; _kernels.compile_type_reduction(); "
+               "print('fuzzy', flush=True); ")
+_PID_RUN = "simulate(ControllerSpec('pid'), [RunSetup('double-50', 'I', 0)], time_limit_s=5.0)"
+_SIM_PART = ("from floats.control import ControllerSpec, RunSetup, _fast, simulate; "
+             f"{_PID_RUN}; _fast.warm()")
 
 
 def _sim_cached() -> bool:
@@ -38,12 +42,22 @@ def _warm() -> None:
         old = None
     helper = None
     try:
-        if not _sim_cached():
+        from floats.fuzzy import _kernels
+
+        fuzzy = not _kernels.type_reduction_cached()
+        sim = not _sim_cached()
+        # with both to compile, the helper takes the type-reduction kernels (~4.5 s) and the
+        # control step's; this process the membership kernels and the simulator's (~4.5 s),
+        # then the inference around the type-reduction (~2.5 s)
+        script = ((_FUZZY_PART + "from floats.control import _fast; _fast.warm()") if fuzzy
+                  and sim else _FUZZY_PART if fuzzy else _SIM_PART if sim else "")
+        if script:
             import subprocess
             import sys
 
-            helper = subprocess.Popen([sys.executable, "-c", _SIM_ONLY],  # SIGINT ignored too
-                                      stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+            helper = subprocess.Popen([sys.executable, "-c", script],  # SIGINT ignored too
+                                      stdout=subprocess.PIPE if fuzzy else subprocess.DEVNULL,
+                                      stderr=subprocess.DEVNULL, text=True)
         import numpy as np
 
         from floats.control import ControllerSpec, RunSetup, default_rudder_system, simulate
@@ -51,6 +65,12 @@ def _warm() -> None:
 
         system = default_rudder_system()
         x = np.zeros((1, len(system.inputs)))
+        system.compiled()  # the membership kernels (the output sets on the grid)
+        if fuzzy and sim:
+            simulate(ControllerSpec("pid"), [RunSetup("double-50", "I", 0)], time_limit_s=5.0)
+        if fuzzy and helper is not None:
+            helper.stdout.readline()  # the helper's type-reduction kernels are cached ('' if
+            helper.stdout.close()  # it failed: then this process compiles them itself)
         system.evaluate(x)
         fou_shift(system, 10.0).evaluate(x, "exact")
         if helper is not None:

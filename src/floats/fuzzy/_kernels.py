@@ -1077,3 +1077,27 @@ def infer_slices(x, form, alg, universe, sets, par, pl, ante, weight, cons, grid
     for k in range(ys.shape[0]):
         infer(x, form, alg, np.nan, ys[k], yls[k], yrs[k], universe, sets[k], par[k], pl[k],
               ante, weight, cons, grid, cgrid[k], cons_int[k], ccent[k], flags[k])
+
+
+# ---------------------------------------------------------------------------------------------
+# compiling in parallel
+def compile_type_reduction() -> None:
+    """Compile (or load from numba's cache) the type-reduction kernels with the argument types
+    :func:`infer` calls them with. Compiled in another process, they are in the on-disk cache
+    when this process's :func:`infer` compiles, which then only loads them: the engine's first
+    compilation splits over two cores (``floats.experiment._warm``). About half of it is here."""
+    x = np.linspace(0.0, 1.0, 8)
+    lower = np.zeros(8)
+    upper = np.ones(8)
+    work = np.empty(3)
+    reduce_interval(x, lower, upper, np.int64(0), np.int64(8), np.int64(ALG_EXACT), work[0:3])
+    centroid(x, upper, np.int64(0), np.int64(8))
+
+
+def type_reduction_cached() -> bool:
+    """Whether numba's on-disk cache holds :func:`compile_type_reduction`'s kernels for this
+    source (reads the cache index only)."""
+    try:
+        return all(bool(d._cache._cache_file._load_index()) for d in (reduce_interval, centroid))
+    except Exception:  # noqa: BLE001 - numba internals: assume cached
+        return True

@@ -1,0 +1,43 @@
+"""The first run's compilation is split over two processes (floats.experiment._warm): a helper
+compiles the type-reduction kernels with ``compile_type_reduction``, and the engine's ``infer``
+then only loads them from numba's cache. That works only while ``compile_type_reduction`` calls
+them with exactly the argument types ``infer`` does; this test compiles in a fresh cache, the
+way a first run does, and fails if ``infer`` compiles them again."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+HELPER = "from floats.fuzzy import _kernels; _kernels.compile_type_reduction()"
+
+MAIN = """
+from numba.core import event
+compiled = []
+class Listener(event.Listener):
+    def on_start(self, e):
+        compiled.append(e.data["dispatcher"].py_func.__name__)
+    def on_end(self, e):
+        pass
+event.register("numba:compile", Listener())
+import numpy as np
+from floats.fuzzy import _kernels, fou_shift, load_system
+system = load_system(sys.argv[1])
+fou_shift(system, 10.0).evaluate(np.zeros((2, 2)), "exact")
+system.evaluate(np.zeros((2, 2)))
+assert "infer" in compiled, compiled
+print(",".join(sorted(set(compiled))))
+"""
+
+
+def test_infer_loads_the_helpers_type_reduction_kernels(tmp_path):
+    from pathlib import Path
+
+    env = {"NUMBA_CACHE_DIR": str(tmp_path / "cache"), "PATH": "/usr/bin:/bin"}
+    subprocess.run([sys.executable, "-c", HELPER], env=env, check=True, timeout=300)
+    system = Path(__file__).parent / "data" / "reference_pd.toml"
+    out = subprocess.run([sys.executable, "-c", "import sys\n" + MAIN, str(system)], env=env,
+                         check=True, timeout=300, capture_output=True, text=True).stdout
+    compiled = set(out.strip().split(","))
+    assert not compiled & {"reduce_interval", "_reduce", "centroid", "_sums", "_exact",
+                           "_km_side"}, compiled
