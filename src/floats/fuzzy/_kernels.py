@@ -395,6 +395,64 @@ def _exact(x, l, u, lo, hi, cu, sxl, sl):
 
 
 @njit(cache=True, error_model="numpy")
+def _chain_up(x, l, u, lo, hi, nf, df):
+    """yl's chain of :func:`_exact` (the same loop) from the sums (nf, df) of all-lower
+    weights, for :func:`_exact_end`."""
+    i = np.uint64(lo)
+    top = np.uint64(hi)
+    while i < top:
+        if df > 0.0 and x[i] * df >= nf:
+            break
+        d = u[i] - l[i]
+        nf += x[i] * d
+        df += d
+        i += np.uint64(1)
+    return nf, df
+
+
+@njit(cache=True, error_model="numpy")
+def _chain_down(x, l, u, lo, hi, nb, db):
+    """yr's chain of :func:`_exact` (the same loop), from the right."""
+    k = np.uint64(hi)
+    bottom = np.uint64(lo)
+    while k > bottom:
+        j = k - np.uint64(1)
+        if db > 0.0 and x[j] * db <= nb:
+            break
+        d = u[j] - l[j]
+        nb += x[j] * d
+        db += d
+        k = j
+    return nb, db
+
+
+@njit(cache=True, error_model="numpy")
+def _exact_end(x, l, u, lo, hi, right):
+    """yr (``right``) or yl of ``reduce_interval(x, l, u, lo, hi, ALG_EXACT, out)``, bit for
+    bit, computing that end only: centre of sets with IT2 consequents takes yl from the
+    consequents' left ends and yr from their right ends, a reduction each of which one end is
+    used."""
+    same = True
+    for i in range(np.uint64(lo), np.uint64(hi)):
+        if l[i] != u[i]:
+            same = False
+            break
+    if same:
+        return centroid(x, u, lo, hi)
+    if hi - lo == 1:
+        return x[lo]
+    sxu, su, sxl, sl = _sums(x, l, u, lo, hi)
+    cu = sxu / su
+    if right:
+        nb, db = _chain_down(x, l, u, lo, hi, sxl, sl)
+        yr = nb / db if db > 0.0 else cu
+        return cu if cu > yr else yr
+    nf, df = _chain_up(x, l, u, lo, hi, sxl, sl)
+    yl = nf / df if df > 0.0 else cu
+    return cu if cu < yl else yl
+
+
+@njit(cache=True, error_model="numpy")
 def _polish(x, l, u, lo, hi, k, right, y, num0, den0):
     """Local check around a converged switch point k: step to a neighbour while that improves
     y (min for yl, max for yr). Steps across points with u == l change nothing and are free,
@@ -931,10 +989,14 @@ def infer(
                     out_yl[row] = res[1]
                     out_yr[row] = res[2]
                     continue
-                reduce_interval(pts, wl, wu, np.int64(0), cnt, alg, res)
-                reduce_interval(pts_r, wl_r, wu_r, np.int64(0), cnt, alg, res_r)
-                yl = res[1]
-                yr = res_r[2]
+                if alg == ALG_EXACT:
+                    yl = _exact_end(pts, wl, wu, np.int64(0), cnt, False)
+                    yr = _exact_end(pts_r, wl_r, wu_r, np.int64(0), cnt, True)
+                else:
+                    reduce_interval(pts, wl, wu, np.int64(0), cnt, alg, res)
+                    reduce_interval(pts_r, wl_r, wu_r, np.int64(0), cnt, alg, res_r)
+                    yl = res[1]
+                    yr = res_r[2]
                 out_y[row] = 0.5 * (yl + yr)
                 out_yl[row] = yl
                 out_yr[row] = yr
