@@ -223,6 +223,15 @@ def old_against_new(args) -> int:
     print()
     print("floors (issue 13), new:")
     print(floors_13(res_new, batches))
+    print("floors (issue 14), new: IT2 consequents <= 1.5x, zSlices K = 4 <= 5x one IT2 inference")
+    for a, b, lim in (("IT2+IT2-cons exact", "IT2 exact", 1.5), ("IT2+IT2-cons km", "IT2 km", 1.5),
+                      ("IT2+IT2-cons centre of sets exact", "IT2 centre of sets exact", 1.5),
+                      ("GT2 zSlices K=4 exact", "IT2 exact", 5.0),
+                      ("GT2 zSlices K=4 km", "IT2 km", 5.0)):
+        for m in modes:
+            v, w = res_new.get((f"floats {a}", m)), res_new.get((f"floats {b}", m))
+            if v and w:
+                print(f"  {a} / {b} ({m}): {v / w:.2f}x  {'ok' if v / w <= lim else 'ABOVE FLOOR'}")
     shutil.rmtree(tmp, ignore_errors=True)
     return 0
 

@@ -247,7 +247,7 @@ class Inference(NamedTuple):
     """Outputs of :meth:`FuzzySystem.evaluate`: arrays of shape (n,), float64. For a T1 system
     yl == yr == y; for the point methods nie_tan and bmm yl and yr are NaN. A named tuple
     (``y, yl, yr = system.evaluate(x)`` works): it is made on every call, and a frozen
-    dataclass costs a microsecond to make, a fifth of a one-row inference."""
+    dataclass took 0.8 µs to make, a sixth of a one-row inference."""
 
     y: np.ndarray
     yl: np.ndarray
