@@ -162,17 +162,6 @@ class PIDRudder(_RudderState):
         self.de = check_de(de)
         self.reset(0)
 
-    def evaluate_rows(self, x: np.ndarray, active=None) -> np.ndarray:
-        """The system's Δr (n,) for inputs ``x`` (n, 2); with ``active`` (bool (n,)) only
-        those rows are evaluated and the others are 0."""
-        if active is None or active.all():
-            return self.system.evaluate(x, type_reduction=self.type_reduction).y
-        idx = np.flatnonzero(active)
-        delta = np.zeros(x.shape[0])
-        if idx.size:
-            delta[idx] = self.system.evaluate(x[idx], type_reduction=self.type_reduction).y
-        return delta
-
     def step(self, e_deg, heading_deg=None, active=None) -> np.ndarray:
         """Rudder (n,) for heading errors ``e_deg`` (n,); ``active`` is accepted for the same
         call as :meth:`FuzzyRudder.step` (the PID law is cheap: every boat is computed)."""

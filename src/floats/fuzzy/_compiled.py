@@ -88,10 +88,6 @@ class CompiledSystem:
         # the consequents' centroids (on a fine grid of set_centroid_points) are needed by
         # centre of sets only: computed on its first use (they cost more than the rest)
         self._centres = None
-        self._no_centres = (np.zeros(k), np.arange(k, dtype=np.int64),
-                            np.zeros(k) if self.cons_t2 else np.empty(0),
-                            np.arange(k, dtype=np.int64) if self.cons_t2
-                            else np.empty(0, dtype=np.int64))
         self.and_prod = system.and_op == "prod"
         self.imp_prod = system.implication == "prod"
         self.no_fire = float(system.no_fire_value)
@@ -177,10 +173,14 @@ class CompiledSystem:
         """The kernel's arguments that describe the system, packed in its order (built once
         per form: looking up and passing thirty arrays on every call costs more than a row's
         inference)."""
-        ccent, corder, ccent_r, corder_r = (self.centres() if form == _kernels.FORM_COS
-                                            else self._no_centres)
-        if not self.cons_t2:  # type-1 consequents: the "lower" ones are the upper ones
-            ccent_r, corder_r = ccent, corder
+        if form == _kernels.FORM_COS:
+            ccent, corder, ccent_r, corder_r = self.centres()
+            if not self.cons_t2:  # type-1 consequents: the right ends are the left ends
+                ccent_r, corder_r = ccent, corder
+        else:  # the centroid form reads no centres: placeholders of the right shape
+            k = self.cgrid.shape[0]
+            ccent = ccent_r = np.zeros(k)
+            corder = corder_r = np.arange(k, dtype=np.int64)
         cgrid_l = self.cgrid_l if self.cons_t2 else self.cgrid
         return (
             np.stack([self.ulo, self.uhi]),
