@@ -165,3 +165,22 @@ def test_the_pool_queues_tasks_until_its_workers_are_up_and_cancels_on_close():
         return f.cancelled() or isinstance(f.exception(), CancelledError)
 
     assert any(not_run(f) for f in slow)  # 12 x 0.3 s on 2 workers: most never start
+
+
+def test_the_membership_figure_needs_no_compiled_code():
+    """The report's main process builds the design's system and the membership curves without
+    importing the simulator or numba (importing it and loading the kernels cost about a CPU
+    second, a sixth of the whole report)."""
+    import subprocess
+    import sys
+
+    code = ("import sys; from floats.analysis.variants import Variant, _system_of; "
+            "from floats.analysis.figures import membership_curves; "
+            "s = _system_of(Variant('weaving', 2.0, 'error_change', 'true')); "
+            "c = membership_curves(s); "
+            "print(len(c), s.output.universe, 'numba' in sys.modules, "
+            "'floats.control.episode' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout.split()
+    assert out[-2:] == ["False", "False"], out
+    assert out[0] == "3", out

@@ -336,7 +336,7 @@ def _progress_bar(total: int, progress: bool | None):
 
 def _membership_task(system, fig_dir) -> FigureFile:
     if system is None:
-        from floats.control import default_rudder_system
+        from floats.control.designs import default_rudder_system
 
         system = default_rudder_system()
     return membership_figure(system, fig_dir)
@@ -349,7 +349,7 @@ def membership_task(system, fig_dir) -> FigureTask:
     then notes the figure as skipped)."""
     try:
         if system is None:
-            from floats.control import default_rudder_system
+            from floats.control.designs import default_rudder_system
 
             system = default_rudder_system()
         curves = membership_curves(system)

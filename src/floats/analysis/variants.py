@@ -509,9 +509,9 @@ def variant_runs_pairs(runs, config: AnalysisConfig, course_defs) -> list[tuple[
 
 def _system_of(v: Variant):
     try:
-        from floats.control import ControllerSpec, fuzzy_system_for
+        from floats.control.designs import design_system  # (no simulator, no kernels)
 
-        return fuzzy_system_for(ControllerSpec("t1", design=v.design, gain=v.gain))
+        return design_system(v.design, v.gain)
     except Exception:  # noqa: BLE001 - the membership figure is then skipped
         return None
 

@@ -103,6 +103,23 @@ def check_gain(gain) -> float:
     return g
 
 
+def design_system(design: str, gain: float = 1.0):
+    """The type-1 system of a design (a name or a file) scaled by ``gain``: what a ``t1``
+    controller steers with, and what an ``it2`` one moves by its FOU. Needs no compiled code
+    (the report draws its sets without loading the engine's kernels)."""
+    system = load_design(design)
+    if system.is_type2:
+        raise FloatsError(f"design: {design!r} is type-2; a design must be type-1 "
+                          "(use kind 'file' for a type-2 system)")
+    return scale_output(system, gain)
+
+
+def default_rudder_system():
+    """The shipped default type-1 rudder FLC, design ``tuned``
+    (``floats/control/data/rudder_t1.toml``); see docs/designs.md for its sets and rules."""
+    return load_design(DEFAULT_DESIGN)
+
+
 def scale_output(system, gain: float):
     """The system whose output universe, output sets and no-fire value are multiplied by
     ``gain`` (> 0): its crisp output is ``gain`` times the original's. ``gain = 1`` returns the

@@ -51,8 +51,9 @@ from . import _fast
 from .designs import (
     DEFAULT_DESIGN,
     check_gain,
+    default_rudder_system,  # noqa: F401 - re-exported (it lived here)
     design_path,
-    load_design,
+    design_system,
     scale_output,
 )
 from .navigation import Navigator, heading_error
@@ -69,12 +70,6 @@ READINGS = ("exact", "tracksail")
 TRACE_FIELDS = ("time_s", "x_m", "y_m", "heading_deg", "desired_heading_deg", "e_deg", "de_deg",
                 "rudder_deg", "sail_deg", "wind_dir_deg", "wind_speed_ms", "waypoint_index")
 DYNAMIC_NO_GO_DEG = 45.0
-
-
-def default_rudder_system():
-    """The shipped default type-1 rudder FLC, design ``tuned``
-    (``floats/control/data/rudder_t1.toml``); see docs/designs.md for its sets and rules."""
-    return load_design(DEFAULT_DESIGN)
 
 
 def default_rudder_system_path() -> str:
@@ -225,11 +220,7 @@ def fuzzy_system_for(spec: ControllerSpec):
                                   "a FOU size applies to a type-1 system")
             system = fou_shift(system, fou_argument(spec.fou))
         return system
-    system = load_design(spec.design)
-    if system.is_type2:
-        raise FloatsError(f"design: {spec.design!r} is type-2; a design must be type-1 "
-                          "(use kind 'file' for a type-2 system)")
-    system = scale_output(system, spec.gain)
+    system = design_system(spec.design, spec.gain)
     if spec.kind in ("it2", "gt2"):
         system = fou_shift(system, fou_argument(spec.fou),
                            consequents=spec.consequent_fou if spec.consequent_fou else False,

@@ -521,21 +521,43 @@ def encode_term(mf, points: list) -> tuple[tuple[int, int, list[float]], tuple[i
     raise FloatsError(f"set: not a membership function: {mf!r}")
 
 
-def upper_lower(mf, x, _raw: bool = False) -> tuple[np.ndarray, np.ndarray]:
-    """Upper and lower membership of the values ``x`` (no clipping to a universe) for a type-1
-    MF (both equal) or an IT2 set, computed by the engine's own kernel. Like inference, the lower
-    MF is capped by the upper one (which only ever moves it by rounding; ``_raw`` skips that, to
-    check explicit sets)."""
+_TINY = 2.2250738585072014e-308  # the kernels' smallest membership kept (smallest normal)
+
+
+def _trapezoid_values(par, xs: np.ndarray) -> np.ndarray:
+    """The kernels' plain trapezoid (code 0, mod 0: triangles, trapezoids, and the moved
+    copies of either) at every value of ``xs``, with numpy: the same operations in the same
+    order as the compiled ``_trap``, so the same bits, without loading numba."""
+    a, b, c, d, h = (float(v) for v in par[:5])
+    with np.errstate(all="ignore"):  # every branch is evaluated; the unused ones may be inf
+        v = np.where(xs < b, h * (xs - a) / (b - a),
+                     np.where(xs <= c, h, h * (d - xs) / (d - c)))
+    v = np.where((xs < a) | (xs > d), 0.0, v)
+    return np.where(v >= _TINY, v, 0.0)
+
+
+def _mf_values(code: int, mod: int, par, plx, ply, xs: np.ndarray) -> np.ndarray:
+    if code == 0 and mod == 0:
+        return _trapezoid_values(par, xs)
     from floats.fuzzy import _kernels
 
+    return _kernels.mf_values(code, mod, np.array(par), plx, ply, xs)
+
+
+def upper_lower(mf, x, _raw: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    """Upper and lower membership of the values ``x`` (no clipping to a universe) for a type-1
+    MF (both equal) or an IT2 set, computed by the engine's own kernel (triangles and trapezoids,
+    moved or not, by numpy with the kernel's arithmetic: the same bits, without compiled code).
+    Like inference, the lower MF is capped by the upper one (which only ever moves it by
+    rounding; ``_raw`` skips that, to check explicit sets)."""
     xs = np.ascontiguousarray(np.atleast_1d(np.asarray(x, dtype=np.float64)).ravel())
     points: list = []
     (cu, mu, pu), (cl, ml, pl) = encode_term(mf, points)
     plx = np.array([p[0] for p in points] or [0.0])
     ply = np.array([p[1] for p in points] or [0.0])
-    up = _kernels.mf_values(cu, mu, np.array(pu), plx, ply, xs)
+    up = _mf_values(cu, mu, pu, plx, ply, xs)
     if not (is_type1_mf(mf)):
-        lo = _kernels.mf_values(cl, ml, np.array(pl), plx, ply, xs)
+        lo = _mf_values(cl, ml, pl, plx, ply, xs)
         if not _raw:
             lo = np.minimum(lo, up)
     else:
