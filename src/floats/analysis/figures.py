@@ -45,6 +45,11 @@ __all__ = [
 ]
 
 DPI = 110
+# Titles at the axes' top (matplotlib's default place), given explicitly: a title left to
+# matplotlib is re-placed at every draw, measuring every tick label of its y axis to see
+# whether an offset text is in its way (none is, in these figures); that was a seventh of
+# the report's drawing time
+TITLE_Y = 1.0
 
 
 @dataclass(frozen=True)
@@ -366,7 +371,7 @@ def rmse_vs_fou_figure(a: Analysis, course: str, out_dir) -> FigureFile | None:
     ax.set_xlabel("FOU size (input units)")
     ax.set_ylabel("median RMSE of heading error (deg)")
     ax.set_xticks(list(a.fous))
-    ax.set_title(f"{course}: RMSE against FOU size")
+    ax.set_title(f"{course}: RMSE against FOU size", y=TITLE_Y)
     ax.grid(alpha=0.3)
     fig.legend(title="wind", loc="upper right", bbox_to_anchor=(1.0 - 0.05 / 7.0, 1 - 0.4 / 4.2),
                fontsize=8, title_fontsize=8)
@@ -416,7 +421,7 @@ def rmse_diff_figure(a: Analysis, course: str, out_dir) -> FigureFile | None:
     ax.set_xlim(-0.6, len(a.winds) - 0.4)
     ax.set_xlabel("wind config")
     ax.set_ylabel("median RMSE, best IT2 − T1 (deg)")
-    ax.set_title(f"{course}: best IT2 against T1")
+    ax.set_title(f"{course}: best IT2 against T1", y=TITLE_Y)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8, loc="best")
     caption = (f"Difference of median RMSE between the best IT2 FOU (labelled) and T1 per wind "
@@ -450,7 +455,7 @@ def rmse_by_wind_figure(a: Analysis, fou: float, out_dir) -> FigureFile | None:
             drawn = True
         ax.set_xticks(range(len(a.winds)), a.winds)
         ax.set_xlabel("wind config")
-        ax.set_title(title)
+        ax.set_title(title, y=TITLE_Y)
         ax.grid(alpha=0.3)
     if not drawn:
         return None
@@ -497,7 +502,7 @@ def course_figure(
             ax.plot(np.r_[start[0], wps[:, 0]], np.r_[start[1], wps[:, 1]], ":", color="0.4",
                     lw=0.8)
         ax.plot(*start, marker="^", color="k", ms=7, ls="none")
-        ax.set_title(label)
+        ax.set_title(label, y=TITLE_Y)
         ax.set_xlabel("x, east (m)")
         ax.grid(alpha=0.3)
     allx = np.concatenate([np.asarray(v, float).ravel() for v in xs])
@@ -566,7 +571,7 @@ def draw_membership(curves: list, out_dir, fous: Sequence[float] = (10.0, 20.0))
                     ax.fill_between(x, lower, upper, color=colour, alpha=0.25, lw=0)
             ax.set_xlim(lo, hi)
             ax.set_ylim(0, 1.05)
-            ax.set_title(f"{label}: {name}", fontsize=9)
+            ax.set_title(f"{label}: {name}", fontsize=9, y=TITLE_Y)
             ax.grid(alpha=0.3)
             if col == 0:
                 ax.set_ylabel("membership")

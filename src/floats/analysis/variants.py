@@ -292,7 +292,7 @@ def heatmap_figure(group: list[tuple[Variant, Analysis]], course: str, out_dir, 
     cross = significantly worse."""
     from matplotlib.colors import TwoSlopeNorm
 
-    from floats.analysis.figures import _new_figure, _save
+    from floats.analysis.figures import TITLE_Y, _new_figure, _save
 
     group = sorted(group, key=lambda x: x[0].gain)
     gains = [v.gain for v, _ in group]
@@ -336,7 +336,7 @@ def heatmap_figure(group: list[tuple[Variant, Analysis]], course: str, out_dir, 
         ax.set_xticks(range(len(fous)), [fmt_fou(f) for f in fous])
         ax.set_yticks(range(len(gains)), [f"{g:g}" for g in gains])
         ax.set_xlabel("FOU size")
-        ax.set_title(f"wind {wind}", fontsize=10)
+        ax.set_title(f"wind {wind}", fontsize=10, y=TITLE_Y)
     axes[0].set_ylabel("T1 gain")
     fig.colorbar(im, ax=list(axes), label="IT2 − T1 (°)", shrink=0.9, extend="both")
     v0 = group[0][0]
@@ -408,7 +408,7 @@ def weaving_trajectory_task(runs, trace_reader, out_dir, *, course="single-25", 
 
 
 def _weaving_draw(arm_labels, winds, traces, reading, course, fou, design, out_dir, wps):
-    from floats.analysis.figures import _new_figure, _save, _wind_colours
+    from floats.analysis.figures import TITLE_Y, _new_figure, _save, _wind_colours
 
     arms = [(label, None) for label in arm_labels]
     readings = [reading]
@@ -426,7 +426,8 @@ def _weaving_draw(arm_labels, winds, traces, reading, course, fou, design, out_d
         if wps is not None:
             ax.plot(wps[:, 0], wps[:, 1], "k^", ms=6)
             ax.plot([0, *wps[:, 0]], [0, *wps[:, 1]], "k:", lw=0.7)
-        ax.set_title(f"{label}, design {design}, {readings[0]} readings", fontsize=10)
+        ax.set_title(f"{label}, design {design}, {readings[0]} readings", fontsize=10,
+                     y=TITLE_Y)
         ax.set_xlabel("x east (m)")
         ax.set_ylabel("y north (m)")
         if ax.get_legend_handles_labels()[0]:
