@@ -16,7 +16,10 @@ forkserver and its workers are counted). ``--profile`` runs the report under cPr
 codes) twice and prints the top lines by cumulative time: the main process as it runs (the
 figures are drawn in worker processes), then everything in one process
 (``FLOATS_REPORT_WORKERS=1``), which shows where the figure workers' time goes.
-The floor: 3 s for the paper grid (13,230 runs), 6 s for twice as many runs.
+The floor: 3 s for the paper grid (13,230 runs), 6 s for twice as many runs, for the
+default report (every figure as PNG); ``--svg`` also times ``floats report --svg`` (every
+figure as SVG too, as every report before 0.2 wrote: old against ``new --svg`` is the
+like-for-like comparison).
 """
 
 from __future__ import annotations
@@ -68,13 +71,13 @@ def _cpu() -> float:
 
 
 def _time_report(store: Path, src: Path | None, repeat: int,
-                 cpus: list | None = None) -> list[float]:
+                 cpus: list | None = None, extra: tuple = ()) -> list[float]:
     walls = []
     for _ in range(repeat):
         c0 = _cpu()
         t0 = time.perf_counter()
-        subprocess.run([sys.executable, "-m", "floats.cli", "report", str(store)], check=True,
-                       env=_env(src), stdout=subprocess.DEVNULL)
+        subprocess.run([sys.executable, "-m", "floats.cli", "report", str(store), *extra],
+                       check=True, env=_env(src), stdout=subprocess.DEVNULL)
         walls.append(time.perf_counter() - t0)
         _reap()  # the forkserver and its workers, reparented here
         if cpus is not None:
@@ -123,6 +126,8 @@ def main(argv=None) -> int:
     ap.add_argument("--profile", action="store_true")
     ap.add_argument("--top", type=int, default=25)
     ap.add_argument("--floor", type=float, default=3.0, help="seconds (6 for twice the runs)")
+    ap.add_argument("--svg", action="store_true",
+                    help="also time this tree's `floats report --svg` (SVGs too)")
     args = ap.parse_args(argv)
     _subreaper()
     if args.make and not (args.store / "floats.sqlite").is_file():
@@ -135,31 +140,35 @@ def main(argv=None) -> int:
           f"best of {args.repeat}")
     tmp = Path(tempfile.mkdtemp(prefix="floats-old-"))
     try:
-        codes: list[tuple[str, Path | None]] = [("new (this tree)", None)]
+        codes: list[tuple[str, Path | None, tuple]] = [("new (this tree)", None, ())]
+        if args.svg:
+            codes.append(("new --svg", None, ("--svg",)))
         if args.old:
-            codes.insert(0, (f"old ({args.old})", _extract(args.old, tmp)))
+            codes.insert(0, (f"old ({args.old})", _extract(args.old, tmp), ()))
         _time_report(args.store, None, 1)  # warm the disk cache and numba's
-        walls: dict[str, list[float]] = {label: [] for label, _ in codes}
-        cpus: dict[str, list[float]] = {label: [] for label, _ in codes}
+        walls: dict[str, list[float]] = {label: [] for label, _, _ in codes}
+        cpus: dict[str, list[float]] = {label: [] for label, _, _ in codes}
         for i in range(args.repeat):  # interleaved: a change of the machine's load hits both
-            for label, src in (codes if i % 2 == 0 else codes[::-1]):
-                walls[label] += _time_report(args.store, src, 1, cpus[label])
+            for label, src, extra in (codes if i % 2 == 0 else codes[::-1]):
+                walls[label] += _time_report(args.store, src, 1, cpus[label], extra)
         best = {}
-        for label, _ in codes:
+        for label, _, _ in codes:
             w, c = walls[label], cpus[label]
             best[label] = min(w)
             print(f"{label:>22}: best {min(w):.2f} s wall, median {statistics.median(w):.2f} "
                   f"(all: {', '.join(f'{x:.2f}' for x in w)}); CPU (all processes) best "
                   f"{min(c):.2f} s, median {statistics.median(c):.2f}", flush=True)
         print(f"load average now {os.getloadavg()[0]:.2f}")
-        if len(best) == 2:
-            (lo, a), (ln, b) = best.items()
-            print(f"speed-up {a / b:.1f}x ({a:.2f} s -> {b:.2f} s)")
+        if args.old:
+            a = best[codes[0][0]]
+            for label, _, _ in codes[1:]:
+                b = best[label]
+                print(f"speed-up, {label}: {a / b:.2f}x ({a:.2f} s -> {b:.2f} s)")
         new = best["new (this tree)"]
         print(f"floor {args.floor:.1f} s: {'PASS' if new <= args.floor else 'FAIL'}")
         if args.profile:
             for one in (False, True):
-                for label, src in codes:
+                for label, src, _ in codes:
                     _profile(args.store, src, args.top, label, one)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)

@@ -35,7 +35,8 @@ def page_refs(index: Path) -> tuple[list[str], list[str]]:
     return p.refs, p.tags
 
 
-def check_figure(png: Path, svg: Path) -> None:
+def check_figure(png: Path, svg: Path | None = None) -> None:
+    """A PNG with content, and (when given) a well-formed SVG with content."""
     from matplotlib import image
 
     img = image.imread(png)
@@ -44,6 +45,8 @@ def check_figure(png: Path, svg: Path) -> None:
     assert rgb.std() > 0.03, f"{png}: nearly blank image"
     # more than a frame: a good share of the pixels are not background white
     assert np.mean(rgb.mean(axis=2) < 0.95) > 0.01, f"{png}: almost no content"
+    if svg is None:
+        return
     root = ET.parse(svg).getroot()
     assert root.tag.endswith("svg"), svg
     assert len(list(root.iter())) > 50, f"{svg}: almost empty"

@@ -47,7 +47,7 @@ def _reader(runs):
 def report(tmp_path_factory):
     runs = make_runs(dnf_fraction=0.1, failed=2)
     out = tmp_path_factory.mktemp("exp") / "report"
-    return write_report(runs, SPEC, out, trace_reader=_reader(runs))
+    return write_report(runs, SPEC, out, trace_reader=_reader(runs), svg=True)
 
 
 def expected_figures(a):

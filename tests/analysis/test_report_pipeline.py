@@ -67,9 +67,25 @@ def test_every_figure_is_drawn_once_and_linked(tmp_path):
     assert len(set(pool.names)) == len(pool.names) > 10
     files = check_page_refs(rep.index)
     for f in rep.figures:
-        assert f"figures/{f.name}.png" in files and f"figures/{f.name}.svg" in files
+        assert f"figures/{f.name}.png" in files and f.svg is None
+    assert not any(ref.endswith(".svg") for ref in files)
     on_disk = sorted(p.name for p in (tmp_path / "r" / "figures").iterdir())
-    assert on_disk == sorted(f"{f.name}.{x}" for f in rep.figures for x in ("png", "svg"))
+    assert on_disk == sorted(f"{f.name}.png" for f in rep.figures)
+
+
+def test_svgs_on_request_and_a_later_report_removes_them(tmp_path):
+    runs = make_runs()
+    out = tmp_path / "r"
+    rep = write_report(runs, SPEC, out, trace_reader=_reader(runs), workers=1, svg=True)
+    files = check_page_refs(rep.index)
+    for f in rep.figures:
+        assert f.svg == out / "figures" / f"{f.name}.svg"
+        assert f"figures/{f.name}.svg" in files
+        check_figure(f.png, f.svg)
+    again = write_report(runs, SPEC, out, trace_reader=_reader(runs), workers=1)
+    assert not list((out / "figures").glob("*.svg"))  # stale SVGs would show older data
+    assert not any(ref.endswith(".svg") for ref in check_page_refs(again.index))
+    assert sorted(f.name for f in again.figures) == sorted(f.name for f in rep.figures)
 
 
 def test_a_stale_early_fou_is_redrawn_and_its_files_removed(tmp_path, monkeypatch):
@@ -93,7 +109,7 @@ def test_a_stale_early_fou_is_redrawn_and_its_files_removed(tmp_path, monkeypatc
     check_page_refs(rep.index)
     fresh = write_report(runs, SPEC, tmp_path / "fresh", trace_reader=_reader(runs), workers=1)
     for f in fresh.figures:  # the files are those of a report that guessed right
-        assert (figs / f.svg.name).read_bytes() == f.svg.read_bytes(), f.name
+        assert (figs / f.png.name).read_bytes() == f.png.read_bytes(), f.name
 
 
 def test_variant_pages_and_overview_share_one_pool(tmp_path, monkeypatch):
@@ -120,7 +136,7 @@ def test_variant_pages_and_overview_share_one_pool(tmp_path, monkeypatch):
 
     monkeypatch.setattr(figures_mod.FigurePool, "start", counting_start)
     monkeypatch.setattr(figures_mod.FigurePool, "submit", recording_submit)
-    assert main(["report", str(out)]) == 0
+    assert main(["report", str(out), "--svg"]) == 0
     assert len(starts) == 1  # one pool for the overview and every variant page
     index = out / "report" / "index.html"
     refs = check_page_refs(index)

@@ -21,8 +21,10 @@ def _files(root):
 
 def test_figures_in_worker_processes_are_the_in_process_files(tmp_path):
     runs = make_runs(dnf_fraction=0.1, failed=1)
-    one = write_report(runs, SPEC, tmp_path / "one", trace_reader=_reader(runs), workers=1)
-    two = write_report(runs, SPEC, tmp_path / "two", trace_reader=_reader(runs), workers=2)
+    one = write_report(runs, SPEC, tmp_path / "one", trace_reader=_reader(runs), workers=1,
+                       svg=True)
+    two = write_report(runs, SPEC, tmp_path / "two", trace_reader=_reader(runs), workers=2,
+                       svg=True)
     a, b = _files(tmp_path / "one"), _files(tmp_path / "two")
     assert a.keys() == b.keys() and len(a) == 2 * len(one.figures) > 10
     assert [f.name for f in one.figures] == [f.name for f in two.figures]
@@ -45,7 +47,12 @@ def test_figure_tasks_are_picklable_and_in_page_order(tmp_path):
     assert not notes
     clone = pickle.loads(pickle.dumps(tasks))
     f = clone[1].run()
-    assert f.name == names[1] and f.png.is_file() and f.svg.is_file()
+    assert f.name == names[1] and f.png.is_file() and f.svg is None
+    assert not (tmp_path / f"{names[1]}.svg").exists()
+    from dataclasses import replace
+
+    f = replace(clone[1], svg=True).run()  # on request, the SVG too
+    assert f.png.is_file() and f.svg == tmp_path / f"{names[1]}.svg" and f.svg.is_file()
 
 
 def _samples():

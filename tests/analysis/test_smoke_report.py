@@ -42,7 +42,10 @@ def test_smoke_report_has_every_figure(smoke):
     names = ["membership_functions", "rmse_by_wind_fou10"]
     names += [f"{k}_{c}" for c in courses for k in ("rmse_vs_fou", "rmse_diff", "course")]
     for name in names:
-        check_figure(figs / f"{name}.png", figs / f"{name}.svg")
+        check_figure(figs / f"{name}.png")
+    # SVGs only on request (--svg): none written, none linked
+    assert not list(figs.glob("*.svg"))
+    assert ".svg" not in (smoke / "report" / "index.html").read_text()
 
 
 def test_smoke_report_has_every_table(smoke):

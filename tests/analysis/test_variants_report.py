@@ -26,7 +26,7 @@ def test_report_gives_the_verdict_per_design(tmp_path, capsys):
     figs = out / "report" / "figures"
     for name in ("heatmap_tuned-error-tracksail-single-25", "heatmap_weaving-error-tracksail-"
                  "single-25", "trajectory_weaving_single-25"):
-        check_figure(figs / f"{name}.png", figs / f"{name}.svg")
+        check_figure(figs / f"{name}.png")
     # a full page per design at gain 1 (the gain sweep is in the heatmaps)
     subs = sorted(p.name for p in (out / "report" / "variants").iterdir())
     assert subs == ["tuned-g1-de-error-tracksail", "weaving-g1-de-error-tracksail"]

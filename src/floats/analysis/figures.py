@@ -1,4 +1,5 @@
-"""The study's figures, each written as PNG and SVG (matplotlib, Agg, no pyplot state).
+"""The study's figures, each written as PNG, and as SVG too on request (matplotlib, Agg, no
+pyplot state).
 
 - ``membership_functions``: the T1 rudder controller's input sets and the IT2 footprints at
   FOU 10 and 20 (``floats.control.default_rudder_system`` / ``floats.fuzzy.fou_shift``);
@@ -13,13 +14,16 @@ Rendering is a list of independent :class:`FigureTask` s (a module-level functio
 arguments, all picklable) that :func:`render_figures` draws in parallel worker processes and
 returns in task order; a new figure is a new task. Figures use fixed margins in inches (no
 layout engine: constrained layout doubled every figure's drawing time) so that each file is
-drawn once per format.
+drawn once per format. Each format is a whole second drawing of the figure (matplotlib draws
+every artist again for each file), so SVG, a third of the drawing time, is written only when
+asked for (``FigureTask.svg``, ``FigurePool(svg=True)``, ``floats report --svg``).
 
 matplotlib is imported inside the functions (the analysis package imports without it).
 """
 
 from __future__ import annotations
 
+import contextvars
 import os
 import threading
 from collections.abc import Callable, Mapping, Sequence
@@ -54,27 +58,39 @@ TITLE_Y = 1.0
 
 @dataclass(frozen=True)
 class FigureFile:
-    """A written figure: ``png`` and ``svg`` paths, and the caption the report shows."""
+    """A written figure: ``png`` and ``svg`` paths (``svg`` None when not asked for), and the
+    caption the report shows."""
 
     name: str
     title: str
     caption: str
     png: Path
-    svg: Path
+    svg: Path | None = None
+
+
+# whether _save writes an SVG besides the PNG: set by FigureTask.run for the figure it draws
+_WRITE_SVG: contextvars.ContextVar[bool] = contextvars.ContextVar("floats_figure_svg",
+                                                                 default=False)
 
 
 @dataclass(frozen=True)
 class FigureTask:
     """One figure to draw: ``func(*args, **kwargs) -> FigureFile | None``. ``func`` must be a
-    module-level function and the arguments picklable (tasks run in worker processes)."""
+    module-level function and the arguments picklable (tasks run in worker processes).
+    ``svg``: write the SVG too (a :class:`FigurePool` sets it on what it is given)."""
 
     name: str
     func: Callable
     args: tuple = ()
     kwargs: Mapping = field(default_factory=dict)
+    svg: bool = False
 
     def run(self) -> FigureFile | None:
-        return self.func(*self.args, **dict(self.kwargs))
+        token = _WRITE_SVG.set(self.svg)
+        try:
+            return self.func(*self.args, **dict(self.kwargs))
+        finally:
+            _WRITE_SVG.reset(token)
 
 
 # ---- parallel rendering ------------------------------------------------------------------------
@@ -157,10 +173,11 @@ class FigurePool:
     """Worker processes for figures, started early (``start()``) so that they are ready when
     the first figure can be drawn. ``workers <= 1`` draws in-process. Starting does not block:
     the workers are started by a thread (:class:`_Dispatcher`), and tasks submitted before they
-    are up wait in a queue."""
+    are up wait in a queue. ``svg``: every figure submitted is written as SVG too."""
 
-    def __init__(self, workers: int | None = None):
+    def __init__(self, workers: int | None = None, *, svg: bool = False):
         self.workers = default_figure_workers() if workers is None else max(1, int(workers))
+        self.svg = bool(svg)
         self._pool = None
 
     def start(self) -> FigurePool:
@@ -169,6 +186,10 @@ class FigurePool:
         return self
 
     def submit(self, task: FigureTask):
+        if task.svg != self.svg:
+            from dataclasses import replace
+
+            task = replace(task, svg=self.svg)
         if self._pool is None:
             from concurrent.futures import Future
 
@@ -267,15 +288,16 @@ def _copy_result(inner, outer) -> None:
 
 def render_figures(tasks: Sequence[FigureTask], *, pool: FigurePool | None = None,
                    workers: int | None = None, on_done: Callable[[str], None] | None = None,
-                   futures: Mapping | None = None) -> list[FigureFile | None]:
+                   futures: Mapping | None = None, svg: bool = False,
+                   ) -> list[FigureFile | None]:
     """Draw ``tasks`` (in parallel when ``pool``/``workers`` allow) and return their results in
     task order; ``on_done(name)`` is called as each finishes. ``futures`` maps task names to
     futures already submitted to ``pool`` (e.g. a figure that needs no statistics, started
-    early)."""
+    early). ``svg`` (without ``pool``): write SVGs too."""
     from concurrent.futures import as_completed
 
     own = pool is None
-    pool = FigurePool(workers).start() if own else pool
+    pool = FigurePool(workers, svg=svg).start() if own else pool
     try:
         futs = {}
         for t in tasks:
@@ -313,10 +335,13 @@ def _new_figure(width_in: float, height_in: float, **margins):
 
 
 def _save(fig, out_dir: Path, name: str, title: str, caption: str) -> FigureFile:
+    """Write ``name.png``, and ``name.svg`` when the task asks for it (else an SVG left by an
+    earlier report is removed: it would show older data)."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     png = out_dir / f"{name}.png"
     svg = out_dir / f"{name}.svg"
+    write_svg = _WRITE_SVG.get()
     import matplotlib
 
     # stable ids (same data, same SVG); SVG text as <text> (not one path per glyph) and light
@@ -324,8 +349,11 @@ def _save(fig, out_dir: Path, name: str, title: str, caption: str) -> FigureFile
     with matplotlib.rc_context({"svg.hashsalt": "floats", "svg.fonttype": "none"}):
         fig.savefig(png, dpi=DPI, metadata={"Software": None},
                     pil_kwargs={"compress_level": 1})
-        fig.savefig(svg, metadata={"Date": None, "Creator": None})
-    return FigureFile(name, title, caption, png, svg)
+        if write_svg:
+            fig.savefig(svg, metadata={"Date": None, "Creator": None})
+    if not write_svg:
+        svg.unlink(missing_ok=True)
+    return FigureFile(name, title, caption, png, svg if write_svg else None)
 
 
 def _wind_colours(winds: Sequence[str]) -> dict[str, tuple]:

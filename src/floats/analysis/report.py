@@ -61,10 +61,12 @@ class Report:
 
 def build_report(exp_dir, *, fou: float | None = None, alpha: float = 0.0005,
                  test: str = "ranksum", dnf: str = "worst", figures: bool = True,
-                 progress: bool | None = None, workers: int | None = None) -> Report:
+                 progress: bool | None = None, workers: int | None = None,
+                 svg: bool = False) -> Report:
     """Analyse the experiment in ``exp_dir`` and write ``exp_dir/report/index.html``.
     ``progress``: a tqdm bar on stderr once the report takes over a second (None: when stderr
-    is a terminal); ``workers``: processes drawing figures (None: every core)."""
+    is a terminal); ``workers``: processes drawing figures (None: every core); ``svg``: every
+    figure as SVG too (each figure is then drawn twice: about a third more drawing time)."""
     from floats.experiment import store
 
     exp_dir = Path(exp_dir)
@@ -73,7 +75,7 @@ def build_report(exp_dir, *, fou: float | None = None, alpha: float = 0.0005,
     config = AnalysisConfig(alpha=alpha, test=test, fou=fou, dnf=dnf)
     spec = store.read_spec(exp_dir)
     # the figure processes start first: their matplotlib import overlaps reading the runs
-    pool = FigurePool(workers).start() if figures else None
+    pool = FigurePool(workers, svg=svg).start() if figures else None
     try:
         runs = store.read_runs(exp_dir)
         if runs["key"].size == 0:
@@ -168,7 +170,7 @@ class _LazyTrace(Mapping):
 def reproduce(out_dir="floats-paper", *, preset: str = "paper", executor: str = "local",
               workers: int | None = None, scheduler: str | None = None, progress=None,
               fou: float | None = None, alpha: float = 0.0005, test: str = "ranksum",
-              dnf: str = "worst"):
+              dnf: str = "worst", svg: bool = False):
     """Run (or resume) a preset grid (the study's ``paper`` by default) into ``out_dir`` through
     the experiment rig, then build its report. Returns ``(run_summary, report)``; ``report`` is
     None when the run was interrupted (rerun to resume: finished runs are kept)."""
@@ -182,7 +184,7 @@ def reproduce(out_dir="floats-paper", *, preset: str = "paper", executor: str = 
         return summary, None
     show = getattr(progress, "enabled", None) if progress is not None else False
     return summary, build_report(out_dir, fou=fou, alpha=alpha, test=test, dnf=dnf,
-                                 progress=None if show else False)
+                                 progress=None if show else False, svg=svg)
 
 
 # ------------------------------------------------------------------------------------------
@@ -202,6 +204,7 @@ def write_report(
     workers: int | None = None,
     pool: FigurePool | None = None,
     analysis: Analysis | None = None,
+    svg: bool = False,
 ) -> Report:
     """Analyse ``runs`` and write the report into ``out_dir`` (``index.html``, ``tables/``,
     ``figures/``). ``trace_reader(key)`` returns a run's kept trace or None;
@@ -209,11 +212,12 @@ def write_report(
     Figures are drawn by ``workers`` processes (None: every core; 1: in this process), started
     before the statistics so that they overlap; ``progress`` shows a tqdm bar on stderr once
     the report takes over a second (None: when stderr is a terminal). ``pool``: a started
-    :class:`FigurePool` to draw in (closed on return). ``analysis``: ``analyse(runs, config)``
-    when the caller has it already (it is not computed again)."""
+    :class:`FigurePool` to draw in (closed on return; its ``svg`` decides the formats).
+    ``analysis``: ``analyse(runs, config)`` when the caller has it already (it is not computed
+    again). ``svg`` (without ``pool``): every figure as SVG too."""
     own = pool is None and figures
     if own:
-        pool = FigurePool(workers).start()
+        pool = FigurePool(workers, svg=svg).start()
     try:
         job = start_report(runs, spec, out_dir, config=config, trace_reader=trace_reader,
                            rudder_system=rudder_system, extra_notes=extra_notes,
@@ -659,11 +663,12 @@ def _table_block(t: Table, root: Path) -> str:
 
 
 def _figure_block(f: FigureFile, root: Path) -> str:
-    png, svg = _rel(f.png, root), _rel(f.svg, root)
+    png = _rel(f.png, root)
+    svg = f' <a href="{html.escape(_rel(f.svg, root))}">SVG</a>' if f.svg is not None else ""
     return (f'<figure class="plot" id="fig-{html.escape(f.name)}">'
             f'<img src="{html.escape(png)}" alt="{html.escape(f.title)}">'
-            f"<figcaption><b>{html.escape(f.title)}.</b> {html.escape(f.caption)} "
-            f'<a href="{html.escape(svg)}">SVG</a></figcaption></figure>')
+            f"<figcaption><b>{html.escape(f.title)}.</b> {html.escape(f.caption)}"
+            f"{svg}</figcaption></figure>")
 
 
 def _setup_block(spec: Mapping, a: Analysis) -> str:

@@ -520,7 +520,7 @@ def _system_of(v: Variant):
 def write_variant_report(runs, spec: Mapping, out_dir, *, config: AnalysisConfig,
                          trace_reader=None, extra_notes: tuple[str, ...] = (),
                          figures: bool = True, pool=None, progress: bool | None = False,
-                         workers: int | None = None):
+                         workers: int | None = None, svg: bool = False):
     """The report of an experiment with several variants: ``out_dir/index.html`` (overview) and
     one classic report per variant (gain 1 only when gains are swept) under
     ``out_dir/variants/<slug>/``. Returns the overview's :class:`floats.analysis.report.Report`
@@ -529,7 +529,8 @@ def write_variant_report(runs, spec: Mapping, out_dir, *, config: AnalysisConfig
     Every figure, of every page, is drawn in one :class:`floats.analysis.figures.FigurePool`
     (``pool``, closed on return, or one of ``workers`` processes): each variant's figures are
     submitted as soon as its numbers are known, so they are drawn while the next variant is
-    analysed, and the overview's heatmaps and trajectory figure join the same queue."""
+    analysed, and the overview's heatmaps and trajectory figure join the same queue. The
+    pool's ``svg`` (or ``svg``, without ``pool``) decides whether SVGs are written too."""
     from floats.analysis.figures import FigurePool, FigureTask
     from floats.analysis.report import (
         CSS,
@@ -543,7 +544,7 @@ def write_variant_report(runs, spec: Mapping, out_dir, *, config: AnalysisConfig
     from floats.analysis.tables import write_tables
 
     if pool is None and figures:
-        pool = FigurePool(workers).start()
+        pool = FigurePool(workers, svg=svg).start()
     try:
         return _write_variant_report(runs, spec, out_dir, config, trace_reader, extra_notes,
                                      pool if figures else None, progress, FigureTask, CSS,

@@ -14,12 +14,15 @@ def _analysis_options(p) -> None:
                    help="test behind verdicts, markers and summary (both are always tabled)")
     p.add_argument("--dnf", choices=("worst", "rmse"), default="worst",
                    help="DNF runs in the tests: rank worst (default) or by sailed-part RMSE")
+    p.add_argument("--svg", action="store_true",
+                   help="every figure as SVG too, besides the PNG (about a third more time)")
 
 
 def _analysis_cmd_report(args) -> int:
     from floats.analysis.report import build_report
 
-    rep = build_report(args.dir, fou=args.fou, alpha=args.alpha, test=args.test, dnf=args.dnf)
+    rep = build_report(args.dir, fou=args.fou, alpha=args.alpha, test=args.test, dnf=args.dnf,
+                       svg=args.svg)
     print(f"report: {rep.index}")
     return 0
 
@@ -32,7 +35,8 @@ def _analysis_cmd_reproduce(args) -> int:
     try:
         run, rep = reproduce(args.out, preset=args.preset, executor=args.executor,
                              workers=args.workers, scheduler=args.scheduler, progress=reporter,
-                             fou=args.fou, alpha=args.alpha, test=args.test, dnf=args.dnf)
+                             fou=args.fou, alpha=args.alpha, test=args.test, dnf=args.dnf,
+                             svg=args.svg)
     finally:
         reporter.close()
     if rep is None:
