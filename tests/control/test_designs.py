@@ -342,3 +342,24 @@ def test_cli_sails_a_design_with_gain_de_fou_and_readings(capsys):
                       readings="tracksail")
     assert out["rmse_deg"] == res.rmse_deg
     assert out["observed_rmse_deg"] == res.observed_rmse_deg
+
+
+@pytest.mark.parametrize("design", DESIGNS)
+def test_the_shipped_slopes_at_zero_are_the_engines(design, tmp_path):
+    """slope_at_zero knows each shipped design's T1 slope (the report shows it without the
+    engine): it must be what the engine gives, for any gain; a design file it does not know
+    (here an edited copy) is evaluated."""
+    from floats.control.designs import _SHIPPED_SLOPE, design_sha256, design_system, slope_at_zero
+
+    def engine(d, g):
+        y = design_system(d, g).evaluate(np.array([[1.0, 0.0], [-1.0, 0.0]])).y
+        return float((y[0] - y[1]) / 2.0)
+
+    assert design_sha256(design) in _SHIPPED_SLOPE
+    for g in (1.0, 0.5, 2.0, 0.3):
+        assert slope_at_zero(design, g) == pytest.approx(engine(design, g), rel=1e-12, abs=0)
+    edited = tmp_path / "edited.toml"
+    text = open(design_path(design)).read()
+    edited.write_text(text + "\n# an edit\n")
+    assert design_sha256(str(edited)) not in _SHIPPED_SLOPE
+    assert slope_at_zero(str(edited), 2.0) == 2.0 * engine(str(edited), 1.0)

@@ -126,13 +126,12 @@ def runs_of_variant(runs: Mapping[str, np.ndarray], v: Variant) -> dict[str, np.
 def t1_gain_near_zero(v: Variant) -> float:
     """Degrees of rudder change per degree of heading error per control step at e = de = 0 (the
     slope of the T1 surface, central difference over ±1°), gain included; NaN if the design
-    cannot be loaded."""
+    cannot be loaded (``floats.control.designs.slope_at_zero``: the shipped designs' slopes
+    are known, so that the report needs no compiled code)."""
     try:
-        from floats.control import ControllerSpec, fuzzy_system_for
+        from floats.control.designs import slope_at_zero
 
-        system = fuzzy_system_for(ControllerSpec("t1", design=v.design, gain=v.gain))
-        y = system.evaluate(np.array([[1.0, 0.0], [-1.0, 0.0]])).y
-        return float((y[0] - y[1]) / 2.0)
+        return slope_at_zero(v.design, v.gain)
     except Exception:  # noqa: BLE001 - informative only
         return float("nan")
 

@@ -114,6 +114,30 @@ def design_system(design: str, gain: float = 1.0):
     return scale_output(system, gain)
 
 
+# The T1 surface's slope at e = de = 0 (slope_at_zero, gain 1) of each shipped design, by the
+# SHA-256 of its file, so that the report can show it without loading the compiled engine
+# (that costs about a CPU second). tests/control/test_designs.py checks every shipped design
+# against the engine; a design file whose content is not here is evaluated.
+_SHIPPED_SLOPE = {
+    "00598ea7085b212ec333bfb522d94ae9b74017af34298e216912c64069e6fd94": 0.9578247109733251,
+    "9e84cbdd7a587cd00e4b5a3237ac780e8d6861c83548896c0a689fd5f4a10dcc": 5.378964284542979,
+}
+
+
+def slope_at_zero(design: str, gain: float = 1.0) -> float:
+    """Degrees of rudder change per degree of heading error per control step at e = de = 0:
+    the slope of the design's T1 surface, by the central difference over e = ±1° at de = 0,
+    times ``gain`` (a gain scales the output, so the slope, exactly)."""
+    g = check_gain(gain)
+    slope = _SHIPPED_SLOPE.get(design_sha256(design))
+    if slope is None:
+        import numpy as np
+
+        y = design_system(design).evaluate(np.array([[1.0, 0.0], [-1.0, 0.0]])).y
+        slope = float((y[0] - y[1]) / 2.0)
+    return g * slope
+
+
 def default_rudder_system():
     """The shipped default type-1 rudder FLC, design ``tuned``
     (``floats/control/data/rudder_t1.toml``); see docs/designs.md for its sets and rules."""
