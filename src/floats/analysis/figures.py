@@ -561,10 +561,12 @@ def membership_figure(system, out_dir, fous: Sequence[float] = (10.0, 20.0)) -> 
 
 
 def membership_curves(system, fous: Sequence[float] = (10.0, 20.0)) -> list:
-    """What :func:`membership_figure` draws, computed by the engine's own kernel: for T1 and
-    the IT2 system at each FOU (``floats.fuzzy.fou_shift``), per input ``(name, lo, hi, x,
-    [(set label, lower, upper), ...])``. The report computes these in its main process (which
-    has the fuzzy engine loaded) so that the figure processes need no numba."""
+    """What :func:`membership_figure` draws, the engine's membership values
+    (``floats.fuzzy.upper_lower``: for triangles and trapezoids, the kernel's arithmetic in
+    numpy, with no compiled code loaded): for T1 and the IT2 system at each FOU
+    (``floats.fuzzy.fou_shift``), per input ``(name, lo, hi, x, [(set label, lower, upper),
+    ...])``. The report computes these in its main process and sends them to a figure
+    process."""
     from floats.fuzzy import fou_shift
 
     systems = [("T1", system)] + [(f"IT2 FOU {fmt_fou(f)}", fou_shift(system, f)) for f in fous]

@@ -38,7 +38,8 @@ whose position is uncertain by s units with a triangular secondary MF (slice k h
 s (1 - k/K)).
 
 Membership values are evaluated by the engine's compiled kernels, so what a plot or a test
-sees is exactly what inference uses: ``upper_lower(term, x)``.
+sees is exactly what inference uses: ``upper_lower(term, x)`` (triangles and trapezoids by
+numpy with the kernel's operations in its order: the same bits, without loading numba).
 """
 
 from __future__ import annotations
