@@ -135,25 +135,17 @@ def _mp_context():
 
 
 def _ensure_forkserver() -> None:
-    """Start the forkserver with SIGINT blocked (the mask survives exec): a Ctrl-C while it
-    preloads stays pending there and is dropped once it ignores SIGINT, instead of printing a
-    traceback from the forkserver. Best effort."""
+    """Start the forkserver with SIGINT blocked (``floats._forkserver``): a Ctrl-C while it
+    preloads is dropped there instead of printing a traceback from the forkserver. Best
+    effort."""
     import multiprocessing as mp
-    import signal
 
     if "forkserver" not in mp.get_all_start_methods():  # pragma: no cover - not POSIX
         return
-    from multiprocessing import forkserver, resource_tracker
+    from floats._forkserver import start_forkserver
 
     try:
-        resource_tracker.ensure_running()  # it unblocks SIGINT when it starts: start it first
-        can_mask = hasattr(signal, "pthread_sigmask")
-        was = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT}) if can_mask else set()
-        try:
-            forkserver.ensure_running()
-        finally:
-            if can_mask and signal.SIGINT not in was:
-                signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+        start_forkserver()
     except Exception:  # noqa: BLE001 - the pool starts it itself then
         pass
 

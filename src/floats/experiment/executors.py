@@ -227,23 +227,11 @@ def prestart_local_pool() -> None:
     import multiprocessing as mp
 
     if "forkserver" in mp.get_all_start_methods():
-        from multiprocessing import forkserver
+        from floats._forkserver import start_forkserver
 
         _pool_context()
-        # The forkserver is started with SIGINT blocked (the mask survives exec, as for the
-        # resource tracker), so a Ctrl-C while it imports and warms floats stays pending there
-        # and is dropped once it ignores SIGINT; workers forked from it inherit the mask. The
-        # main process only delays its own Ctrl-C for the few milliseconds of the spawn.
-        from multiprocessing import resource_tracker
-
-        resource_tracker.ensure_running()  # it unblocks SIGINT when it starts: start it first
-        can_mask = hasattr(signal, "pthread_sigmask")
-        was = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT}) if can_mask else set()
-        try:
-            forkserver.ensure_running()
-        finally:
-            if can_mask and signal.SIGINT not in was:
-                signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+        # with SIGINT blocked: a Ctrl-C while it imports and warms floats is dropped there
+        start_forkserver()
 
 
 def _never() -> bool:

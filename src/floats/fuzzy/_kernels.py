@@ -361,7 +361,10 @@ def _exact(x, l, u, lo, hi, cu, sxl, sl):
     point i (weight u - l >= 0) moves the centroid towards x[i], so once x[i] is not below
     the current centroid (yl; not above it for yr) no later point can improve it. Each chain
     stops there, and compares by cross-multiplying (x[i] * den vs num, den > 0): one division
-    per chain instead of one per point."""
+    per chain instead of one per point. The two chains are :func:`_chain_up` and
+    :func:`_chain_down` written out: calling them (and a helper for the l == u check) made a
+    centre-of-sets inference 0.35 -> 0.43 us (a call passing arrays updates their reference
+    counts and is not inlined)."""
     nf = sxl
     df = sl
     i = np.uint64(lo)
