@@ -7,6 +7,13 @@ trajectory). ``data/golden_bits.npz`` holds y, yl, yr of the reference controlle
 for every type-reduction, IT2 consequents and zSlices; it was written by the code of 9cfef96
 with ``python tests/fuzzy/test_golden_bits.py --write``. A change that is meant to change the
 numbers (a new algorithm, a fix) rewrites it, and says so in its commit.
+
+Re-recorded once since, deliberately: ``it2-3/exact``, ``it2-10/exact`` and ``it2-25/exact``
+(the exact centroid of an IT2 system with type-1 consequents) now take their sums from prefix
+sums over the pieces of the aggregated sets instead of adding up the 601 grid points
+(``floats.fuzzy._kernels._pieces``); the same switch points, summed in another order, moved
+those outputs by at most 2.7e-13. Every other case (type-1, the other type-reductions, centre
+of sets, IT2 consequents, zSlices) kept every bit of 9cfef96.
 """
 
 from __future__ import annotations

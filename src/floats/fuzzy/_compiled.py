@@ -93,6 +93,7 @@ class CompiledSystem:
         self.no_fire = float(system.no_fire_value)
         self._tr_cache: dict = {}
         self._arrays: dict = {}
+        self._piece_arrays = None
         self.default_tr = self.parse(None)
 
     def _fine_grid(self):
@@ -169,10 +170,59 @@ class CompiledSystem:
             arrays = self._arrays[form] = self._system_arrays(form)
         _kernels.infer(x, form, alg, no_fire, y, yl, yr, *arrays)
 
-    def _system_arrays(self, form):
+    def _pieces(self):
+        """``(ok, peak, sorder, cross, slope, cpre)`` for the exact centroid's sums over pieces
+        of the aggregated sets (:func:`floats.fuzzy._kernels._pieces`): ``ok`` when the type-1
+        consequents have the structure that needs (each unimodal on the grid, no support inside
+        another, only neighbours overlapping, and on an overlap the left set does not rise and
+        the right one does not fall); ``cpre`` holds the prefix sums, each correctly rounded
+        (summed exactly in integers)."""
+        cg = self.cgrid
+        k, n = cg.shape
+        peak = np.argmax(cg, axis=1).astype(np.int64)
+        sorder = np.argsort(self.slo, kind="stable").astype(np.int64)
+        cpre = np.zeros((4, k + 1, n + 1))
+        # (IT2 consequents whose lower MFs are their upper ones on the grid are type-1 ones)
+        ok = (not self.cons_t2 or np.array_equal(self.cgrid_l, cg)) and not self.is_t1 and k > 0
+        for i in range(k):
+            a, b, p = self.slo[i], self.shi[i], peak[i]
+            c = cg[i]
+            ok = ok and b > a and bool(np.all(np.diff(c[a:p + 1]) >= 0.0)) and bool(
+                np.all(np.diff(c[p:b]) <= 0.0))
+        for q in range(k - 1):
+            i, j = sorder[q], sorder[q + 1]
+            ok = ok and self.slo[j] > self.slo[i] and self.shi[j] > self.shi[i]
+            if q + 2 < k:
+                ok = ok and self.shi[i] <= self.slo[sorder[q + 2]]
+            if self.slo[j] < self.shi[i]:  # the overlap [slo_j, shi_i)
+                ok = ok and self.slo[j] >= peak[i] and self.shi[i] - 1 <= peak[j]
+        cross = np.zeros(k, dtype=np.int64)
+        slope = np.zeros((2, k))
+        if not ok:
+            return False, peak, sorder, cross, slope, cpre
+        for q in range(k - 1):
+            i, j = sorder[q], sorder[q + 1]
+            a, b = self.slo[j], self.shi[i]
+            above = np.nonzero(cg[j, a:b] > cg[i, a:b])[0] if a < b else np.zeros(0)
+            cross[q] = a + int(above[0]) if above.size else b
+        for i in range(k):
+            a, b, p = self.slo[i], self.shi[i], peak[i]
+            if cg[i, p] - cg[i, a] > 1e-9:
+                slope[0, i] = (p - a) / (cg[i, p] - cg[i, a])
+            if cg[i, p] - cg[i, b - 1] > 1e-9:
+                slope[1, i] = (b - 1 - p) / (cg[i, p] - cg[i, b - 1])
+        x = self.grid
+        for i in range(k):
+            cpre[0:2, i] = _exact_prefix(cg[i])
+            cpre[2:4, i] = _exact_prefix(x * cg[i])
+        cpre[0, k] = np.arange(n + 1, dtype=np.float64)
+        cpre[2:4, k] = _exact_prefix(x)
+        return True, peak, sorder, cross, slope, cpre
+
+    def _system_arrays(self, form, pieces=True):
         """The kernel's arguments that describe the system, packed in its order (built once
         per form: looking up and passing thirty arrays on every call costs more than a row's
-        inference)."""
+        inference). ``pieces=False``: the exact centroid sums the grid (zSlices)."""
         if form == _kernels.FORM_COS:
             ccent, corder, ccent_r, corder_r = self.centres()
             if not self.cons_t2:  # type-1 consequents: the right ends are the left ends
@@ -182,6 +232,12 @@ class CompiledSystem:
             ccent = ccent_r = np.zeros(k)
             corder = corder_r = np.arange(k, dtype=np.int64)
         cgrid_l = self.cgrid_l if self.cons_t2 else self.cgrid
+        if self._piece_arrays is None:
+            self._piece_arrays = self._pieces()
+        ok, peak, sorder, cross, slope, cpre = self._piece_arrays
+        ok = ok and pieces and form == _kernels.FORM_CENTROID and not self.is_t1
+        if form == _kernels.FORM_CENTROID:  # (the centroid form reads no centres)
+            ccent, ccent_r = slope
         return (
             np.stack([self.ulo, self.uhi]),
             np.stack([self.set_var, self.code_u, self.mod_u, self.code_l, self.mod_l]),
@@ -189,10 +245,33 @@ class CompiledSystem:
             np.stack([self.plx, self.ply]),
             self.ante, self.weight, self.cons, self.grid,
             np.stack([self.cgrid, cgrid_l]),
-            np.stack([self.slo, self.shi, corder, corder_r]),
+            np.stack([self.slo, self.shi, corder, corder_r, peak, sorder, cross]),
             np.stack([ccent, ccent_r]),
-            np.array([self.is_t1, self.and_prod, self.imp_prod, self.cons_t2], dtype=np.int64),
+            np.array([self.is_t1, self.and_prod, self.imp_prod, self.cons_t2, ok],
+                     dtype=np.int64),
+            cpre,
         )
+
+
+def _exact_prefix(v) -> np.ndarray:
+    """(hi, lo) with hi[i] + lo[i] = sum of v[:i] to twice float64's precision: the floats are
+    summed exactly as integers (scaled by a common power of two), hi[i] is that sum correctly
+    rounded and lo[i] the rest, rounded. The difference of two prefix sums taken as
+    (hi[b] - hi[a]) + (lo[b] - lo[a]) is then accurate to the size of the range's sum."""
+    m, e = np.frexp(np.asarray(v, dtype=np.float64))
+    mant = (m * 2.0**53).astype(np.int64)  # exact: |m| < 1 has 53 bits
+    e = e.astype(np.int64) - 53
+    base = min(int(e.min()) if e.size else 0, 0)
+    scale = 1 << -base
+    out = np.zeros((2, len(mant) + 1))
+    total = 0
+    for i, (mi, ei) in enumerate(zip(mant.tolist(), (e - base).tolist())):
+        total += mi << ei
+        h = total / scale
+        num, den = h.as_integer_ratio()
+        out[0, i + 1] = h
+        out[1, i + 1] = (total - num * (scale // den)) / scale
+    return out
 
 
 def input_rows(x, system, n_inputs: int | None = None) -> np.ndarray:

@@ -810,6 +810,308 @@ def reduce_interval(x, l, u, lo, hi, alg, out):
 
 
 # ---------------------------------------------------------------------------------------------
+# exact type-reduction of an aggregated set in pieces (centroid form, type-1 consequents)
+@njit(cache=True, error_model="numpy", inline="always")
+def _up(c, r, a, b, f, g, strict):
+    """First i in [a, b) with c[i] >= f (c[i] > f if ``strict``), c non-decreasing there (b if
+    none), from the guess g: two corrections each way without branches (a straight edge's
+    guess is off by a point at most), then a walk only if the guess was further off."""
+    g = min(max(g, a), b)
+    for _ in range(2):
+        gm = max(g - 1, a)
+        below = c[r, gm] > f if strict else c[r, gm] >= f
+        g -= (g > a) & below
+    for _ in range(2):
+        gc = min(g, b - 1)
+        short = c[r, gc] <= f if strict else c[r, gc] < f
+        g += (g < b) & short
+    if strict:
+        while g > a and c[r, g - 1] > f:
+            g -= 1
+        while g < b and c[r, g] <= f:
+            g += 1
+    else:
+        while g > a and c[r, g - 1] >= f:
+            g -= 1
+        while g < b and c[r, g] < f:
+            g += 1
+    return g
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _down(c, r, a, b, f, g):
+    """First i in [a, b) with c[i] < f, c non-increasing there (b if none), from the guess g
+    (as :func:`_up`)."""
+    g = min(max(g, a), b)
+    for _ in range(2):
+        gm = max(g - 1, a)
+        g -= (g > a) & (c[r, gm] < f)
+    for _ in range(2):
+        gc = min(g, b - 1)
+        g += (g < b) & (c[r, gc] >= f)
+    while g > a and c[r, g - 1] < f:
+        g -= 1
+    while g < b and c[r, g] >= f:
+        g += 1
+    return g
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _cross_prod(c, p, fp, k, fk, a, b):
+    """First i in [a, b) with fk ck[i] > fp cp[i] (p does not rise there, k does not fall; b if
+    none): bisection."""
+    n = b - a
+    if n <= 0:
+        return b
+    base = a
+    while n > 1:
+        half = n >> 1
+        m = base + half
+        base = m if fk * c[k, m] <= fp * c[p, m] else base
+        n -= half
+    return base + 1 if fk * c[k, base] <= fp * c[p, base] else base
+
+
+@njit(cache=True, error_model="numpy")
+def _pieces(f, cg, slo, shi, peak, sorder, cross, slope, imp_prod, lo, hi, iw, pw, r):
+    """The aggregated set max_k min(f_k, c_k) (or max_k f_k c_k) over [lo, hi) as pieces: piece
+    j covers [pa[j], pa[j + 1]) (pa[n] = hi) and there equals pv[j] * c_pk[j] (pk = K: the
+    constant pv[j]; pv = 0: a gap; pa, pk are rows 2 r, 2 r + 1 of iw, pv row r of pw). Needs
+    the consequents' structure that the compiled system checked (each unimodal on the grid,
+    sorted by support, only neighbours overlapping, where the left one does not rise and the
+    right one does not fall). ``cross[q]``: where the
+    unclipped sets sorder[q + 1] rises above sorder[q]; ``slope``: points per unit of
+    membership on each set's rising (0) and falling (1) edge, for the guesses. Returns the
+    number of pieces."""
+    n_k = sorder.shape[0]
+    ra = 2 * r
+    rk = 2 * r + 1
+    rise = slope[0]
+    fall = slope[1]
+    n = 0
+    pos = lo
+    carry_q = -1
+    carry_t = 0
+    for q in range(n_k):
+        k = sorder[q]
+        fk = f[k]
+        if fk <= 0.0:
+            continue
+        a = slo[k]
+        b = shi[k]
+        if carry_q == q:
+            a = carry_t
+        pe = peak[k]
+        end = b
+        if q + 1 < n_k:
+            k2 = sorder[q + 1]
+            f2 = f[k2]
+            a2 = slo[k2]
+            if f2 > 0.0 and a2 < b:  # the overlap [a2, b): where does k2 rise above k?
+                if imp_prod:
+                    end = _cross_prod(cg, k, fk, k2, f2, a2, b)
+                else:
+                    # min(f2, c2) > min(fk, ck) iff (f2 > fk or ck < f2) and (c2 > fk or
+                    # c2 > ck): each holds from some point on, the whole from the later
+                    if f2 > fk:
+                        ta = a2
+                    else:
+                        ta = _down(cg, k, a2, b, f2, pe + np.int64((cg[k, pe] - f2) * fall[k]) + 1)
+                    tb = _up(cg, k2, a2, b, fk, a2 + np.int64((fk - cg[k2, a2]) * rise[k2]), True)
+                    if cross[q] < tb:
+                        tb = cross[q]
+                    end = ta if ta > tb else tb
+                carry_q = q + 1
+                carry_t = end
+        if a >= end:
+            continue
+        if a > pos:  # a gap: no set fired here
+            iw[ra, n] = pos
+            iw[rk, n] = n_k
+            pw[r, n] = 0.0
+            n += 1
+        top = cg[k, pe]
+        if imp_prod or fk >= top:
+            iw[ra, n] = a
+            iw[rk, n] = k
+            pw[r, n] = fk if imp_prod else 1.0
+            n += 1
+        else:  # c_k below f_k, the plateau f_k on [r0, r1), c_k again
+            c0 = cg[k, slo[k]]
+            r0 = _up(cg, k, slo[k], pe, fk, slo[k] + np.int64((fk - c0) * rise[k]), False)
+            r1 = _down(cg, k, pe + 1, b, fk, pe + np.int64((top - fk) * fall[k]) + 1)
+            if a < r0:
+                iw[ra, n] = a
+                iw[rk, n] = k
+                pw[r, n] = 1.0
+                n += 1
+            s = max(a, r0)
+            if s < min(r1, end):
+                iw[ra, n] = s
+                iw[rk, n] = n_k
+                pw[r, n] = fk
+                n += 1
+            s = max(a, r1)
+            if s < end:
+                iw[ra, n] = s
+                iw[rk, n] = k
+                pw[r, n] = 1.0
+                n += 1
+        pos = end
+    if pos < hi:
+        iw[ra, n] = pos
+        iw[rk, n] = n_k
+        pw[r, n] = 0.0
+        n += 1
+    iw[ra, n] = hi
+    return n
+
+
+@njit(cache=True, error_model="numpy")
+def _piece_sums(pre, iw, pw, r, n):
+    """Per piece j of set r (rows of iw and pw as :func:`_pieces`), the sums of w and of x w
+    over [lo, pa[j]) (rows 2 + 4 r, 3 + 4 r of pw; j = 0..n, so column n is the whole set)
+    and over [pa[j], hi) (rows 4 + 4 r, 5 + 4 r). ``pre`` holds each prefix sum as a pair
+    (pre[0] + pre[1] of w, pre[2] + pre[3] of x w): a range's sum is then accurate to its own
+    size, not to the size of the prefix sums it is taken from."""
+    ra = 2 * r
+    rk = 2 * r + 1
+    o = 2 + 4 * r
+    s0 = 0.0
+    s1 = 0.0
+    for j in range(n):
+        pw[o + 0, j] = s0
+        pw[o + 1, j] = s1
+        k = iw[rk, j]
+        a = iw[ra, j]
+        b = iw[ra, j + 1]
+        v = pw[r, j]
+        s0 = s0 + v * ((pre[0, k, b] - pre[0, k, a]) + (pre[1, k, b] - pre[1, k, a]))
+        s1 = s1 + v * ((pre[2, k, b] - pre[2, k, a]) + (pre[3, k, b] - pre[3, k, a]))
+    pw[o + 0, n] = s0
+    pw[o + 1, n] = s1
+    s0 = 0.0
+    s1 = 0.0
+    pw[o + 2, n] = 0.0
+    pw[o + 3, n] = 0.0
+    for j in range(n - 1, -1, -1):
+        k = iw[rk, j]
+        a = iw[ra, j]
+        b = iw[ra, j + 1]
+        v = pw[r, j]
+        s0 = s0 + v * ((pre[0, k, b] - pre[0, k, a]) + (pre[1, k, b] - pre[1, k, a]))
+        s1 = s1 + v * ((pre[2, k, b] - pre[2, k, a]) + (pre[3, k, b] - pre[3, k, a]))
+        pw[o + 2, j] = s0
+        pw[o + 3, j] = s1
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _switched(pre, iw, pw, nu, nl, s, ju, jl, right, sl0, sl1):
+    """(piece of u, piece of l, D, N) at switch point s: points i < s on the upper set and the
+    rest on the lower (yl), or i >= s on the upper (``right``, yr); the pieces are walked to
+    the ones holding s from the given ones. yl's sums are taken from the left, yr's from the
+    right, so each is accurate to the weights it adds."""
+    while ju + 1 < nu and iw[0, ju + 1] <= s:
+        ju += 1
+    while ju > 0 and iw[0, ju] > s:
+        ju -= 1
+    while jl + 1 < nl and iw[2, jl + 1] <= s:
+        jl += 1
+    while jl > 0 and iw[2, jl] > s:
+        jl -= 1
+    k = iw[1, ju]
+    v = pw[0, ju]
+    m = iw[3, jl]
+    w = pw[1, jl]
+    if right:
+        b = iw[0, ju + 1]
+        e0 = pw[4, ju + 1] + v * ((pre[0, k, b] - pre[0, k, s]) + (pre[1, k, b] - pre[1, k, s]))
+        e1 = pw[5, ju + 1] + v * ((pre[2, k, b] - pre[2, k, s]) + (pre[3, k, b] - pre[3, k, s]))
+        b = iw[2, jl + 1]
+        g0 = pw[8, jl + 1] + w * ((pre[0, m, b] - pre[0, m, s]) + (pre[1, m, b] - pre[1, m, s]))
+        g1 = pw[9, jl + 1] + w * ((pre[2, m, b] - pre[2, m, s]) + (pre[3, m, b] - pre[3, m, s]))
+    else:
+        a = iw[0, ju]
+        e0 = pw[2, ju] + v * ((pre[0, k, s] - pre[0, k, a]) + (pre[1, k, s] - pre[1, k, a]))
+        e1 = pw[3, ju] + v * ((pre[2, k, s] - pre[2, k, a]) + (pre[3, k, s] - pre[3, k, a]))
+        a = iw[2, jl]
+        g0 = pw[6, jl] + w * ((pre[0, m, s] - pre[0, m, a]) + (pre[1, m, s] - pre[1, m, a]))
+        g1 = pw[7, jl] + w * ((pre[2, m, s] - pre[2, m, a]) + (pre[3, m, s] - pre[3, m, a]))
+    return ju, jl, sl0 + (e0 - g0), sl1 + (e1 - g1)
+
+
+@njit(cache=True, error_model="numpy")
+def _seg_end(x, pre, iw, pw, nu, nl, lo, hi, x0, idx, right):
+    """yl (or yr, ``right``) of :func:`_exact` over the pieces (iw, pw: as :func:`_pieces` and
+    :func:`_piece_sums` fill them, u's pieces set 0, l's set 1): the switch
+    point where _exact's chain stops, found by Karnik-Mendel steps (the sums at a switch
+    point are O(1) from the prefix sums, and the point where x crosses y is located on the
+    evenly spaced grid) and then checked against the chain's stopping condition, which holds
+    from the switch point on (yl) or up to it (yr) and fails before (after) it."""
+    su0 = pw[2, nu]
+    su1 = pw[3, nu]
+    sl0 = pw[6, nl]
+    sl1 = pw[7, nl]
+    yu = su1 / su0
+    y = (su1 + sl1) / (su0 + sl0)
+    ju = np.int64(0)
+    jl = np.int64(0)
+    s = lo
+    for it in range(hi - lo + 2):
+        # the first point above y
+        t = np.int64((y - x0) * idx) + 1
+        t = min(max(t, lo), hi)
+        while t > lo and x[t - 1] > y:
+            t -= 1
+        while t < hi and x[t] <= y:
+            t += 1
+        if t == s and it > 0:
+            break
+        s = t
+        ju, jl, d, num = _switched(pre, iw, pw, nu, nl, s, ju, jl, right, sl0,
+                                   sl1)
+        if d <= 0.0:
+            break
+        y = num / d
+    # the chain's stopping condition at s, and the point before (yl) or after (yr) it
+    ju, jl, d, num = _switched(pre, iw, pw, nu, nl, s, ju, jl, right, sl0, sl1)
+    if right:  # the last s in [lo, hi] with s == lo or x[s - 1] D(s) <= N(s)
+        while s > lo and not (d > 0.0 and x[s - 1] * d <= num):
+            s -= 1
+            ju, jl, d, num = _switched(pre, iw, pw, nu, nl, s, ju, jl, right,
+                                       sl0, sl1)
+        while s < hi:
+            ju2, jl2, d2, n2 = _switched(pre, iw, pw, nu, nl, s + 1, ju, jl,
+                                         right, sl0, sl1)
+            if not (d2 > 0.0 and x[s] * d2 <= n2):
+                break
+            s += 1
+            ju = ju2
+            jl = jl2
+            d = d2
+            num = n2
+    else:  # the first s in [lo, hi] with s == hi or x[s] D(s) >= N(s)
+        while s < hi and not (d > 0.0 and x[s] * d >= num):
+            s += 1
+            ju, jl, d, num = _switched(pre, iw, pw, nu, nl, s, ju, jl, right,
+                                       sl0, sl1)
+        while s > lo:
+            ju2, jl2, d2, n2 = _switched(pre, iw, pw, nu, nl, s - 1, ju, jl,
+                                         right, sl0, sl1)
+            if not (d2 > 0.0 and x[s - 1] * d2 >= n2):
+                break
+            s -= 1
+            ju = ju2
+            jl = jl2
+            d = d2
+            num = n2
+    y = num / d if d > 0.0 else yu
+    if right:
+        return yu if yu > y else y
+    return yu if yu < y else y
+
+
+# ---------------------------------------------------------------------------------------------
 # the whole inference
 @njit(cache=True, error_model="numpy")
 def infer(
@@ -829,13 +1131,17 @@ def infer(
     grid,  # (N,) output points
     cgrid,  # (2, K, N): consequent upper MFs on the grid, and the lower MFs (used with IT2
     #         consequents; for type-1 consequents a copy of the upper)
-    cons_int,  # (4, K) int: support [slo, shi) of each consequent's upper MF on the grid,
+    cons_int,  # (6, K) int: support [slo, shi) of each consequent's upper MF on the grid,
     #            the consequents sorted by their centroid's left end (corder) and by its right
-    #            end (corder_r)
+    #            end (corder_r), each one's peak on the grid (first maximum), the consequents
+    #            sorted by their support (sorder)
     ccent,  # (2, K): the consequents' centroids, left and right ends (centre of sets; equal
     #         for type-1 consequents)
-    flags,  # (4,) int: is_t1 (every input set type-1), and_prod, imp_prod, cons_t2 (IT2
-    #         consequents)
+    flags,  # (5,) int: is_t1 (every input set type-1), and_prod, imp_prod, cons_t2 (IT2
+    #         consequents), pieces (the exact centroid may take its sums from cpre)
+    cpre,  # (4, K + 1, N + 1): prefix sums over the grid of each consequent's MF (cpre[0, k, i]
+    #        = sum of cgrid[0, k, :i]) and of x times it (cpre[1]); row K is the constant 1
+    #        (cpre[0, K, i] = i, cpre[1, K, i] = sum of grid[:i]); used when flags[4]
 ):
     ulo = universe[0]
     uhi = universe[1]
@@ -854,12 +1160,16 @@ def infer(
     shi = cons_int[1]
     corder = cons_int[2]
     corder_r = cons_int[3]
+    peak = cons_int[4]
+    sorder = cons_int[5]
+    cross = cons_int[6]
     ccent_l = ccent[0]
     ccent_r = ccent[1]
     is_t1 = flags[0] != 0
     and_prod = flags[1] != 0
     imp_prod = flags[2] != 0
     cons_t2 = flags[3] != 0
+    pieces = flags[4] != 0 and form == FORM_CENTROID and alg == ALG_EXACT
     n = xin.shape[0]
     n_in = xin.shape[1]
     m_sets = set_var.shape[0]
@@ -887,6 +1197,12 @@ def infer(
     res = work[o:o + 3]
     res_r = work[o + 3:o + 6]
     xr = work[o + 6:o + 6 + n_in]
+    # the pieces of the aggregated sets (exact centroid with type-1 consequents)
+    n_p = 4 * k_cons + 3
+    pwork = np.empty((10, n_p)) if pieces else np.empty((10, 1))
+    iwork = np.empty((4, n_p), dtype=np.int64) if pieces else np.empty((4, 1), dtype=np.int64)
+    x0 = grid[0]
+    idx = (n_grid - 1) / (grid[n_grid - 1] - grid[0]) if n_grid > 1 else 0.0
     for row in range(n):
         bad = False
         for j in range(n_in):
@@ -1028,6 +1344,33 @@ def infer(
             out_yl[row] = no_fire
             out_yr[row] = no_fire
             continue
+        if pieces and hi - lo > 1:
+            # the sums from prefix sums over the pieces of the aggregated sets, unless lower
+            # and upper are one set (then the type-1 centroid of the grid path, bit for bit)
+            # or a firing is so small that the grid path's products would underflow
+            use = False
+            for k in range(k_cons):
+                f_u = fu[k]
+                if f_u > 0.0:
+                    f_l = fl[k]
+                    if f_u < 1e-150 or (f_l > 0.0 and f_l < 1e-150):
+                        use = False
+                        break
+                    if f_l != f_u and (imp_prod or f_l < cgrid_u[k, peak[k]]):
+                        use = True
+            if use:
+                nu = _pieces(fu, cgrid_u, slo, shi, peak, sorder, cross, ccent, imp_prod, lo,
+                             hi, iwork, pwork, 0)
+                nl = _pieces(fl, cgrid_u, slo, shi, peak, sorder, cross, ccent, imp_prod, lo,
+                             hi, iwork, pwork, 1)
+                _piece_sums(cpre, iwork, pwork, 0, nu)
+                _piece_sums(cpre, iwork, pwork, 1, nl)
+                yl = _seg_end(grid, cpre, iwork, pwork, nu, nl, lo, hi, x0, idx, False)
+                yr = _seg_end(grid, cpre, iwork, pwork, nu, nl, lo, hi, x0, idx, True)
+                out_y[row] = 0.5 * (yl + yr)
+                out_yl[row] = yl
+                out_yr[row] = yr
+                continue
         for i in range(np.uint64(lo), np.uint64(hi)):
             agg_u[i] = 0.0
         if not is_t1 or cons_t2:  # (a type-1 system has no lower set)
@@ -1133,7 +1476,7 @@ def combine_slices(z, ys, yls, yrs, x, no_fire, out_y, out_yl, out_yr):
 
 @njit(cache=True, error_model="numpy")
 def infer_slices(x, form, alg, universe, sets, par, pl, ante, weight, cons, grid, cgrid,
-                 cons_int, ccent, flags, ys, yls, yrs):
+                 cons_int, ccent, flags, cpre, ys, yls, yrs):
     """General type-2 (zSlices, :mod:`floats.fuzzy.zslices`): every slice system through
     :func:`infer` in one compiled call (the per-slice arrays ``sets`` ... ``flags`` are
     stacked on a leading axis; universes, rules and the output grid are shared; no_fire is NaN,
@@ -1141,7 +1484,7 @@ def infer_slices(x, form, alg, universe, sets, par, pl, ante, weight, cons, grid
     which is invalidated per source file, never keeps a copy of an older ``infer``."""
     for k in range(ys.shape[0]):
         infer(x, form, alg, np.nan, ys[k], yls[k], yrs[k], universe, sets[k], par[k], pl[k],
-              ante, weight, cons, grid, cgrid[k], cons_int[k], ccent[k], flags[k])
+              ante, weight, cons, grid, cgrid[k], cons_int[k], ccent[k], flags[k], cpre[k])
 
 
 # ---------------------------------------------------------------------------------------------
