@@ -8,12 +8,13 @@ for every type-reduction, IT2 consequents and zSlices; it was written by the cod
 with ``python tests/fuzzy/test_golden_bits.py --write``. A change that is meant to change the
 numbers (a new algorithm, a fix) rewrites it, and says so in its commit.
 
-Re-recorded once since, deliberately: ``it2-3/exact``, ``it2-10/exact`` and ``it2-25/exact``
-(the exact centroid of an IT2 system with type-1 consequents) now take their sums from prefix
-sums over the pieces of the aggregated sets instead of adding up the 601 grid points
-(``floats.fuzzy._kernels._pieces``); the same switch points, summed in another order, moved
-those outputs by at most 2.7e-13. Every other case (type-1, the other type-reductions, centre
-of sets, IT2 consequents, zSlices) kept every bit of 9cfef96.
+Re-recorded once since, deliberately: ``it2-3/exact``, ``it2-10/exact``, ``it2-25/exact``
+and ``gt2-10-k4/exact`` (the exact centroid of IT2 and zSlices systems with type-1
+consequents) now take their sums from prefix sums over the pieces of the aggregated sets
+instead of adding up the 601 grid points (``floats.fuzzy._kernels._pieces``); the same switch
+points, summed in another order, moved those outputs by at most 2.7e-13. Every other case
+(type-1, the other type-reductions, centre of sets, IT2 consequents, zSlices with KM) kept
+every bit of 9cfef96.
 """
 
 from __future__ import annotations

@@ -222,7 +222,8 @@ class CompiledSystem:
     def _system_arrays(self, form, pieces=True):
         """The kernel's arguments that describe the system, packed in its order (built once
         per form: looking up and passing thirty arrays on every call costs more than a row's
-        inference). ``pieces=False``: the exact centroid sums the grid (zSlices)."""
+        inference). ``pieces=False``: the exact centroid sums the grid points
+        (the path the other type-reductions take; the tests compare the two)."""
         if form == _kernels.FORM_COS:
             ccent, corder, ccent_r, corder_r = self.centres()
             if not self.cons_t2:  # type-1 consequents: the right ends are the left ends
@@ -231,7 +232,6 @@ class CompiledSystem:
             k = self.cgrid.shape[0]
             ccent = ccent_r = np.zeros(k)
             corder = corder_r = np.arange(k, dtype=np.int64)
-        cgrid_l = self.cgrid_l if self.cons_t2 else self.cgrid
         if self._piece_arrays is None:
             self._piece_arrays = self._pieces()
         ok, peak, sorder, cross, slope, cpre = self._piece_arrays
@@ -244,13 +244,22 @@ class CompiledSystem:
             np.stack([self.par_u, self.par_l]),
             np.stack([self.plx, self.ply]),
             self.ante, self.weight, self.cons, self.grid,
-            np.stack([self.cgrid, cgrid_l]),
+            self._packed_grid(cpre),
             np.stack([self.slo, self.shi, corder, corder_r, peak, sorder, cross]),
             np.stack([ccent, ccent_r]),
             np.array([self.is_t1, self.and_prod, self.imp_prod, self.cons_t2, ok],
                      dtype=np.int64),
-            cpre,
         )
+
+    def _packed_grid(self, cpre):
+        """The kernel's ``cgrid``: upper and lower consequent MFs on the grid (padded by a
+        row and a column) and the prefix sums ``cpre``."""
+        k, n = self.cgrid.shape
+        out = np.zeros((6, k + 1, n + 1))
+        out[0, :k, :n] = self.cgrid
+        out[1, :k, :n] = self.cgrid_l if self.cons_t2 else self.cgrid
+        out[2:6] = cpre
+        return out
 
 
 def _exact_prefix(v) -> np.ndarray:

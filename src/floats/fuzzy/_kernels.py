@@ -819,21 +819,21 @@ def _up(c, r, a, b, f, g, strict):
     g = min(max(g, a), b)
     for _ in range(2):
         gm = max(g - 1, a)
-        below = c[r, gm] > f if strict else c[r, gm] >= f
+        below = c[0, r, gm] > f if strict else c[0, r, gm] >= f
         g -= (g > a) & below
     for _ in range(2):
         gc = min(g, b - 1)
-        short = c[r, gc] <= f if strict else c[r, gc] < f
+        short = c[0, r, gc] <= f if strict else c[0, r, gc] < f
         g += (g < b) & short
     if strict:
-        while g > a and c[r, g - 1] > f:
+        while g > a and c[0, r, g - 1] > f:
             g -= 1
-        while g < b and c[r, g] <= f:
+        while g < b and c[0, r, g] <= f:
             g += 1
     else:
-        while g > a and c[r, g - 1] >= f:
+        while g > a and c[0, r, g - 1] >= f:
             g -= 1
-        while g < b and c[r, g] < f:
+        while g < b and c[0, r, g] < f:
             g += 1
     return g
 
@@ -845,13 +845,13 @@ def _down(c, r, a, b, f, g):
     g = min(max(g, a), b)
     for _ in range(2):
         gm = max(g - 1, a)
-        g -= (g > a) & (c[r, gm] < f)
+        g -= (g > a) & (c[0, r, gm] < f)
     for _ in range(2):
         gc = min(g, b - 1)
-        g += (g < b) & (c[r, gc] >= f)
-    while g > a and c[r, g - 1] < f:
+        g += (g < b) & (c[0, r, gc] >= f)
+    while g > a and c[0, r, g - 1] < f:
         g -= 1
-    while g < b and c[r, g] >= f:
+    while g < b and c[0, r, g] >= f:
         g += 1
     return g
 
@@ -867,46 +867,44 @@ def _cross_prod(c, p, fp, k, fk, a, b):
     while n > 1:
         half = n >> 1
         m = base + half
-        base = m if fk * c[k, m] <= fp * c[p, m] else base
+        base = m if fk * c[0, k, m] <= fp * c[0, p, m] else base
         n -= half
-    return base + 1 if fk * c[k, base] <= fp * c[p, base] else base
+    return base + 1 if fk * c[0, k, base] <= fp * c[0, p, base] else base
 
 
 @njit(cache=True, error_model="numpy")
-def _pieces(f, cg, slo, shi, peak, sorder, cross, slope, imp_prod, lo, hi, iw, pw, r):
+def _pieces(f, cg, ci, slope, imp_prod, lo, hi, iw, pw, r):
     """The aggregated set max_k min(f_k, c_k) (or max_k f_k c_k) over [lo, hi) as pieces: piece
     j covers [pa[j], pa[j + 1]) (pa[n] = hi) and there equals pv[j] * c_pk[j] (pk = K: the
     constant pv[j]; pv = 0: a gap; pa, pk are rows 2 r, 2 r + 1 of iw, pv row r of pw). Needs
     the consequents' structure that the compiled system checked (each unimodal on the grid,
     sorted by support, only neighbours overlapping, where the left one does not rise and the
-    right one does not fall). ``cross[q]``: where the
-    unclipped sets sorder[q + 1] rises above sorder[q]; ``slope``: points per unit of
-    membership on each set's rising (0) and falling (1) edge, for the guesses. Returns the
-    number of pieces."""
-    n_k = sorder.shape[0]
+    right one does not fall). ``cg`` is the kernel's packed cgrid, ``ci`` its cons_int (slo,
+    shi, -, -, peak, sorder, cross: ci[6, q] is where the unclipped set ci[5, q + 1] rises
+    above ci[5, q]); ``slope``: points per unit of membership on each set's rising (0) and
+    falling (1) edge, for the guesses. Returns the number of pieces."""
+    n_k = ci.shape[1]
     ra = 2 * r
     rk = 2 * r + 1
-    rise = slope[0]
-    fall = slope[1]
     n = 0
     pos = lo
     carry_q = -1
     carry_t = 0
     for q in range(n_k):
-        k = sorder[q]
+        k = ci[5, q]
         fk = f[k]
         if fk <= 0.0:
             continue
-        a = slo[k]
-        b = shi[k]
+        a = ci[0, k]
+        b = ci[1, k]
         if carry_q == q:
             a = carry_t
-        pe = peak[k]
+        pe = ci[4, k]
         end = b
         if q + 1 < n_k:
-            k2 = sorder[q + 1]
+            k2 = ci[5, q + 1]
             f2 = f[k2]
-            a2 = slo[k2]
+            a2 = ci[0, k2]
             if f2 > 0.0 and a2 < b:  # the overlap [a2, b): where does k2 rise above k?
                 if imp_prod:
                     end = _cross_prod(cg, k, fk, k2, f2, a2, b)
@@ -916,10 +914,12 @@ def _pieces(f, cg, slo, shi, peak, sorder, cross, slope, imp_prod, lo, hi, iw, p
                     if f2 > fk:
                         ta = a2
                     else:
-                        ta = _down(cg, k, a2, b, f2, pe + np.int64((cg[k, pe] - f2) * fall[k]) + 1)
-                    tb = _up(cg, k2, a2, b, fk, a2 + np.int64((fk - cg[k2, a2]) * rise[k2]), True)
-                    if cross[q] < tb:
-                        tb = cross[q]
+                        g = pe + np.int64((cg[0, k, pe] - f2) * slope[1, k]) + 1
+                        ta = _down(cg, k, a2, b, f2, g)
+                    g = a2 + np.int64((fk - cg[0, k2, a2]) * slope[0, k2])
+                    tb = _up(cg, k2, a2, b, fk, g, True)
+                    if ci[6, q] < tb:
+                        tb = ci[6, q]
                     end = ta if ta > tb else tb
                 carry_q = q + 1
                 carry_t = end
@@ -930,16 +930,16 @@ def _pieces(f, cg, slo, shi, peak, sorder, cross, slope, imp_prod, lo, hi, iw, p
             iw[rk, n] = n_k
             pw[r, n] = 0.0
             n += 1
-        top = cg[k, pe]
+        top = cg[0, k, pe]
         if imp_prod or fk >= top:
             iw[ra, n] = a
             iw[rk, n] = k
             pw[r, n] = fk if imp_prod else 1.0
             n += 1
         else:  # c_k below f_k, the plateau f_k on [r0, r1), c_k again
-            c0 = cg[k, slo[k]]
-            r0 = _up(cg, k, slo[k], pe, fk, slo[k] + np.int64((fk - c0) * rise[k]), False)
-            r1 = _down(cg, k, pe + 1, b, fk, pe + np.int64((top - fk) * fall[k]) + 1)
+            a0 = ci[0, k]
+            r0 = _up(cg, k, a0, pe, fk, a0 + np.int64((fk - cg[0, k, a0]) * slope[0, k]), False)
+            r1 = _down(cg, k, pe + 1, b, fk, pe + np.int64((top - fk) * slope[1, k]) + 1)
             if a < r0:
                 iw[ra, n] = a
                 iw[rk, n] = k
@@ -971,9 +971,9 @@ def _pieces(f, cg, slo, shi, peak, sorder, cross, slope, imp_prod, lo, hi, iw, p
 def _piece_sums(pre, iw, pw, r, n):
     """Per piece j of set r (rows of iw and pw as :func:`_pieces`), the sums of w and of x w
     over [lo, pa[j]) (rows 2 + 4 r, 3 + 4 r of pw; j = 0..n, so column n is the whole set)
-    and over [pa[j], hi) (rows 4 + 4 r, 5 + 4 r). ``pre`` holds each prefix sum as a pair
-    (pre[0] + pre[1] of w, pre[2] + pre[3] of x w): a range's sum is then accurate to its own
-    size, not to the size of the prefix sums it is taken from."""
+    and over [pa[j], hi) (rows 4 + 4 r, 5 + 4 r). ``pre`` (the packed cgrid) holds each
+    prefix sum as a pair (pre[2] + pre[3] of w, pre[4] + pre[5] of x w): a range's sum is
+    then accurate to its own size, not to the size of the prefix sums it is taken from."""
     ra = 2 * r
     rk = 2 * r + 1
     o = 2 + 4 * r
@@ -986,8 +986,8 @@ def _piece_sums(pre, iw, pw, r, n):
         a = iw[ra, j]
         b = iw[ra, j + 1]
         v = pw[r, j]
-        s0 = s0 + v * ((pre[0, k, b] - pre[0, k, a]) + (pre[1, k, b] - pre[1, k, a]))
-        s1 = s1 + v * ((pre[2, k, b] - pre[2, k, a]) + (pre[3, k, b] - pre[3, k, a]))
+        s0 = s0 + v * ((pre[2, k, b] - pre[2, k, a]) + (pre[3, k, b] - pre[3, k, a]))
+        s1 = s1 + v * ((pre[4, k, b] - pre[4, k, a]) + (pre[5, k, b] - pre[5, k, a]))
     pw[o + 0, n] = s0
     pw[o + 1, n] = s1
     s0 = 0.0
@@ -999,8 +999,8 @@ def _piece_sums(pre, iw, pw, r, n):
         a = iw[ra, j]
         b = iw[ra, j + 1]
         v = pw[r, j]
-        s0 = s0 + v * ((pre[0, k, b] - pre[0, k, a]) + (pre[1, k, b] - pre[1, k, a]))
-        s1 = s1 + v * ((pre[2, k, b] - pre[2, k, a]) + (pre[3, k, b] - pre[3, k, a]))
+        s0 = s0 + v * ((pre[2, k, b] - pre[2, k, a]) + (pre[3, k, b] - pre[3, k, a]))
+        s1 = s1 + v * ((pre[4, k, b] - pre[4, k, a]) + (pre[5, k, b] - pre[5, k, a]))
         pw[o + 2, j] = s0
         pw[o + 3, j] = s1
 
@@ -1025,18 +1025,18 @@ def _switched(pre, iw, pw, nu, nl, s, ju, jl, right, sl0, sl1):
     w = pw[1, jl]
     if right:
         b = iw[0, ju + 1]
-        e0 = pw[4, ju + 1] + v * ((pre[0, k, b] - pre[0, k, s]) + (pre[1, k, b] - pre[1, k, s]))
-        e1 = pw[5, ju + 1] + v * ((pre[2, k, b] - pre[2, k, s]) + (pre[3, k, b] - pre[3, k, s]))
+        e0 = pw[4, ju + 1] + v * ((pre[2, k, b] - pre[2, k, s]) + (pre[3, k, b] - pre[3, k, s]))
+        e1 = pw[5, ju + 1] + v * ((pre[4, k, b] - pre[4, k, s]) + (pre[5, k, b] - pre[5, k, s]))
         b = iw[2, jl + 1]
-        g0 = pw[8, jl + 1] + w * ((pre[0, m, b] - pre[0, m, s]) + (pre[1, m, b] - pre[1, m, s]))
-        g1 = pw[9, jl + 1] + w * ((pre[2, m, b] - pre[2, m, s]) + (pre[3, m, b] - pre[3, m, s]))
+        g0 = pw[8, jl + 1] + w * ((pre[2, m, b] - pre[2, m, s]) + (pre[3, m, b] - pre[3, m, s]))
+        g1 = pw[9, jl + 1] + w * ((pre[4, m, b] - pre[4, m, s]) + (pre[5, m, b] - pre[5, m, s]))
     else:
         a = iw[0, ju]
-        e0 = pw[2, ju] + v * ((pre[0, k, s] - pre[0, k, a]) + (pre[1, k, s] - pre[1, k, a]))
-        e1 = pw[3, ju] + v * ((pre[2, k, s] - pre[2, k, a]) + (pre[3, k, s] - pre[3, k, a]))
+        e0 = pw[2, ju] + v * ((pre[2, k, s] - pre[2, k, a]) + (pre[3, k, s] - pre[3, k, a]))
+        e1 = pw[3, ju] + v * ((pre[4, k, s] - pre[4, k, a]) + (pre[5, k, s] - pre[5, k, a]))
         a = iw[2, jl]
-        g0 = pw[6, jl] + w * ((pre[0, m, s] - pre[0, m, a]) + (pre[1, m, s] - pre[1, m, a]))
-        g1 = pw[7, jl] + w * ((pre[2, m, s] - pre[2, m, a]) + (pre[3, m, s] - pre[3, m, a]))
+        g0 = pw[6, jl] + w * ((pre[2, m, s] - pre[2, m, a]) + (pre[3, m, s] - pre[3, m, a]))
+        g1 = pw[7, jl] + w * ((pre[4, m, s] - pre[4, m, a]) + (pre[5, m, s] - pre[5, m, a]))
     return ju, jl, sl0 + (e0 - g0), sl1 + (e1 - g1)
 
 
@@ -1129,8 +1129,12 @@ def infer(
     weight,  # (R,)
     cons,  # (R,) consequent index
     grid,  # (N,) output points
-    cgrid,  # (2, K, N): consequent upper MFs on the grid, and the lower MFs (used with IT2
-    #         consequents; for type-1 consequents a copy of the upper)
+    cgrid,  # (6, K + 1, N + 1): consequent upper MFs on the grid (cgrid[0, k, :N]), the lower
+    #         MFs (cgrid[1]: used with IT2 consequents; for type-1 consequents a copy of the
+    #         upper), and for the exact centroid by pieces (flags[4]) prefix sums over the grid
+    #         as pairs hi + lo: cgrid[2 + h, k, i] of each consequent's MF (sum of
+    #         cgrid[0, k, :i]), cgrid[4 + h, k, i] of x times it; row K is the constant 1
+    #         (cgrid[2, K, i] = i, cgrid[4 + h, K, i] the sum of grid[:i])
     cons_int,  # (6, K) int: support [slo, shi) of each consequent's upper MF on the grid,
     #            the consequents sorted by their centroid's left end (corder) and by its right
     #            end (corder_r), each one's peak on the grid (first maximum), the consequents
@@ -1138,33 +1142,14 @@ def infer(
     ccent,  # (2, K): the consequents' centroids, left and right ends (centre of sets; equal
     #         for type-1 consequents)
     flags,  # (5,) int: is_t1 (every input set type-1), and_prod, imp_prod, cons_t2 (IT2
-    #         consequents), pieces (the exact centroid may take its sums from cpre)
-    cpre,  # (4, K + 1, N + 1): prefix sums over the grid of each consequent's MF (cpre[0, k, i]
-    #        = sum of cgrid[0, k, :i]) and of x times it (cpre[1]); row K is the constant 1
-    #        (cpre[0, K, i] = i, cpre[1, K, i] = sum of grid[:i]); used when flags[4]
+    #         consequents), pieces (the exact centroid may take its sums from cgrid[2:6])
 ):
-    ulo = universe[0]
-    uhi = universe[1]
-    set_var = sets[0]
-    code_u = sets[1]
-    mod_u = sets[2]
-    code_l = sets[3]
-    mod_l = sets[4]
     par_u = par[0]
     par_l = par[1]
     plx = pl[0]
     ply = pl[1]
     cgrid_l = cgrid[1]
     cgrid_u = cgrid[0]
-    slo = cons_int[0]
-    shi = cons_int[1]
-    corder = cons_int[2]
-    corder_r = cons_int[3]
-    peak = cons_int[4]
-    sorder = cons_int[5]
-    cross = cons_int[6]
-    ccent_l = ccent[0]
-    ccent_r = ccent[1]
     is_t1 = flags[0] != 0
     and_prod = flags[1] != 0
     imp_prod = flags[2] != 0
@@ -1172,16 +1157,21 @@ def infer(
     pieces = flags[4] != 0 and form == FORM_CENTROID and alg == ALG_EXACT
     n = xin.shape[0]
     n_in = xin.shape[1]
-    m_sets = set_var.shape[0]
+    m_sets = sets.shape[1]
     n_rules = ante.shape[0]
-    k_cons = cgrid_u.shape[0]
+    k_cons = cons_int.shape[1]
     n_grid = grid.shape[0]
     # the aggregated sets, and one allocation for the small scratch arrays (each allocation
-    # costs ~70 ns: a one-row call made fifteen); agg_u, agg_l are zeroed per row over the
-    # range they use
-    agg_u = np.empty(n_grid)
-    agg_l = np.empty(n_grid)
-    work = np.empty(2 * m_sets + 8 * k_cons + 6 + n_in)
+    # costs ~70 ns: a one-row call made fifteen) and, when they are used, the pieces' arrays
+    # (exact centroid by pieces); agg_u, agg_l are zeroed per row over the range they use
+    n_p = 4 * k_cons + 3
+    n_small = 2 * m_sets + 8 * k_cons + 6 + n_in
+    m_p = n_p if pieces else 0
+    g8 = (n_grid + 7) // 8 * 8
+    work = np.empty(2 * g8 + n_small + 14 * m_p)
+    agg_u = work[0:n_grid]
+    agg_l = work[g8:g8 + n_grid]
+    work = work[2 * g8:]
     mu_u = work[0:m_sets]
     mu_l = work[m_sets:2 * m_sets]
     o = 2 * m_sets
@@ -1197,10 +1187,11 @@ def infer(
     res = work[o:o + 3]
     res_r = work[o + 3:o + 6]
     xr = work[o + 6:o + 6 + n_in]
-    # the pieces of the aggregated sets (exact centroid with type-1 consequents)
-    n_p = 4 * k_cons + 3
-    pwork = np.empty((10, n_p)) if pieces else np.empty((10, 1))
-    iwork = np.empty((4, n_p), dtype=np.int64) if pieces else np.empty((4, 1), dtype=np.int64)
+    pwork = ccent  # (placeholders of the right types: making a view costs ~25 ns a call)
+    iwork = cons_int
+    if pieces:
+        pwork = work[n_small:n_small + 10 * m_p].reshape((10, m_p))
+        iwork = work[n_small + 10 * m_p:n_small + 14 * m_p].view(np.int64).reshape((4, m_p))
     x0 = grid[0]
     idx = (n_grid - 1) / (grid[n_grid - 1] - grid[0]) if n_grid > 1 else 0.0
     for row in range(n):
@@ -1209,10 +1200,10 @@ def infer(
             v = xin[row, j]
             if np.isnan(v):
                 bad = True
-            elif v < ulo[j]:
-                v = ulo[j]
-            elif v > uhi[j]:
-                v = uhi[j]
+            elif v < universe[0, j]:
+                v = universe[0, j]
+            elif v > universe[1, j]:
+                v = universe[1, j]
             xr[j] = v
         if bad:
             out_y[row] = np.nan
@@ -1220,19 +1211,19 @@ def infer(
             out_yr[row] = np.nan
             continue
         for m in range(m_sets):
-            v = xr[set_var[m]]
-            if code_u[m] == 0 and mod_u[m] <= 2:
-                uv = _trap_moved(mod_u[m], par_u[m, 0], par_u[m, 1], par_u[m, 2], par_u[m, 3],
+            v = xr[sets[0, m]]
+            if sets[1, m] == 0 and sets[2, m] <= 2:
+                uv = _trap_moved(sets[2, m], par_u[m, 0], par_u[m, 1], par_u[m, 2], par_u[m, 3],
                                  par_u[m, 4], par_u[m, 5], v)
             else:
-                uv = mf_value(code_u[m], mod_u[m], par_u, m, plx, ply, v)
+                uv = mf_value(sets[1, m], sets[2, m], par_u, m, plx, ply, v)
             mu_u[m] = uv
             if not is_t1:  # lower <= upper even where rounding would put it an ulp above
-                if code_l[m] == 0 and mod_l[m] <= 2:
-                    lv = _trap_moved(mod_l[m], par_l[m, 0], par_l[m, 1], par_l[m, 2],
+                if sets[3, m] == 0 and sets[4, m] <= 2:
+                    lv = _trap_moved(sets[4, m], par_l[m, 0], par_l[m, 1], par_l[m, 2],
                                      par_l[m, 3], par_l[m, 4], par_l[m, 5], v)
                 else:
-                    lv = mf_value(code_l[m], mod_l[m], par_l, m, plx, ply, v)
+                    lv = mf_value(sets[3, m], sets[4, m], par_l, m, plx, ply, v)
                 mu_l[m] = lv if lv < uv else uv
         for k in range(k_cons):
             fu[k] = 0.0
@@ -1274,9 +1265,9 @@ def infer(
         if form == FORM_COS:
             cnt = np.int64(0)
             for q in range(k_cons):
-                k = corder[q]
+                k = cons_int[2, q]
                 if fu[k] > 0.0:
-                    pts[cnt] = ccent_l[k]
+                    pts[cnt] = ccent[0, k]
                     wu[cnt] = fu[k]
                     wl[cnt] = fl[k]
                     cnt += 1
@@ -1290,18 +1281,18 @@ def infer(
                 # the points c_r (each sorted); point methods use the midpoints
                 cnt = np.int64(0)
                 for q in range(k_cons):
-                    k = corder_r[q]
+                    k = cons_int[3, q]
                     if fu[k] > 0.0:
-                        pts_r[cnt] = ccent_r[k]
+                        pts_r[cnt] = ccent[1, k]
                         wu_r[cnt] = fu[k]
                         wl_r[cnt] = fl[k]
                         cnt += 1
                 if alg == ALG_NT or alg == ALG_BMM:
                     cnt = np.int64(0)
                     for q in range(k_cons):
-                        k = corder[q]
+                        k = cons_int[2, q]
                         if fu[k] > 0.0:
-                            pts[cnt] = 0.5 * (ccent_l[k] + ccent_r[k])
+                            pts[cnt] = 0.5 * (ccent[0, k] + ccent[1, k])
                             cnt += 1
                     reduce_interval(pts, wl, wu, np.int64(0), cnt, alg, res)
                     out_y[row] = res[0]
@@ -1334,11 +1325,11 @@ def infer(
         lo = n_grid
         hi = np.int64(0)
         for k in range(k_cons):
-            if fu[k] > 0.0 and shi[k] > slo[k]:
-                if slo[k] < lo:
-                    lo = slo[k]
-                if shi[k] > hi:
-                    hi = shi[k]
+            if fu[k] > 0.0 and cons_int[1, k] > cons_int[0, k]:
+                if cons_int[0, k] < lo:
+                    lo = cons_int[0, k]
+                if cons_int[1, k] > hi:
+                    hi = cons_int[1, k]
         if lo >= hi:
             out_y[row] = no_fire
             out_yl[row] = no_fire
@@ -1356,17 +1347,15 @@ def infer(
                     if f_u < 1e-150 or (f_l > 0.0 and f_l < 1e-150):
                         use = False
                         break
-                    if f_l != f_u and (imp_prod or f_l < cgrid_u[k, peak[k]]):
+                    if f_l != f_u and (imp_prod or f_l < cgrid[0, k, cons_int[4, k]]):
                         use = True
             if use:
-                nu = _pieces(fu, cgrid_u, slo, shi, peak, sorder, cross, ccent, imp_prod, lo,
-                             hi, iwork, pwork, 0)
-                nl = _pieces(fl, cgrid_u, slo, shi, peak, sorder, cross, ccent, imp_prod, lo,
-                             hi, iwork, pwork, 1)
-                _piece_sums(cpre, iwork, pwork, 0, nu)
-                _piece_sums(cpre, iwork, pwork, 1, nl)
-                yl = _seg_end(grid, cpre, iwork, pwork, nu, nl, lo, hi, x0, idx, False)
-                yr = _seg_end(grid, cpre, iwork, pwork, nu, nl, lo, hi, x0, idx, True)
+                nu = _pieces(fu, cgrid, cons_int, ccent, imp_prod, lo, hi, iwork, pwork, 0)
+                nl = _pieces(fl, cgrid, cons_int, ccent, imp_prod, lo, hi, iwork, pwork, 1)
+                _piece_sums(cgrid, iwork, pwork, 0, nu)
+                _piece_sums(cgrid, iwork, pwork, 1, nl)
+                yl = _seg_end(grid, cgrid, iwork, pwork, nu, nl, lo, hi, x0, idx, False)
+                yr = _seg_end(grid, cgrid, iwork, pwork, nu, nl, lo, hi, x0, idx, True)
                 out_y[row] = 0.5 * (yl + yr)
                 out_yl[row] = yl
                 out_yr[row] = yr
@@ -1380,8 +1369,8 @@ def infer(
             f_u = fu[k]
             if f_u <= 0.0:
                 continue
-            a = np.uint64(slo[k])  # unsigned indices: no wraparound, so loops vectorise
-            b = np.uint64(shi[k])
+            a = np.uint64(cons_int[0, k])  # unsigned indices: no wraparound, so loops vectorise
+            b = np.uint64(cons_int[1, k])
             ck = cgrid_u[k]
             if imp_prod:
                 for i in range(a, b):
@@ -1476,7 +1465,7 @@ def combine_slices(z, ys, yls, yrs, x, no_fire, out_y, out_yl, out_yr):
 
 @njit(cache=True, error_model="numpy")
 def infer_slices(x, form, alg, universe, sets, par, pl, ante, weight, cons, grid, cgrid,
-                 cons_int, ccent, flags, cpre, ys, yls, yrs):
+                 cons_int, ccent, flags, ys, yls, yrs):
     """General type-2 (zSlices, :mod:`floats.fuzzy.zslices`): every slice system through
     :func:`infer` in one compiled call (the per-slice arrays ``sets`` ... ``flags`` are
     stacked on a leading axis; universes, rules and the output grid are shared; no_fire is NaN,
@@ -1484,7 +1473,7 @@ def infer_slices(x, form, alg, universe, sets, par, pl, ante, weight, cons, grid
     which is invalidated per source file, never keeps a copy of an older ``infer``."""
     for k in range(ys.shape[0]):
         infer(x, form, alg, np.nan, ys[k], yls[k], yrs[k], universe, sets[k], par[k], pl[k],
-              ante, weight, cons, grid, cgrid[k], cons_int[k], ccent[k], flags[k], cpre[k])
+              ante, weight, cons, grid, cgrid[k], cons_int[k], ccent[k], flags[k])
 
 
 # ---------------------------------------------------------------------------------------------

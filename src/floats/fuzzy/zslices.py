@@ -108,11 +108,11 @@ class ZSliceSystem:
             return ys, yls, yrs
         st = self._stacked.get(form)
         if st is None:
-            per_slice = [c._system_arrays(form, pieces=False) for c in self.parts]
+            per_slice = [c._system_arrays(form) for c in self.parts]
             shared = per_slice[0]
             st = self._stacked[form] = (
                 shared[0], *(_stack([a[i] for a in per_slice]) for i in (1, 2, 3)),
-                *shared[4:8], *(_stack([a[i] for a in per_slice]) for i in (8, 9, 10, 11, 12)))
+                *shared[4:8], *(_stack([a[i] for a in per_slice]) for i in (8, 9, 10, 11)))
         _kernels.infer_slices(x, form, alg, *st, ys, yls, yrs)
         return ys, yls, yrs
 
