@@ -21,7 +21,11 @@ Encodings (built by :mod:`floats.fuzzy._compiled`):
   consequents (``cons_t2``) ``cgrid[1]`` holds the lower MFs, the upper aggregated set is made
   from (upper firing, upper MF) and the lower one from (lower firing, lower MF); for centre of
   sets ``ccent[0]`` / ``ccent[1]`` are the ends of each consequent's centroid interval (equal
-  for type-1 consequents); :func:`infer` documents how the arrays are packed. Codes 3
+  for type-1 consequents); :func:`infer` documents how the arrays are packed. The exact
+  centroid of an IT2 system with type-1 consequents does not walk the grid: the aggregated sets
+  are a few pieces (a consequent's MF, a constant, a gap) and their sums at any switch point come
+  from prefix sums over the grid precomputed per consequent (:func:`_pieces`, :func:`_seg_end`);
+  every other path adds up the grid points. Codes 3
   (two-sided Gaussian: s1, c1, s2, c2, height) and 4 (generalised bell: a, b, c, -, height)
   are the MATLAB gauss2mf / gbellmf shapes.
 * type-reduction algorithm codes: 0 exact, 1 KM, 2 EKM, 3 EIASC, 4 Nie-Tan, 5 Wu-Mendel,
@@ -811,44 +815,23 @@ def reduce_interval(x, l, u, lo, hi, alg, out):
 
 # ---------------------------------------------------------------------------------------------
 # exact type-reduction of an aggregated set in pieces (centroid form, type-1 consequents)
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def _up(c, r, a, b, f, g, strict):
-    """First i in [a, b) with c[i] >= f (c[i] > f if ``strict``), c non-decreasing there (b if
-    none), from the guess g: two corrections each way without branches (a straight edge's
-    guess is off by a point at most), then a walk only if the guess was further off."""
+    """First i in [a, b) with c[0, r, i] >= f (> f if ``strict``), non-decreasing there (b if
+    none), walked from the guess g (for a straight edge the guess is a point off at most)."""
     g = min(max(g, a), b)
-    for _ in range(2):
-        gm = max(g - 1, a)
-        below = c[0, r, gm] > f if strict else c[0, r, gm] >= f
-        g -= (g > a) & below
-    for _ in range(2):
-        gc = min(g, b - 1)
-        short = c[0, r, gc] <= f if strict else c[0, r, gc] < f
-        g += (g < b) & short
-    if strict:
-        while g > a and c[0, r, g - 1] > f:
-            g -= 1
-        while g < b and c[0, r, g] <= f:
-            g += 1
-    else:
-        while g > a and c[0, r, g - 1] >= f:
-            g -= 1
-        while g < b and c[0, r, g] < f:
-            g += 1
+    while g > a and (c[0, r, g - 1] > f or (not strict and c[0, r, g - 1] == f)):
+        g -= 1
+    while g < b and not (c[0, r, g] > f or (not strict and c[0, r, g] == f)):
+        g += 1
     return g
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def _down(c, r, a, b, f, g):
-    """First i in [a, b) with c[i] < f, c non-increasing there (b if none), from the guess g
-    (as :func:`_up`)."""
+    """First i in [a, b) with c[0, r, i] < f, non-increasing there (b if none), from the guess
+    g (as :func:`_up`)."""
     g = min(max(g, a), b)
-    for _ in range(2):
-        gm = max(g - 1, a)
-        g -= (g > a) & (c[0, r, gm] < f)
-    for _ in range(2):
-        gc = min(g, b - 1)
-        g += (g < b) & (c[0, r, gc] >= f)
     while g > a and c[0, r, g - 1] < f:
         g -= 1
     while g < b and c[0, r, g] >= f:
@@ -856,7 +839,7 @@ def _down(c, r, a, b, f, g):
     return g
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def _cross_prod(c, p, fp, k, fk, a, b):
     """First i in [a, b) with fk ck[i] > fp cp[i] (p does not rise there, k does not fall; b if
     none): bisection."""
@@ -917,7 +900,7 @@ def _pieces(f, cg, ci, slope, imp_prod, lo, hi, iw, pw, r):
                         g = pe + np.int64((cg[0, k, pe] - f2) * slope[1, k]) + 1
                         ta = _down(cg, k, a2, b, f2, g)
                     g = a2 + np.int64((fk - cg[0, k2, a2]) * slope[0, k2])
-                    tb = _up(cg, k2, a2, b, fk, g, True)
+                    tb = _up(cg, k2, a2, b, fk, g, np.bool_(True))
                     if ci[6, q] < tb:
                         tb = ci[6, q]
                     end = ta if ta > tb else tb
@@ -938,7 +921,8 @@ def _pieces(f, cg, ci, slope, imp_prod, lo, hi, iw, pw, r):
             n += 1
         else:  # c_k below f_k, the plateau f_k on [r0, r1), c_k again
             a0 = ci[0, k]
-            r0 = _up(cg, k, a0, pe, fk, a0 + np.int64((fk - cg[0, k, a0]) * slope[0, k]), False)
+            g = a0 + np.int64((fk - cg[0, k, a0]) * slope[0, k])
+            r0 = _up(cg, k, a0, pe, fk, g, np.bool_(False))
             r1 = _down(cg, k, pe + 1, b, fk, pe + np.int64((top - fk) * slope[1, k]) + 1)
             if a < r0:
                 iw[ra, n] = a
@@ -1005,7 +989,7 @@ def _piece_sums(pre, iw, pw, r, n):
         pw[o + 3, j] = s1
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def _switched(pre, iw, pw, nu, nl, s, ju, jl, right, sl0, sl1):
     """(piece of u, piece of l, D, N) at switch point s: points i < s on the upper set and the
     rest on the lower (yl), or i >= s on the upper (``right``, yr); the pieces are walked to
@@ -1019,35 +1003,44 @@ def _switched(pre, iw, pw, nu, nl, s, ju, jl, right, sl0, sl1):
         jl += 1
     while jl > 0 and iw[2, jl] > s:
         jl -= 1
-    k = iw[1, ju]
-    v = pw[0, ju]
-    m = iw[3, jl]
-    w = pw[1, jl]
-    if right:
-        b = iw[0, ju + 1]
-        e0 = pw[4, ju + 1] + v * ((pre[2, k, b] - pre[2, k, s]) + (pre[3, k, b] - pre[3, k, s]))
-        e1 = pw[5, ju + 1] + v * ((pre[4, k, b] - pre[4, k, s]) + (pre[5, k, b] - pre[5, k, s]))
-        b = iw[2, jl + 1]
-        g0 = pw[8, jl + 1] + w * ((pre[2, m, b] - pre[2, m, s]) + (pre[3, m, b] - pre[3, m, s]))
-        g1 = pw[9, jl + 1] + w * ((pre[4, m, b] - pre[4, m, s]) + (pre[5, m, b] - pre[5, m, s]))
-    else:
-        a = iw[0, ju]
-        e0 = pw[2, ju] + v * ((pre[2, k, s] - pre[2, k, a]) + (pre[3, k, s] - pre[3, k, a]))
-        e1 = pw[3, ju] + v * ((pre[4, k, s] - pre[4, k, a]) + (pre[5, k, s] - pre[5, k, a]))
-        a = iw[2, jl]
-        g0 = pw[6, jl] + w * ((pre[2, m, s] - pre[2, m, a]) + (pre[3, m, s] - pre[3, m, a]))
-        g1 = pw[7, jl] + w * ((pre[4, m, s] - pre[4, m, a]) + (pre[5, m, s] - pre[5, m, a]))
+    # the sums over [lo, s) (yl) or [s, hi) (yr): the pieces' sums before (after) the piece
+    # holding s, and the part of that piece, [its start, s) or [s, its end)
+    e0 = e1 = g0 = g1 = 0.0
+    for t in range(2):
+        j = ju if t == 0 else jl
+        row = 2 * t
+        k = iw[row + 1, j]
+        v = pw[t, j]
+        if right:
+            c0 = pw[4 + 4 * t, j + 1]
+            c1 = pw[5 + 4 * t, j + 1]
+            a = s
+            b = iw[row, j + 1]
+        else:
+            c0 = pw[2 + 4 * t, j]
+            c1 = pw[3 + 4 * t, j]
+            a = iw[row, j]
+            b = s
+        h0 = c0 + v * ((pre[2, k, b] - pre[2, k, a]) + (pre[3, k, b] - pre[3, k, a]))
+        h1 = c1 + v * ((pre[4, k, b] - pre[4, k, a]) + (pre[5, k, b] - pre[5, k, a]))
+        if t == 0:
+            e0 = h0
+            e1 = h1
+        else:
+            g0 = h0
+            g1 = h1
     return ju, jl, sl0 + (e0 - g0), sl1 + (e1 - g1)
 
 
 @njit(cache=True, error_model="numpy")
 def _seg_end(x, pre, iw, pw, nu, nl, lo, hi, x0, idx, right):
     """yl (or yr, ``right``) of :func:`_exact` over the pieces (iw, pw: as :func:`_pieces` and
-    :func:`_piece_sums` fill them, u's pieces set 0, l's set 1): the switch
-    point where _exact's chain stops, found by Karnik-Mendel steps (the sums at a switch
-    point are O(1) from the prefix sums, and the point where x crosses y is located on the
-    evenly spaced grid) and then checked against the chain's stopping condition, which holds
-    from the switch point on (yl) or up to it (yr) and fails before (after) it."""
+    :func:`_piece_sums` fill them, u's pieces set 0, l's set 1): the switch point where
+    _exact's chain stops, found by Karnik-Mendel steps (the sums at a switch point are O(1)
+    from the prefix sums, and the point where x crosses y is located on the evenly spaced grid)
+    and then checked against the chain's stopping condition, which holds from the switch point
+    on (yl) or up to it (yr) and fails before (after) it: the point is moved until it holds
+    there and not at the point before (after)."""
     su0 = pw[2, nu]
     su1 = pw[3, nu]
     sl0 = pw[6, nl]
@@ -1058,9 +1051,7 @@ def _seg_end(x, pre, iw, pw, nu, nl, lo, hi, x0, idx, right):
     jl = np.int64(0)
     s = lo
     for it in range(hi - lo + 2):
-        # the first point above y
-        t = np.int64((y - x0) * idx) + 1
-        t = min(max(t, lo), hi)
+        t = min(max(np.int64((y - x0) * idx) + 1, lo), hi)  # the first point above y
         while t > lo and x[t - 1] > y:
             t -= 1
         while t < hi and x[t] <= y:
@@ -1068,44 +1059,46 @@ def _seg_end(x, pre, iw, pw, nu, nl, lo, hi, x0, idx, right):
         if t == s and it > 0:
             break
         s = t
-        ju, jl, d, num = _switched(pre, iw, pw, nu, nl, s, ju, jl, right, sl0,
-                                   sl1)
+        ju, jl, d, num = _switched(pre, iw, pw, nu, nl, s, ju, jl, right, sl0, sl1)
         if d <= 0.0:
             break
         y = num / d
-    # the chain's stopping condition at s, and the point before (yl) or after (yr) it
-    ju, jl, d, num = _switched(pre, iw, pw, nu, nl, s, ju, jl, right, sl0, sl1)
-    if right:  # the last s in [lo, hi] with s == lo or x[s - 1] D(s) <= N(s)
-        while s > lo and not (d > 0.0 and x[s - 1] * d <= num):
-            s -= 1
-            ju, jl, d, num = _switched(pre, iw, pw, nu, nl, s, ju, jl, right,
-                                       sl0, sl1)
-        while s < hi:
-            ju2, jl2, d2, n2 = _switched(pre, iw, pw, nu, nl, s + 1, ju, jl,
-                                         right, sl0, sl1)
-            if not (d2 > 0.0 and x[s] * d2 <= n2):
-                break
-            s += 1
-            ju = ju2
-            jl = jl2
+    # yl: the first s with s == hi or x[s] D(s) >= N(s); yr: the last with s == lo or
+    # x[s - 1] D(s) <= N(s). At s, then at its neighbour on the side where it fails
+    step = 1 if right else -1
+    q = s
+    d = 0.0
+    num = 0.0
+    holds = True
+    for _ in range(2 * (hi - lo) + 4):
+        ju, jl, d2, n2 = _switched(pre, iw, pw, nu, nl, q, ju, jl, right, sl0, sl1)
+        if right:
+            ok = q == lo or (d2 > 0.0 and x[q - 1] * d2 <= n2)
+            edge = q == hi
+        else:
+            ok = q == hi or (d2 > 0.0 and x[q] * d2 >= n2)
+            edge = q == lo
+        if q == s:
             d = d2
             num = n2
-    else:  # the first s in [lo, hi] with s == hi or x[s] D(s) >= N(s)
-        while s < hi and not (d > 0.0 and x[s] * d >= num):
-            s += 1
-            ju, jl, d, num = _switched(pre, iw, pw, nu, nl, s, ju, jl, right,
-                                       sl0, sl1)
-        while s > lo:
-            ju2, jl2, d2, n2 = _switched(pre, iw, pw, nu, nl, s - 1, ju, jl,
-                                         right, sl0, sl1)
-            if not (d2 > 0.0 and x[s - 1] * d2 >= n2):
+            holds = ok
+            if not ok:  # move s away from the side where it fails
+                s -= step
+                q = s
+                continue
+            if edge:
                 break
-            s -= 1
-            ju = ju2
-            jl = jl2
+            q = s + step
+        else:  # the neighbour: if it holds there too, s moves to it
+            if not ok:
+                break
+            s = q
             d = d2
             num = n2
-    y = num / d if d > 0.0 else yu
+            if (q == hi) if right else (q == lo):
+                break
+            q = s + step
+    y = num / d if (holds and d > 0.0) else yu
     if right:
         return yu if yu > y else y
     return yu if yu < y else y
@@ -1350,12 +1343,14 @@ def infer(
                     if f_l != f_u and (imp_prod or f_l < cgrid[0, k, cons_int[4, k]]):
                         use = True
             if use:
-                nu = _pieces(fu, cgrid, cons_int, ccent, imp_prod, lo, hi, iwork, pwork, 0)
-                nl = _pieces(fl, cgrid, cons_int, ccent, imp_prod, lo, hi, iwork, pwork, 1)
-                _piece_sums(cgrid, iwork, pwork, 0, nu)
-                _piece_sums(cgrid, iwork, pwork, 1, nl)
-                yl = _seg_end(grid, cgrid, iwork, pwork, nu, nl, lo, hi, x0, idx, False)
-                yr = _seg_end(grid, cgrid, iwork, pwork, nu, nl, lo, hi, x0, idx, True)
+                nu = _pieces(fu, cgrid, cons_int, ccent, imp_prod, lo, hi, iwork, pwork,
+                             np.int64(0))
+                nl = _pieces(fl, cgrid, cons_int, ccent, imp_prod, lo, hi, iwork, pwork,
+                             np.int64(1))
+                _piece_sums(cgrid, iwork, pwork, np.int64(0), nu)
+                _piece_sums(cgrid, iwork, pwork, np.int64(1), nl)
+                yl = _seg_end(grid, cgrid, iwork, pwork, nu, nl, lo, hi, x0, idx, np.bool_(False))
+                yr = _seg_end(grid, cgrid, iwork, pwork, nu, nl, lo, hi, x0, idx, np.bool_(True))
                 out_y[row] = 0.5 * (yl + yr)
                 out_yl[row] = yl
                 out_yr[row] = yr
@@ -1489,12 +1484,34 @@ def compile_type_reduction() -> None:
     work = np.empty(3)
     reduce_interval(x, lower, upper, np.int64(0), np.int64(8), np.int64(ALG_EXACT), work[0:3])
     centroid(x, upper, np.int64(0), np.int64(8))
+    # the exact centroid by pieces, on one triangle over the 8 points (as infer packs it)
+    cg = np.zeros((6, 2, 9))
+    cg[0, 0, :8] = [0.0, 0.25, 0.5, 0.75, 1.0, 0.75, 0.5, 0.25]
+    ci = np.zeros((7, 1), dtype=np.int64)
+    ci[0, 0], ci[1, 0], ci[4, 0] = 1, 8, 4
+    cg[2, 1] = np.arange(9.0)
+    for i in range(8):
+        cg[2, 0, i + 1] = cg[2, 0, i] + cg[0, 0, i]
+        cg[4, 0, i + 1] = cg[4, 0, i] + x[i] * cg[0, 0, i]
+        cg[4, 1, i + 1] = cg[4, 1, i] + x[i]
+    slope = np.full((2, 1), 4.0)
+    f = np.array([0.6, 0.3])
+    pw = np.empty((10, 7))
+    iw = np.empty((4, 7), dtype=np.int64)
+    nu = _pieces(f[0:1], cg, ci, slope, np.bool_(False), np.int64(1), np.int64(8), iw, pw,
+                 np.int64(0))
+    nl = _pieces(f[1:2], cg, ci, slope, np.bool_(False), np.int64(1), np.int64(8), iw, pw,
+                 np.int64(1))
+    _piece_sums(cg, iw, pw, np.int64(0), nu)
+    _piece_sums(cg, iw, pw, np.int64(1), nl)
+    _seg_end(x, cg, iw, pw, nu, nl, np.int64(1), np.int64(8), 0.0, 7.0, np.bool_(False))
 
 
 def type_reduction_cached() -> bool:
     """Whether numba's on-disk cache holds :func:`compile_type_reduction`'s kernels for this
     source (reads the cache index only)."""
     try:
-        return all(bool(d._cache._cache_file._load_index()) for d in (reduce_interval, centroid))
+        return all(bool(d._cache._cache_file._load_index())
+                   for d in (reduce_interval, centroid, _pieces, _piece_sums, _seg_end))
     except Exception:  # noqa: BLE001 - numba internals: assume cached
         return True
