@@ -40,4 +40,4 @@ def test_infer_loads_the_helpers_type_reduction_kernels(tmp_path):
                          check=True, timeout=300, capture_output=True, text=True).stdout
     compiled = set(out.strip().split(","))
     assert not compiled & {"reduce_interval", "_reduce", "centroid", "_sums", "_exact",
-                           "_km_side"}, compiled
+                           "_km_side", "_pieces", "_piece_sums", "_seg_end", "_switched"}, compiled

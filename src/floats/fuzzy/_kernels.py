@@ -815,7 +815,7 @@ def reduce_interval(x, l, u, lo, hi, alg, out):
 
 # ---------------------------------------------------------------------------------------------
 # exact type-reduction of an aggregated set in pieces (centroid form, type-1 consequents)
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", no_cpython_wrapper=True)
 def _up(c, r, a, b, f, g, strict):
     """First i in [a, b) with c[0, r, i] >= f (> f if ``strict``), non-decreasing there (b if
     none), walked from the guess g (for a straight edge the guess is a point off at most)."""
@@ -827,7 +827,7 @@ def _up(c, r, a, b, f, g, strict):
     return g
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", no_cpython_wrapper=True)
 def _down(c, r, a, b, f, g):
     """First i in [a, b) with c[0, r, i] < f, non-increasing there (b if none), from the guess
     g (as :func:`_up`)."""
@@ -839,7 +839,7 @@ def _down(c, r, a, b, f, g):
     return g
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", no_cpython_wrapper=True)
 def _cross_prod(c, p, fp, k, fk, a, b):
     """First i in [a, b) with fk ck[i] > fp cp[i] (p does not rise there, k does not fall; b if
     none): bisection."""
@@ -961,35 +961,34 @@ def _piece_sums(pre, iw, pw, r, n):
     ra = 2 * r
     rk = 2 * r + 1
     o = 2 + 4 * r
-    s0 = 0.0
-    s1 = 0.0
-    for j in range(n):
-        pw[o + 0, j] = s0
-        pw[o + 1, j] = s1
+    for j in range(n):  # each piece's sums, into the rows of the sums after it
         k = iw[rk, j]
         a = iw[ra, j]
         b = iw[ra, j + 1]
         v = pw[r, j]
-        s0 = s0 + v * ((pre[2, k, b] - pre[2, k, a]) + (pre[3, k, b] - pre[3, k, a]))
-        s1 = s1 + v * ((pre[4, k, b] - pre[4, k, a]) + (pre[5, k, b] - pre[5, k, a]))
-    pw[o + 0, n] = s0
+        pw[o + 2, j] = v * ((pre[2, k, b] - pre[2, k, a]) + (pre[3, k, b] - pre[3, k, a]))
+        pw[o + 3, j] = v * ((pre[4, k, b] - pre[4, k, a]) + (pre[5, k, b] - pre[5, k, a]))
+    s0 = 0.0
+    s1 = 0.0
+    for j in range(n):
+        pw[o, j] = s0
+        pw[o + 1, j] = s1
+        s0 = s0 + pw[o + 2, j]
+        s1 = s1 + pw[o + 3, j]
+    pw[o, n] = s0
     pw[o + 1, n] = s1
     s0 = 0.0
     s1 = 0.0
     pw[o + 2, n] = 0.0
     pw[o + 3, n] = 0.0
     for j in range(n - 1, -1, -1):
-        k = iw[rk, j]
-        a = iw[ra, j]
-        b = iw[ra, j + 1]
-        v = pw[r, j]
-        s0 = s0 + v * ((pre[2, k, b] - pre[2, k, a]) + (pre[3, k, b] - pre[3, k, a]))
-        s1 = s1 + v * ((pre[4, k, b] - pre[4, k, a]) + (pre[5, k, b] - pre[5, k, a]))
+        s0 = s0 + pw[o + 2, j]
+        s1 = s1 + pw[o + 3, j]
         pw[o + 2, j] = s0
         pw[o + 3, j] = s1
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", no_cpython_wrapper=True)
 def _switched(pre, iw, pw, nu, nl, s, ju, jl, right, sl0, sl1):
     """(piece of u, piece of l, D, N) at switch point s: points i < s on the upper set and the
     rest on the lower (yl), or i >= s on the upper (``right``, yr); the pieces are walked to
@@ -1471,6 +1470,42 @@ def infer_slices(x, form, alg, universe, sets, par, pl, ante, weight, cons, grid
               ante, weight, cons, grid, cgrid[k], cons_int[k], ccent[k], flags[k])
 
 
+def _warm_pieces():
+    """Calls the exact centroid's pieces kernels with the argument types :func:`infer` calls
+    them with, on one triangle over 8 points packed as infer packs a system; for
+    :func:`compile_type_reduction` (a compiled driver would optimise them all again, ~1 s)."""
+    x = np.empty(8)
+    tri = np.empty(8)
+    cg = np.zeros((6, 2, 9))
+    ci = np.zeros((7, 1), dtype=np.int64)
+    ci[0, 0] = 1
+    ci[1, 0] = 8
+    ci[4, 0] = 4
+    slope = np.empty((2, 1))
+    slope[0, 0] = 4.0
+    slope[1, 0] = 4.0
+    for i in range(8):
+        x[i] = i / 7.0
+        tri[i] = 1.0 - abs(i - 4) / 4.0
+        cg[0, 0, i] = tri[i]
+        cg[2, 0, i + 1] = cg[2, 0, i] + tri[i]
+        cg[4, 0, i + 1] = cg[4, 0, i] + x[i] * tri[i]
+        cg[2, 1, i + 1] = i + 1.0
+        cg[4, 1, i + 1] = cg[4, 1, i] + x[i]
+    work = np.empty(2)
+    work[0] = 0.6
+    work[1] = 0.3
+    pw = np.empty((10, 7))
+    iw = np.empty((4, 7), dtype=np.int64)
+    lo = np.int64(1)
+    hi = np.int64(8)
+    nu = _pieces(work[0:1], cg, ci, slope, np.bool_(False), lo, hi, iw, pw, np.int64(0))
+    nl = _pieces(work[1:2], cg, ci, slope, np.bool_(False), lo, hi, iw, pw, np.int64(1))
+    _piece_sums(cg, iw, pw, np.int64(0), nu)
+    _piece_sums(cg, iw, pw, np.int64(1), nl)
+    return _seg_end(x, cg, iw, pw, nu, nl, lo, hi, 0.0, 7.0, np.bool_(False))
+
+
 # ---------------------------------------------------------------------------------------------
 # compiling in parallel
 def compile_type_reduction() -> None:
@@ -1484,27 +1519,7 @@ def compile_type_reduction() -> None:
     work = np.empty(3)
     reduce_interval(x, lower, upper, np.int64(0), np.int64(8), np.int64(ALG_EXACT), work[0:3])
     centroid(x, upper, np.int64(0), np.int64(8))
-    # the exact centroid by pieces, on one triangle over the 8 points (as infer packs it)
-    cg = np.zeros((6, 2, 9))
-    cg[0, 0, :8] = [0.0, 0.25, 0.5, 0.75, 1.0, 0.75, 0.5, 0.25]
-    ci = np.zeros((7, 1), dtype=np.int64)
-    ci[0, 0], ci[1, 0], ci[4, 0] = 1, 8, 4
-    cg[2, 1] = np.arange(9.0)
-    for i in range(8):
-        cg[2, 0, i + 1] = cg[2, 0, i] + cg[0, 0, i]
-        cg[4, 0, i + 1] = cg[4, 0, i] + x[i] * cg[0, 0, i]
-        cg[4, 1, i + 1] = cg[4, 1, i] + x[i]
-    slope = np.full((2, 1), 4.0)
-    f = np.array([0.6, 0.3])
-    pw = np.empty((10, 7))
-    iw = np.empty((4, 7), dtype=np.int64)
-    nu = _pieces(f[0:1], cg, ci, slope, np.bool_(False), np.int64(1), np.int64(8), iw, pw,
-                 np.int64(0))
-    nl = _pieces(f[1:2], cg, ci, slope, np.bool_(False), np.int64(1), np.int64(8), iw, pw,
-                 np.int64(1))
-    _piece_sums(cg, iw, pw, np.int64(0), nu)
-    _piece_sums(cg, iw, pw, np.int64(1), nl)
-    _seg_end(x, cg, iw, pw, nu, nl, np.int64(1), np.int64(8), 0.0, 7.0, np.bool_(False))
+    _warm_pieces()
 
 
 def type_reduction_cached() -> bool:
