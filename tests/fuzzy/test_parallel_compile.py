@@ -1,8 +1,9 @@
 """The first run's compilation is split over two processes (floats.experiment._warm): a helper
-compiles the type-reduction kernels with ``compile_type_reduction``, and the engine's ``infer``
-then only loads them from numba's cache. That works only while ``compile_type_reduction`` calls
-them with exactly the argument types ``infer`` does; this test compiles in a fresh cache, the
-way a first run does, and fails if ``infer`` compiles them again."""
+compiles the type-reduction kernels with ``compile_type_reduction`` while the forkserver
+compiles the pieces kernels with ``compile_pieces``, and the engine's ``infer`` then only loads
+them from numba's cache. That works only while both call them with exactly the argument types
+``infer`` does; this test compiles in a fresh cache, the way a first run does, and fails if
+``infer`` compiles any of them again."""
 
 from __future__ import annotations
 
@@ -12,6 +13,8 @@ import sys
 HELPER = "from floats.fuzzy import _kernels; _kernels.compile_type_reduction()"
 
 MAIN = """
+from floats.fuzzy import _kernels
+_kernels.compile_pieces()
 from numba.core import event
 compiled = []
 class Listener(event.Listener):
@@ -33,7 +36,10 @@ print(",".join(sorted(set(compiled))))
 def test_infer_loads_the_helpers_type_reduction_kernels(tmp_path):
     from pathlib import Path
 
-    env = {"NUMBA_CACHE_DIR": str(tmp_path / "cache"), "PATH": "/usr/bin:/bin"}
+    import os
+
+    env = {"NUMBA_CACHE_DIR": str(tmp_path / "cache"), "PATH": "/usr/bin:/bin",
+           **{k: v for k, v in os.environ.items() if k == "PYTHONPATH"}}
     subprocess.run([sys.executable, "-c", HELPER], env=env, check=True, timeout=300)
     system = Path(__file__).parent / "data" / "reference_pd.toml"
     out = subprocess.run([sys.executable, "-c", "import sys\n" + MAIN, str(system)], env=env,

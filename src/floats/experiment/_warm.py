@@ -4,12 +4,13 @@ worker forked from it starts warm. Best effort: any failure is ignored (workers 
 their first batch, as without this module).
 
 When the kernels are not in numba's on-disk cache yet (a first run), they compile here, once,
-on two cores: a helper process compiles the fuzzy engine's type-reduction kernels (about half
-of the engine) and the fused control step's (``floats.control._fast``), while this process
-compiles the engine's membership kernels and the simulator's (a PID-controlled run), then
-waits for the helper's type-reduction kernels and compiles the inference around them (it loads
-what the helper compiled from the cache the helper wrote). With only one part to compile, the
-helper compiles it.
+on two cores. The engine's ``infer`` compiles last and alone (it loads the kernels it calls
+from the cache), so everything it calls is compiled first, split in two halves of about the
+same time: a helper process compiles the type-reduction kernels (~4 s) while this process
+compiles the membership kernels and the exact centroid's pieces kernels (~4 s); then this
+process compiles ``infer`` (~4 s) while the helper compiles the simulator's and the fused
+control step's kernels (~2.5 s). With only the simulator's to compile, the helper compiles
+them while this process loads the engine.
 """
 
 from __future__ import annotations
@@ -46,11 +47,8 @@ def _warm() -> None:
 
         fuzzy = not _kernels.type_reduction_cached()
         sim = not _sim_cached()
-        # with both to compile, the helper takes the type-reduction kernels (~4.5 s) and the
-        # control step's; this process the membership kernels and the simulator's (~4.5 s),
-        # then the inference around the type-reduction (~2.5 s)
-        script = ((_FUZZY_PART + "from floats.control import _fast; _fast.warm()") if fuzzy
-                  and sim else _FUZZY_PART if fuzzy else _SIM_PART if sim else "")
+        script = (_FUZZY_PART + _SIM_PART if fuzzy and sim else _FUZZY_PART if fuzzy
+                  else _SIM_PART if sim else "")
         if script:
             import subprocess
             import sys
@@ -66,8 +64,8 @@ def _warm() -> None:
         system = default_rudder_system()
         x = np.zeros((1, len(system.inputs)))
         system.compiled()  # the membership kernels (the output sets on the grid)
-        if fuzzy and sim:
-            simulate(ControllerSpec("pid"), [RunSetup("double-50", "I", 0)], time_limit_s=5.0)
+        if fuzzy:
+            _kernels.compile_pieces()
         if fuzzy and helper is not None:
             helper.stdout.readline()  # the helper's type-reduction kernels are cached ('' if
             helper.stdout.close()  # it failed: then this process compiles them itself)

@@ -1470,10 +1470,11 @@ def infer_slices(x, form, alg, universe, sets, par, pl, ante, weight, cons, grid
               ante, weight, cons, grid, cgrid[k], cons_int[k], ccent[k], flags[k])
 
 
-def _warm_pieces():
-    """Calls the exact centroid's pieces kernels with the argument types :func:`infer` calls
-    them with, on one triangle over 8 points packed as infer packs a system; for
-    :func:`compile_type_reduction` (a compiled driver would optimise them all again, ~1 s)."""
+def compile_pieces():
+    """Compile (or load from numba's cache) the exact centroid's pieces kernels with the
+    argument types :func:`infer` calls them with, on one triangle over 8 points packed as infer
+    packs a system (a compiled driver would optimise them all again, ~1 s). The first run
+    compiles them in the forkserver while a helper compiles :func:`compile_type_reduction`'s."""
     x = np.empty(8)
     tri = np.empty(8)
     cg = np.zeros((6, 2, 9))
@@ -1519,12 +1520,11 @@ def compile_type_reduction() -> None:
     work = np.empty(3)
     reduce_interval(x, lower, upper, np.int64(0), np.int64(8), np.int64(ALG_EXACT), work[0:3])
     centroid(x, upper, np.int64(0), np.int64(8))
-    _warm_pieces()
 
 
 def type_reduction_cached() -> bool:
-    """Whether numba's on-disk cache holds :func:`compile_type_reduction`'s kernels for this
-    source (reads the cache index only)."""
+    """Whether numba's on-disk cache holds :func:`compile_type_reduction`'s and
+    :func:`compile_pieces`'s kernels for this source (reads the cache index only)."""
     try:
         return all(bool(d._cache._cache_file._load_index())
                    for d in (reduce_interval, centroid, _pieces, _piece_sums, _seg_end))
