@@ -15,6 +15,10 @@ instead of adding up the 601 grid points (``floats.fuzzy._kernels._pieces``); th
 points, summed in another order, moved those outputs by at most 2.7e-13. Every other case
 (type-1, the other type-reductions, centre of sets, IT2 consequents, zSlices with KM) kept
 every bit of 9cfef96.
+
+Re-recorded a second time: ``it2-cons-10/exact`` (the exact centroid of IT2 consequents) now
+takes the pieces path too, the lower set from the lower MFs' own prefix sums; 407 of its 600
+outputs moved, by at most 8.5e-14. Every other case kept its bits.
 """
 
 from __future__ import annotations

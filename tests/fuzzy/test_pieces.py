@@ -1,6 +1,7 @@
-"""The exact centroid of an IT2 system with type-1 consequents by pieces
-(``floats.fuzzy._kernels._pieces`` / ``_seg_end``): the aggregated sets as a few pieces (a
-consequent's MF or a constant) whose sums come from prefix sums, against the grid path that
+"""The exact centroid of an IT2 system by pieces (``floats.fuzzy._kernels._pieces`` /
+``_seg_end``), with type-1 consequents and with IT2 ones (the lower set then made of the lower
+MFs): the aggregated sets as a few pieces (a consequent's MF or a constant) whose sums come
+from prefix sums, against the grid path that
 adds up every grid point (``_system_arrays(form, pieces=False)``, the code every other
 type-reduction still runs). The two sum in different orders, so they agree to rounding, not to
 the bit; where the consequents lack the structure the pieces need, the grid path runs and the
@@ -130,11 +131,18 @@ def test_other_forms_and_algorithms_keep_the_grid_path(reference_system):
     assert cs._system_arrays(_kernels.FORM_CENTROID)[11][4] == 1
     assert cs._system_arrays(_kernels.FORM_COS)[11][4] == 0
     assert CompiledSystem(reference_system)._system_arrays(_kernels.FORM_CENTROID)[11][4] == 0
-    # IT2 consequents: the grid path, unless their lower MFs are their upper ones on the grid
+    # IT2 consequents: their lower set from their lower MFs (2), or, when their lower MFs are
+    # their upper ones on the grid, as type-1 consequents (1)
     cons = CompiledSystem(fou_shift(reference_system, 10.0, consequents=True))
-    assert cons._system_arrays(_kernels.FORM_CENTROID)[11][4] == 0
+    assert cons._system_arrays(_kernels.FORM_CENTROID)[11][4] == 2
+    assert cons._system_arrays(_kernels.FORM_COS)[11][4] == 0
     cons0 = CompiledSystem(fou_shift(reference_system, 10.0, consequents=0.0))
     assert cons0._system_arrays(_kernels.FORM_CENTROID)[11][4] == 1
+    # type-1 inputs: IT2 consequents whose lower MFs are their own (2), not otherwise (0)
+    t1_in = CompiledSystem(fou_shift(reference_system, {"u": 10.0}))
+    assert t1_in._system_arrays(_kernels.FORM_CENTROID)[11][4] == 2
+    t1_in0 = CompiledSystem(fou_shift(reference_system, {"u": 0.0}))
+    assert t1_in0._system_arrays(_kernels.FORM_CENTROID)[11][4] == 0
 
 
 def test_exact_prefix_sums():
@@ -150,3 +158,152 @@ def test_exact_prefix_sums():
         assert hi[i + 1] == float(exact)  # correctly rounded
         assert abs(Fraction(float(hi[i + 1])) + Fraction(float(lo[i + 1])) - exact) <= abs(
             exact) * Fraction(1, 2**104) + Fraction(1, 2**1074)
+
+
+# ---------------------------------------------------------------------------------------------
+# IT2 consequents: the upper set from the upper MFs, the lower set from the lower MFs (their own
+# supports, peaks, order and prefix sums); sets that overlap three at a point and supports that
+# start together at the universe's edge (fou_shift's consequents) included
+
+def _edge_rows(system):
+    """Rows where one rule fires, none fires, and firings are tiny (set edges, 1e-12 and
+    1e-170 inside a support), for the reference system's inputs."""
+    rows = [[-180.0, -100.0], [180.0, 100.0], [0.0, 0.0], [-90.0, 50.0], [400.0, -400.0]]
+    for v in system.inputs[0].terms:
+        for e in _support_ends(v.mf):
+            for d in (0.0, 1e-12, -1e-12, 1e-170, -1e-170, 1e-6):
+                rows.append([e + d, 3.0])
+                rows.append([7.0, 0.5 * (e + d)])
+    return np.array(rows)
+
+
+def _support_ends(mf):
+    from floats.fuzzy.sets import breakpoints
+
+    return breakpoints(mf)
+
+
+def _few_rules(system, n):
+    """The system with only its first n rules: most rows fire one rule or none."""
+    return replace(system, rules=system.rules[:n])
+
+
+@pytest.mark.parametrize("and_op", ["min", "prod"])
+@pytest.mark.parametrize("implication", ["min", "prod"])
+@pytest.mark.parametrize("fou,cons", [(10.0, 10.0), (3.0, 3.0), (10.0, 0.5), (25.0, 14.0),
+                                      (0.5, 6.0)])
+def test_it2_consequents_agree_with_the_grid(reference_system, and_op, implication, fou, cons):
+    base = replace(reference_system, and_op=and_op, implication=implication)
+    rng_x = _rows(3000, int(fou * 10 + cons))
+    for system, x in ((fou_shift(base, fou, consequents=cons), rng_x),
+                      (fou_shift(_few_rules(base, 4), fou, consequents=cons),
+                       np.concatenate([rng_x[:500], _edge_rows(base)])),
+                      (fou_shift(base, {"u": cons}), rng_x[:500])):  # type-1 inputs
+        got, want, _ = _both(system, x)
+        cs = CompiledSystem(system)
+        assert cs._system_arrays(_kernels.FORM_CENTROID)[11][4] == 2
+        assert np.array_equal(np.isnan(got), np.isnan(want))
+        assert np.nanmax(np.abs(got - want)) <= TOL
+        assert np.all(got[1] <= got[0]) and np.all(got[0] <= got[2])
+    # the pieces path ran for many rows of the whole rule base (it changed their last bits)
+    got, want, _ = _both(fou_shift(base, fou, consequents=cons), rng_x)
+    assert np.mean(got[0] != want[0]) > 0.3
+
+
+def test_it2_consequents_tiny_weights(reference_system):
+    """Firings of 1e-170 (a rule's weight) take the grid path, bit for bit; 1e-12 the pieces."""
+    rules = tuple(replace(r, weight=w) for r, w in
+                  zip(reference_system.rules, [1e-170, 1e-12, 1.0, 0.5] * 10))
+    system = fou_shift(replace(reference_system, rules=rules), 10.0, consequents=True)
+    x = np.concatenate([_rows(2000, 21), _edge_rows(reference_system)])
+    got, want, used = _both(system, x)
+    assert used
+    assert np.array_equal(np.isnan(got), np.isnan(want))
+    assert np.nanmax(np.abs(got - want)) <= TOL
+
+
+def test_it2_consequent_layouts(reference_system):
+    """Random IT2 consequents: upper MFs trapezoids and triangles of random widths (up to three
+    over a point, some starting together at the universe's edge), lower MFs the upper ones
+    scaled and lagged (LagSet) or smaller triangles inside them (some zero on the whole grid).
+    Where both have the structure the pieces agree with the grid; where either lacks it (a
+    support inside another, a lower MF with two bumps) the grid path runs, bit for bit."""
+    from floats.fuzzy import IntervalSet, LagSet, PiecewiseLinear
+
+    rng = np.random.default_rng(17)
+    x = _rows(300, 4)
+    seen = {0: 0, 2: 0}
+    for it in range(80):
+        gaps = rng.uniform(5, 18, 6)
+        centres = -40 + np.cumsum(gaps)[:5]
+        # plateaus of half-width p; an edge reaching up to the neighbour's plateau (1.0: just
+        # the structure, up to three sets over a point), a little past it (> 1: none)
+        ps = [float(rng.choice([0.0, rng.uniform(0, 0.6 * g)])) for g in gaps[:5]]
+        ps = [0.0, *ps, 0.0]
+        mfs = []
+        for j, c in enumerate(centres):
+            p = ps[j + 1]
+            reach = rng.uniform(0.3, 1.0, 2) * (1.0 if rng.uniform() < 0.9 else 1.3)
+            w1 = max(reach[0] * (gaps[j] - p + ps[j]), 0.5)
+            w2 = max(reach[1] * (gaps[j + 1] - p + ps[j + 2]), 0.5)
+            h = float(rng.choice([1.0, rng.uniform(0.3, 1.0)]))
+            up = (Triangle(c - w1, c, c + w2, h) if p == 0.0 else
+                  Trapezoid(c - p - w1, c - p, c + p, c + p + w2, h))
+            kind = rng.integers(0, 4)
+            if kind == 0:
+                mf = LagSet(up, float(rng.uniform(0.2, 1.0)),
+                            (float(rng.uniform(0, 0.9)), float(rng.uniform(0, 0.9))))
+            elif kind == 1:  # a smaller triangle somewhere under the upper MF (maybe nothing)
+                d = float(rng.uniform(0.1, 0.6))
+                lo_ = Triangle(c - d * w1, c, c + d * w2, h * float(rng.uniform(0.05, 1.0)))
+                mf = IntervalSet(up, lo_)
+            elif kind == 2 and it % 5 == 0:  # two bumps under it: no structure
+                mf = IntervalSet(up, PiecewiseLinear(((c - w1, 0.0), (c - 0.5 * w1, 0.2 * h),
+                                                     (c, 0.05 * h), (c + 0.5 * w2, 0.2 * h),
+                                                     (c + w2, 0.0))))
+            else:
+                mf = LagSet(up, 1.0, (0.5, 0.5))
+            mfs.append(mf)
+        terms = tuple(Term(t.label, mf) for t, mf in zip(reference_system.output.terms, mfs))
+        imp = "prod" if it % 2 else "min"
+        try:
+            system = fou_shift(replace(reference_system, implication=imp, output=replace(
+                reference_system.output, terms=terms)), 10.0)
+            got, want, _ = _both(system, x)
+        except Exception as exc:  # a set entirely outside the output universe, or a lower MF
+            assert "zero over the whole" in str(exc) or "lower MF above" in str(exc), exc
+            continue
+        flag = int(CompiledSystem(system)._system_arrays(_kernels.FORM_CENTROID)[11][4])
+        seen[flag] += 1
+        assert np.array_equal(np.isnan(got), np.isnan(want))
+        if flag:
+            assert np.nanmax(np.abs(got - want)) <= TOL
+        else:
+            assert np.array_equal(got, want, equal_nan=True)
+    assert seen[2] >= 10 and seen[0] >= 5, seen
+
+
+def test_lower_mfs_without_the_structure_take_the_grid_path(reference_system):
+    from floats.fuzzy import IntervalSet, PiecewiseLinear
+
+    # upper MFs with the structure (the reference's), lower MFs with two bumps each
+    terms = []
+    for t in reference_system.output.terms:
+        a, b, c = t.mf.a, t.mf.b, t.mf.c
+        if a < b < c:
+            lo_ = PiecewiseLinear(((a, 0.0), (0.5 * (a + b), 0.3), (b, 0.1),
+                                   (0.5 * (b + c), 0.3), (c, 0.0)))
+        else:  # (the edge sets: a triangle inside)
+            lo_ = Triangle(a, b, 0.5 * (b + c), 0.4)
+        terms.append(Term(t.label, IntervalSet(t.mf, lo_)))
+    system = fou_shift(replace(reference_system, output=replace(reference_system.output,
+                                                                terms=tuple(terms))), 10.0)
+    cs = CompiledSystem(system)
+    assert cs._system_arrays(_kernels.FORM_CENTROID)[11][4] == 0
+    x = _rows(500, 13)
+    got, want, used = _both(system, x)
+    assert not used
+    assert np.array_equal(got, want, equal_nan=True)
+    # and as the system evaluates: the grid path's bits
+    r = system.evaluate(x, "exact")
+    assert np.array_equal(np.stack([r.y, r.yl, r.yr]), want, equal_nan=True)

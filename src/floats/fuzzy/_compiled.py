@@ -171,59 +171,41 @@ class CompiledSystem:
         _kernels.infer(x, form, alg, no_fire, y, yl, yr, *arrays)
 
     def _pieces(self):
-        """``(ok, peak, sorder, cross, slope, cpre)`` for the exact centroid's sums over pieces
-        of the aggregated sets (:func:`floats.fuzzy._kernels._pieces`): ``ok`` when the type-1
-        consequents have the structure that needs (each unimodal on the grid, no support inside
-        another, only neighbours overlapping, and on an overlap the left set does not rise and
-        the right one does not fall); ``cpre`` holds the prefix sums, each correctly rounded
-        (summed exactly in integers)."""
+        """``(flag, upper, lower)`` for the exact centroid's sums over pieces of the aggregated
+        sets (:func:`floats.fuzzy._kernels._pieces`). ``flag``: 0 when the consequents lack
+        the structure that needs (the grid path), 1 when both sets are pieces of the upper MFs
+        (type-1 consequents, or IT2 ones whose lower MFs are their upper ones on the grid), 2
+        for IT2 consequents whose upper and lower MFs each have it (the lower set from the
+        lower MFs). ``upper``: ``(peak, sorder, cross, slope, cpre)`` of the upper MFs (see
+        :func:`_structure`), ``lower``: ``(slo, shi, peak, sorder, cross, slope, cpre)`` of
+        the lower MFs (flag 2; else the upper MFs')."""
         cg = self.cgrid
-        k, n = cg.shape
-        peak = np.argmax(cg, axis=1).astype(np.int64)
-        sorder = np.argsort(self.slo, kind="stable").astype(np.int64)
-        cpre = np.zeros((4, k + 1, n + 1))
-        # (IT2 consequents whose lower MFs are their upper ones on the grid are type-1 ones)
-        ok = (not self.cons_t2 or np.array_equal(self.cgrid_l, cg)) and not self.is_t1 and k > 0
-        for i in range(k):
-            a, b, p = self.slo[i], self.shi[i], peak[i]
-            c = cg[i]
-            ok = ok and b > a and bool(np.all(np.diff(c[a:p + 1]) >= 0.0)) and bool(
-                np.all(np.diff(c[p:b]) <= 0.0))
-        for q in range(k - 1):
-            i, j = sorder[q], sorder[q + 1]
-            ok = ok and self.slo[j] > self.slo[i] and self.shi[j] > self.shi[i]
-            if q + 2 < k:
-                ok = ok and self.shi[i] <= self.slo[sorder[q + 2]]
-            if self.slo[j] < self.shi[i]:  # the overlap [slo_j, shi_i)
-                ok = ok and self.slo[j] >= peak[i] and self.shi[i] - 1 <= peak[j]
-        cross = np.zeros(k, dtype=np.int64)
-        slope = np.zeros((2, k))
-        if not ok:
-            return False, peak, sorder, cross, slope, cpre
-        for q in range(k - 1):
-            i, j = sorder[q], sorder[q + 1]
-            a, b = self.slo[j], self.shi[i]
-            above = np.nonzero(cg[j, a:b] > cg[i, a:b])[0] if a < b else np.zeros(0)
-            cross[q] = a + int(above[0]) if above.size else b
-        for i in range(k):
-            a, b, p = self.slo[i], self.shi[i], peak[i]
-            if cg[i, p] - cg[i, a] > 1e-9:
-                slope[0, i] = (p - a) / (cg[i, p] - cg[i, a])
-            if cg[i, p] - cg[i, b - 1] > 1e-9:
-                slope[1, i] = (b - 1 - p) / (cg[i, p] - cg[i, b - 1])
-        x = self.grid
-        for i in range(k):
-            cpre[0:2, i] = _exact_prefix(cg[i])
-            cpre[2:4, i] = _exact_prefix(x * cg[i])
-        cpre[0, k] = np.arange(n + 1, dtype=np.float64)
-        cpre[2:4, k] = _exact_prefix(x)
-        return True, peak, sorder, cross, slope, cpre
+        k = cg.shape[0]
+        own = self.cons_t2 and not np.array_equal(self.cgrid_l, cg)
+        ok, *upper = _structure(cg, self.slo, self.shi, self.grid, own)
+        ok = ok and (own or not self.is_t1) and k > 0  # (type-1 inputs: u == l unless own)
+        lower = (self.slo, self.shi, *upper)
+        if own and ok:
+            cl = self.cgrid_l
+            slo = np.zeros(k, dtype=np.int64)
+            shi = np.zeros(k, dtype=np.int64)
+            for i in range(k):
+                nz = np.nonzero(cl[i] > 0.0)[0]
+                if nz.size:
+                    slo[i] = nz[0]
+                    shi[i] = nz[-1] + 1
+            ok_l, *rest = _structure(cl, slo, shi, self.grid, True)
+            if ok_l:
+                lower = (slo, shi, *rest)
+            ok = ok_l
+        return (2 if own else 1) if ok else 0, upper, lower
 
     def _system_arrays(self, form, pieces=True):
         """The kernel's arguments that describe the system, packed in its order (built once
         per form: looking up and passing thirty arrays on every call costs more than a row's
         inference). ``pieces=False``: the exact centroid sums the grid points
-        (the path the other type-reductions take; the tests compare the two)."""
+        (the path the other type-reductions take; the tests compare the two). With IT2
+        consequents cgrid, cons_int and (centroid form) ccent have the lower MFs' rows too."""
         if form == _kernels.FORM_COS:
             ccent, corder, ccent_r, corder_r = self.centres()
             if not self.cons_t2:  # type-1 consequents: the right ends are the left ends
@@ -234,10 +216,19 @@ class CompiledSystem:
             corder = corder_r = np.arange(k, dtype=np.int64)
         if self._piece_arrays is None:
             self._piece_arrays = self._pieces()
-        ok, peak, sorder, cross, slope, cpre = self._piece_arrays
-        ok = ok and pieces and form == _kernels.FORM_CENTROID and not self.is_t1
+        flag, (peak, sorder, cross, slope, cpre), lower = self._piece_arrays
+        if not (pieces and form == _kernels.FORM_CENTROID):
+            flag = 0
+        cent = [ccent, ccent_r]
+        ints = [self.slo, self.shi, corder, corder_r, peak, sorder, cross]
         if form == _kernels.FORM_CENTROID:  # (the centroid form reads no centres)
-            ccent, ccent_r = slope
+            cent = [*slope]
+        if self.cons_t2:
+            slo_l, shi_l, peak_l, sorder_l, cross_l, slope_l, cpre_l = lower
+            ints += [slo_l, shi_l, corder, corder_r, peak_l, sorder_l, cross_l]
+            cpre = np.concatenate([cpre, cpre_l])
+            if form == _kernels.FORM_CENTROID:
+                cent += [*slope_l]
         return (
             np.stack([self.ulo, self.uhi]),
             np.stack([self.set_var, self.code_u, self.mod_u, self.code_l, self.mod_l]),
@@ -245,21 +236,89 @@ class CompiledSystem:
             np.stack([self.plx, self.ply]),
             self.ante, self.weight, self.cons, self.grid,
             self._packed_grid(cpre),
-            np.stack([self.slo, self.shi, corder, corder_r, peak, sorder, cross]),
-            np.stack([ccent, ccent_r]),
-            np.array([self.is_t1, self.and_prod, self.imp_prod, self.cons_t2, ok],
+            np.stack(ints),
+            np.stack(cent),
+            np.array([self.is_t1, self.and_prod, self.imp_prod, self.cons_t2, flag],
                      dtype=np.int64),
         )
 
     def _packed_grid(self, cpre):
         """The kernel's ``cgrid``: upper and lower consequent MFs on the grid (padded by a
-        row and a column) and the prefix sums ``cpre``."""
+        row and a column) and the prefix sums ``cpre`` (4 rows; 8 with IT2 consequents, the
+        lower MFs' after the upper ones')."""
         k, n = self.cgrid.shape
-        out = np.zeros((6, k + 1, n + 1))
+        out = np.zeros((2 + cpre.shape[0], k + 1, n + 1))
         out[0, :k, :n] = self.cgrid
         out[1, :k, :n] = self.cgrid_l if self.cons_t2 else self.cgrid
-        out[2:6] = cpre
+        out[2:] = cpre
         return out
+
+
+def _structure(cg, slo, shi, x, general):
+    """``(ok, peak, sorder, cross, slope, cpre)`` of the MFs ``cg`` (K, N) on the grid ``x``
+    with supports [slo, shi): ``ok`` when they have the structure the pieces need, each
+    unimodal on the grid (first maximum ``peak``) and, sorted by support (``sorder``), where
+    two overlap the earlier one does not rise and the later one does not fall. ``general``
+    False: only neighbours may overlap and every set must be nonzero somewhere on the grid (the
+    check type-1 consequents have always had); True: any number may overlap (the later one then
+    ending no earlier), sets zero on the whole grid are skipped. ``cross[q]``: where the set
+    sorder[q + 1] rises above sorder[q]; ``slope``: points per unit of membership on each
+    rising edge (0: from the start to the first maximum) and falling edge (1: from the last
+    maximum to the end); ``cpre`` the prefix sums of each MF and of x times it,
+    each correctly rounded (summed exactly in integers) and kept as hi + lo, plus a row of 1."""
+    k, n = cg.shape
+    peak = np.argmax(cg, axis=1).astype(np.int64)
+    cpre = np.zeros((4, k + 1, n + 1))
+    cross = np.zeros(k, dtype=np.int64)
+    slope = np.zeros((2, k))
+    if general:
+        sorder = np.lexsort((shi, slo)).astype(np.int64)
+    else:
+        sorder = np.argsort(slo, kind="stable").astype(np.int64)
+    ok = True
+    for i in range(k):
+        a, b, p = slo[i], shi[i], peak[i]
+        c = cg[i]
+        ok = ok and (b > a or general) and bool(np.all(np.diff(c[a:p + 1]) >= 0.0)) and bool(
+            np.all(np.diff(c[p:b]) <= 0.0))
+    if general:
+        live = [i for i in sorder if shi[i] > slo[i]]
+        for q, i in enumerate(live):
+            for j in live[q + 1:]:
+                a, b = slo[j], shi[i]
+                if a < b:  # the overlap [a, b): i does not rise, j does not fall
+                    ok = ok and shi[j] >= b and bool(np.all(np.diff(cg[i, a:b]) <= 0.0)) and (
+                        bool(np.all(np.diff(cg[j, a:b]) >= 0.0)))
+    else:
+        for q in range(k - 1):
+            i, j = sorder[q], sorder[q + 1]
+            ok = ok and slo[j] > slo[i] and shi[j] > shi[i]
+            if q + 2 < k:
+                ok = ok and shi[i] <= slo[sorder[q + 2]]
+            if slo[j] < shi[i]:  # the overlap [slo_j, shi_i)
+                ok = ok and slo[j] >= peak[i] and shi[i] - 1 <= peak[j]
+    if not ok:
+        return False, peak, sorder, cross, slope, cpre
+    for q in range(k - 1):
+        i, j = sorder[q], sorder[q + 1]
+        a, b = slo[j], shi[i]
+        above = np.nonzero(cg[j, a:b] > cg[i, a:b])[0] if a < b else np.zeros(0)
+        cross[q] = a + int(above[0]) if above.size else b
+    for i in range(k):
+        a, b, p = slo[i], shi[i], peak[i]
+        if b <= a:
+            continue
+        last = b - 1 - int(np.argmax(cg[i, a:b][::-1]))  # the last maximum
+        if cg[i, p] - cg[i, a] > 1e-9:
+            slope[0, i] = (p - a) / (cg[i, p] - cg[i, a])
+        if cg[i, p] - cg[i, b - 1] > 1e-9:
+            slope[1, i] = (b - 1 - last) / (cg[i, p] - cg[i, b - 1])
+    for i in range(k):
+        cpre[0:2, i] = _exact_prefix(cg[i])
+        cpre[2:4, i] = _exact_prefix(x * cg[i])
+    cpre[0, k] = np.arange(n + 1, dtype=np.float64)
+    cpre[2:4, k] = _exact_prefix(x)
+    return True, peak, sorder, cross, slope, cpre
 
 
 def _exact_prefix(v) -> np.ndarray:

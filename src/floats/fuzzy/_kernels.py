@@ -860,88 +860,111 @@ def _pieces(f, cg, ci, slope, imp_prod, lo, hi, iw, pw, r):
     """The aggregated set max_k min(f_k, c_k) (or max_k f_k c_k) over [lo, hi) as pieces: piece
     j covers [pa[j], pa[j + 1]) (pa[n] = hi) and there equals pv[j] * c_pk[j] (pk = K: the
     constant pv[j]; pv = 0: a gap; pa, pk are rows 2 r, 2 r + 1 of iw, pv row r of pw). Needs
-    the consequents' structure that the compiled system checked (each unimodal on the grid,
-    sorted by support, only neighbours overlapping, where the left one does not rise and the
-    right one does not fall). ``cg`` is the kernel's packed cgrid, ``ci`` its cons_int (slo,
-    shi, -, -, peak, sorder, cross: ci[6, q] is where the unclipped set ci[5, q + 1] rises
-    above ci[5, q]); ``slope``: points per unit of membership on each set's rising (0) and
-    falling (1) edge, for the guesses. Returns the number of pieces."""
+    the consequents' structure that the compiled system checked: each unimodal on the grid (or
+    zero on it: skipped), sorted by support (start, then end), and wherever two overlap the
+    earlier one does not rise and the later one does not fall (then once a later set is above
+    an earlier one it stays so, and the sets that make up the maximum come in that order: for
+    the current set, the later set that rises above it first takes over there). ``cg`` is
+    the kernel's packed cgrid (c_k = cg[0, k]), ``ci`` its cons_int (slo, shi, -, -, peak,
+    sorder, cross: ci[6, q] is where the unclipped set ci[5, q + 1] rises above ci[5, q]);
+    ``slope``: points per unit of membership on each set's rising (0) and falling (1) edge,
+    for the guesses (from the support's start and from its end). Returns the number of
+    pieces."""
     n_k = ci.shape[1]
     ra = 2 * r
     rk = 2 * r + 1
     n = 0
     pos = lo
-    carry_q = -1
-    carry_t = 0
-    for q in range(n_k):
+    q = 0
+    while q < n_k and (f[ci[5, q]] <= 0.0 or ci[1, ci[5, q]] <= ci[0, ci[5, q]]):
+        q += 1
+    a = ci[0, ci[5, q]] if q < n_k else lo
+    while q < n_k:
         k = ci[5, q]
         fk = f[k]
-        if fk <= 0.0:
-            continue
-        a = ci[0, k]
         b = ci[1, k]
-        if carry_q == q:
-            a = carry_t
         pe = ci[4, k]
         end = b
-        if q + 1 < n_k:
-            k2 = ci[5, q + 1]
-            f2 = f[k2]
+        nxt = n_k  # the set that takes over at end (n_k: none)
+        for q2 in range(q + 1, n_k):
+            k2 = ci[5, q2]
             a2 = ci[0, k2]
-            if f2 > 0.0 and a2 < b:  # the overlap [a2, b): where does k2 rise above k?
-                if imp_prod:
-                    end = _cross_prod(cg, k, fk, k2, f2, a2, b)
+            if a2 >= end:
+                break
+            f2 = f[k2]
+            b2 = ci[1, k2]
+            if f2 <= 0.0 or b2 <= a2:
+                continue
+            # the overlap [a2, b): where does k2 rise above k?
+            if imp_prod:
+                t = _cross_prod(cg, k, fk, k2, f2, a2, b)
+            else:
+                # min(f2, c2) > min(fk, ck) iff (f2 > fk or ck < f2) and (c2 > fk or
+                # c2 > ck): each holds from some point on, the whole from the later
+                if f2 > fk:
+                    ta = a2
                 else:
-                    # min(f2, c2) > min(fk, ck) iff (f2 > fk or ck < f2) and (c2 > fk or
-                    # c2 > ck): each holds from some point on, the whole from the later
-                    if f2 > fk:
-                        ta = a2
-                    else:
-                        g = pe + np.int64((cg[0, k, pe] - f2) * slope[1, k]) + 1
-                        ta = _down(cg, k, a2, b, f2, g)
-                    g = a2 + np.int64((fk - cg[0, k2, a2]) * slope[0, k2])
-                    tb = _up(cg, k2, a2, b, fk, g, np.bool_(True))
-                    if ci[6, q] < tb:
-                        tb = ci[6, q]
-                    end = ta if ta > tb else tb
-                carry_q = q + 1
-                carry_t = end
-        if a >= end:
-            continue
-        if a > pos:  # a gap: no set fired here
-            iw[ra, n] = pos
-            iw[rk, n] = n_k
-            pw[r, n] = 0.0
-            n += 1
-        top = cg[0, k, pe]
-        if imp_prod or fk >= top:
-            iw[ra, n] = a
-            iw[rk, n] = k
-            pw[r, n] = fk if imp_prod else 1.0
-            n += 1
-        else:  # c_k below f_k, the plateau f_k on [r0, r1), c_k again
-            a0 = ci[0, k]
-            g = a0 + np.int64((fk - cg[0, k, a0]) * slope[0, k])
-            r0 = _up(cg, k, a0, pe, fk, g, np.bool_(False))
-            r1 = _down(cg, k, pe + 1, b, fk, pe + np.int64((top - fk) * slope[1, k]) + 1)
-            if a < r0:
+                    g = b - np.int64((f2 - cg[0, k, b - 1]) * slope[1, k])
+                    ta = _down(cg, k, a2, b, f2, g)
+                g = a2 + np.int64((fk - cg[0, k2, a2]) * slope[0, k2])
+                tb = _up(cg, k2, a2, b, fk, g, np.bool_(True))
+                tc = ci[6, q] if q2 == q + 1 else _cross_prod(cg, k, 1.0, k2, 1.0, a2, b)
+                if tc < tb:
+                    tb = tc
+                t = ta if ta > tb else tb
+            if t >= b and b2 <= b:  # never above k, and ends with it
+                continue
+            if t < a:
+                t = a
+            if t < end or (t == end and nxt == n_k):
+                end = t
+                nxt = q2
+        if a < end:
+            if a > pos:  # a gap: no set fired here
+                iw[ra, n] = pos
+                iw[rk, n] = n_k
+                pw[r, n] = 0.0
+                n += 1
+            top = cg[0, k, pe]
+            if imp_prod or fk >= top:
                 iw[ra, n] = a
                 iw[rk, n] = k
-                pw[r, n] = 1.0
+                pw[r, n] = fk if imp_prod else 1.0
                 n += 1
-            s = max(a, r0)
-            if s < min(r1, end):
-                iw[ra, n] = s
-                iw[rk, n] = n_k
-                pw[r, n] = fk
-                n += 1
-            s = max(a, r1)
-            if s < end:
-                iw[ra, n] = s
-                iw[rk, n] = k
-                pw[r, n] = 1.0
-                n += 1
-        pos = end
+            else:  # c_k below f_k, the plateau f_k on [r0, r1), c_k again
+                a0 = ci[0, k]
+                g = a0 + np.int64((fk - cg[0, k, a0]) * slope[0, k])
+                r0 = _up(cg, k, a0, pe, fk, g, np.bool_(False))
+                r1 = _down(cg, k, pe + 1, b, fk, b - np.int64((fk - cg[0, k, b - 1]) * slope[1, k]))
+                if a < r0:
+                    iw[ra, n] = a
+                    iw[rk, n] = k
+                    pw[r, n] = 1.0
+                    n += 1
+                s = max(a, r0)
+                if s < min(r1, end):
+                    iw[ra, n] = s
+                    iw[rk, n] = n_k
+                    pw[r, n] = fk
+                    n += 1
+                s = max(a, r1)
+                if s < end:
+                    iw[ra, n] = s
+                    iw[rk, n] = k
+                    pw[r, n] = 1.0
+                    n += 1
+            pos = end
+        if nxt < n_k:
+            q = nxt
+            a = end
+            continue
+        # k ended with no set above it: the next set that fired starts after it
+        q += 1
+        while q < n_k and (f[ci[5, q]] <= 0.0 or ci[1, ci[5, q]] <= ci[0, ci[5, q]]
+                           or ci[0, ci[5, q]] < b):
+            q += 1
+        if q < n_k:
+            a = ci[0, ci[5, q]]
     if pos < hi:
         iw[ra, n] = pos
         iw[rk, n] = n_k
@@ -957,17 +980,21 @@ def _piece_sums(pre, iw, pw, r, n):
     over [lo, pa[j]) (rows 2 + 4 r, 3 + 4 r of pw; j = 0..n, so column n is the whole set)
     and over [pa[j], hi) (rows 4 + 4 r, 5 + 4 r). ``pre`` (the packed cgrid) holds each
     prefix sum as a pair (pre[2] + pre[3] of w, pre[4] + pre[5] of x w): a range's sum is
-    then accurate to its own size, not to the size of the prefix sums it is taken from."""
+    then accurate to its own size, not to the size of the prefix sums it is taken from. With
+    IT2 consequents (``pre`` of 10 rows) the lower set's (r = 1) are pre[6:10], of the lower
+    MFs."""
     ra = 2 * r
     rk = 2 * r + 1
     o = 2 + 4 * r
+    p = 2 + 4 * r if pre.shape[0] > 6 else 2
     for j in range(n):  # each piece's sums, into the rows of the sums after it
         k = iw[rk, j]
         a = iw[ra, j]
         b = iw[ra, j + 1]
         v = pw[r, j]
-        pw[o + 2, j] = v * ((pre[2, k, b] - pre[2, k, a]) + (pre[3, k, b] - pre[3, k, a]))
-        pw[o + 3, j] = v * ((pre[4, k, b] - pre[4, k, a]) + (pre[5, k, b] - pre[5, k, a]))
+        pw[o + 2, j] = v * ((pre[p, k, b] - pre[p, k, a]) + (pre[p + 1, k, b] - pre[p + 1, k, a]))
+        pw[o + 3, j] = v * ((pre[p + 2, k, b] - pre[p + 2, k, a])
+                            + (pre[p + 3, k, b] - pre[p + 3, k, a]))
     s0 = 0.0
     s1 = 0.0
     for j in range(n):
@@ -993,7 +1020,9 @@ def _switched(pre, iw, pw, nu, nl, s, ju, jl, right, sl0, sl1):
     """(piece of u, piece of l, D, N) at switch point s: points i < s on the upper set and the
     rest on the lower (yl), or i >= s on the upper (``right``, yr); the pieces are walked to
     the ones holding s from the given ones. yl's sums are taken from the left, yr's from the
-    right, so each is accurate to the weights it adds."""
+    right, so each is accurate to the weights it adds. (l's prefix sums: pre[6:10] if ``pre``
+    has them, as :func:`_piece_sums`.)"""
+    pl = 6 if pre.shape[0] > 6 else 2
     while ju + 1 < nu and iw[0, ju + 1] <= s:
         ju += 1
     while ju > 0 and iw[0, ju] > s:
@@ -1010,6 +1039,7 @@ def _switched(pre, iw, pw, nu, nl, s, ju, jl, right, sl0, sl1):
         row = 2 * t
         k = iw[row + 1, j]
         v = pw[t, j]
+        p = 2 if t == 0 else pl
         if right:
             c0 = pw[4 + 4 * t, j + 1]
             c1 = pw[5 + 4 * t, j + 1]
@@ -1020,8 +1050,9 @@ def _switched(pre, iw, pw, nu, nl, s, ju, jl, right, sl0, sl1):
             c1 = pw[3 + 4 * t, j]
             a = iw[row, j]
             b = s
-        h0 = c0 + v * ((pre[2, k, b] - pre[2, k, a]) + (pre[3, k, b] - pre[3, k, a]))
-        h1 = c1 + v * ((pre[4, k, b] - pre[4, k, a]) + (pre[5, k, b] - pre[5, k, a]))
+        h0 = c0 + v * ((pre[p, k, b] - pre[p, k, a]) + (pre[p + 1, k, b] - pre[p + 1, k, a]))
+        h1 = c1 + v * ((pre[p + 2, k, b] - pre[p + 2, k, a])
+                       + (pre[p + 3, k, b] - pre[p + 3, k, a]))
         if t == 0:
             e0 = h0
             e1 = h1
@@ -1121,20 +1152,25 @@ def infer(
     weight,  # (R,)
     cons,  # (R,) consequent index
     grid,  # (N,) output points
-    cgrid,  # (6, K + 1, N + 1): consequent upper MFs on the grid (cgrid[0, k, :N]), the lower
-    #         MFs (cgrid[1]: used with IT2 consequents; for type-1 consequents a copy of the
-    #         upper), and for the exact centroid by pieces (flags[4]) prefix sums over the grid
-    #         as pairs hi + lo: cgrid[2 + h, k, i] of each consequent's MF (sum of
-    #         cgrid[0, k, :i]), cgrid[4 + h, k, i] of x times it; row K is the constant 1
-    #         (cgrid[2, K, i] = i, cgrid[4 + h, K, i] the sum of grid[:i])
-    cons_int,  # (6, K) int: support [slo, shi) of each consequent's upper MF on the grid,
-    #            the consequents sorted by their centroid's left end (corder) and by its right
-    #            end (corder_r), each one's peak on the grid (first maximum), the consequents
-    #            sorted by their support (sorder)
+    cgrid,  # (6, K + 1, N + 1), (10, ...) with IT2 consequents: consequent upper MFs on the
+    #         grid (cgrid[0, k, :N]), the lower MFs (cgrid[1]: used with IT2 consequents; for
+    #         type-1 consequents a copy of the upper), and for the exact centroid by pieces
+    #         (flags[4]) prefix sums over the grid as pairs hi + lo: cgrid[2 + h, k, i] of
+    #         each consequent's upper MF (sum of cgrid[0, k, :i]), cgrid[4 + h, k, i] of x
+    #         times it; row K is the constant 1 (cgrid[2, K, i] = i, cgrid[4 + h, K, i] the
+    #         sum of grid[:i]); with IT2 consequents cgrid[6:10] the same of the lower MFs
+    cons_int,  # (7, K) int, (14, K) with IT2 consequents: support [slo, shi) of each
+    #            consequent's upper MF on the grid, the consequents sorted by their
+    #            centroid's left end (corder) and by its right end (corder_r), each one's peak
+    #            on the grid (first maximum), the consequents sorted by their support
+    #            (sorder), where each rises above the one before it (cross); rows 7:14 the
+    #            same of the lower MFs
     ccent,  # (2, K): the consequents' centroids, left and right ends (centre of sets; equal
-    #         for type-1 consequents)
+    #         for type-1 consequents); centroid form: the MFs' edge slopes for the pieces'
+    #         guesses, (4, K) with IT2 consequents (the lower MFs' in rows 2:4)
     flags,  # (5,) int: is_t1 (every input set type-1), and_prod, imp_prod, cons_t2 (IT2
-    #         consequents), pieces (the exact centroid may take its sums from cgrid[2:6])
+    #         consequents), pieces (the exact centroid may take its sums from the prefix
+    #         sums: 1 both sets of the upper MFs, 2 the lower set of the lower MFs)
 ):
     par_u = par[0]
     par_l = par[1]
@@ -1181,9 +1217,20 @@ def infer(
     xr = work[o + 6:o + 6 + n_in]
     pwork = ccent  # (placeholders of the right types: making a view costs ~25 ns a call)
     iwork = cons_int
+    # the lower set's pieces: of the upper MFs, or (flags[4] == 2, IT2 consequents whose lower
+    # MFs have the structure too) of the lower MFs cgrid[1], their supports, peaks, order and
+    # crossings cons_int[7:14], their slopes ccent[2:4] and prefix sums cgrid[6:10]
+    own_l = pieces and flags[4] == 2
+    cg_l = cgrid
+    ci_l = cons_int
+    sl_l = ccent
     if pieces:
         pwork = work[n_small:n_small + 10 * m_p].reshape((10, m_p))
         iwork = work[n_small + 10 * m_p:n_small + 14 * m_p].view(np.int64).reshape((4, m_p))
+        if own_l:
+            cg_l = cgrid[1:]
+            ci_l = cons_int[7:]
+            sl_l = ccent[2:]
     x0 = grid[0]
     idx = (n_grid - 1) / (grid[n_grid - 1] - grid[0]) if n_grid > 1 else 0.0
     for row in range(n):
@@ -1329,8 +1376,9 @@ def infer(
             continue
         if pieces and hi - lo > 1:
             # the sums from prefix sums over the pieces of the aggregated sets, unless lower
-            # and upper are one set (then the type-1 centroid of the grid path, bit for bit)
-            # or a firing is so small that the grid path's products would underflow
+            # and upper are one set (then the grid path, bit for bit), the lower set is zero
+            # (own lower MFs: the grid path's chains stop at once, KM steps would not) or a
+            # firing is so small that the grid path's products would underflow
             use = False
             for k in range(k_cons):
                 f_u = fu[k]
@@ -1339,13 +1387,15 @@ def infer(
                     if f_u < 1e-150 or (f_l > 0.0 and f_l < 1e-150):
                         use = False
                         break
-                    if f_l != f_u and (imp_prod or f_l < cgrid[0, k, cons_int[4, k]]):
+                    if own_l:  # (l differs from u even where the firings are equal)
+                        if f_l > 0.0 and cons_int[8, k] > cons_int[7, k]:
+                            use = True
+                    elif f_l != f_u and (imp_prod or f_l < cgrid[0, k, cons_int[4, k]]):
                         use = True
             if use:
                 nu = _pieces(fu, cgrid, cons_int, ccent, imp_prod, lo, hi, iwork, pwork,
                              np.int64(0))
-                nl = _pieces(fl, cgrid, cons_int, ccent, imp_prod, lo, hi, iwork, pwork,
-                             np.int64(1))
+                nl = _pieces(fl, cg_l, ci_l, sl_l, imp_prod, lo, hi, iwork, pwork, np.int64(1))
                 _piece_sums(cgrid, iwork, pwork, np.int64(0), nu)
                 _piece_sums(cgrid, iwork, pwork, np.int64(1), nl)
                 yl = _seg_end(grid, cgrid, iwork, pwork, nu, nl, lo, hi, x0, idx, np.bool_(False))
