@@ -1,20 +1,20 @@
 """The first run's compilation is split over two processes (floats.experiment._warm): a helper
-compiles the type-reduction kernels with ``compile_type_reduction`` while the forkserver
-compiles the pieces kernels with ``compile_pieces``, and the engine's ``infer`` then only loads
-them from numba's cache. That works only while both call them with exactly the argument types
-``infer`` does; this test compiles in a fresh cache, the way a first run does, and fails if
-``infer`` compiles any of them again."""
+compiles the type-reduction and pieces kernels with ``compile_type_reduction`` and
+``compile_pieces``, and the engine's ``infer`` then only loads them from numba's cache. That
+works only while they are called with exactly the argument types ``infer`` calls them with;
+this test compiles in a fresh cache, the way a first run does, and fails if ``infer`` compiles
+any of them again, or compiles the general type-reductions (the study needs only the exact
+one)."""
 
 from __future__ import annotations
 
 import subprocess
 import sys
 
-HELPER = "from floats.fuzzy import _kernels; _kernels.compile_type_reduction()"
+HELPER = ("from floats.fuzzy import _kernels; _kernels.compile_type_reduction(); "
+          "_kernels.compile_pieces()")
 
 MAIN = """
-from floats.fuzzy import _kernels
-_kernels.compile_pieces()
 from numba.core import event
 compiled = []
 class Listener(event.Listener):
@@ -34,9 +34,8 @@ print(",".join(sorted(set(compiled))))
 
 
 def test_infer_loads_the_helpers_type_reduction_kernels(tmp_path):
-    from pathlib import Path
-
     import os
+    from pathlib import Path
 
     env = {"NUMBA_CACHE_DIR": str(tmp_path / "cache"), "PATH": "/usr/bin:/bin",
            **{k: v for k, v in os.environ.items() if k == "PYTHONPATH"}}
@@ -46,4 +45,6 @@ def test_infer_loads_the_helpers_type_reduction_kernels(tmp_path):
                          check=True, timeout=300, capture_output=True, text=True).stdout
     compiled = set(out.strip().split(","))
     assert not compiled & {"reduce_interval", "_reduce", "centroid", "_sums", "_exact",
-                           "_km_side", "_pieces", "_piece_sums", "_seg_end", "_switched"}, compiled
+                           "_km_side", "_pieces", "_piece_sums", "_seg_end", "_switched",
+                           "_exact_end", "_chain_up", "_chain_down", "_ekm_side", "_eiasc",
+                           "_wu_mendel"}, compiled

@@ -35,7 +35,7 @@ def _both(system, x):
     for pieces in (True, False):
         arrays = cs._system_arrays(form, pieces=pieces)
         r = np.empty((3, x.shape[0]))
-        _kernels.infer(x, form, alg, 0.0, r[0], r[1], r[2], *arrays)
+        _kernels.infer(x, form, alg, 0.0, None, r[0], r[1], r[2], *arrays)
         out.append(r)
     return out[0], out[1], bool(cs._system_arrays(form)[11][4])
 

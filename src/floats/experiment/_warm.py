@@ -4,19 +4,22 @@ worker forked from it starts warm. Best effort: any failure is ignored (workers 
 their first batch, as without this module).
 
 When the kernels are not in numba's on-disk cache yet (a first run), they compile here, once,
-on two cores. The engine's ``infer`` compiles last and alone (it loads the kernels it calls
-from the cache), so everything it calls is compiled first, split in two halves of about the
-same time: a helper process compiles the type-reduction kernels (~4 s) while this process
-compiles the membership kernels and the exact centroid's pieces kernels (~4 s); then this
-process compiles ``infer`` (~4 s) while the helper compiles the simulator's and the fused
-control step's kernels (~2.5 s). With only the simulator's to compile, the helper compiles
-them while this process loads the engine.
+on two cores. Only what the study sails with compiles: the engine's ``infer`` for the centroid
+form with exact type-reduction (``general`` None in :mod:`floats.fuzzy._kernels`; the other
+type-reductions and centre of sets compile when first used). ``infer`` compiles last and alone
+(it loads the kernels it calls from the cache), so everything it calls compiles first, in two
+halves of about the same time: a helper process compiles the type-reduction and pieces kernels
+(~4 s) while this process compiles the membership kernels and the simulator's (~4 s); then
+this process compiles ``infer`` (~3.5 s) while the helper compiles the fused control step's.
+With only the simulator's to compile, the helper compiles them while this process loads the
+engine.
 """
 
 from __future__ import annotations
 
 _FUZZY_PART = ("from floats.fuzzy import _kernels; _kernels.compile_type_reduction(); "
-               "print('fuzzy', flush=True); ")
+               "_kernels.compile_pieces(); print('fuzzy', flush=True); ")
+_FAST_PART = "from floats.control import _fast; _fast.warm()"
 _PID_RUN = "simulate(ControllerSpec('pid'), [RunSetup('double-50', 'I', 0)], time_limit_s=5.0)"
 _SIM_PART = ("from floats.control import ControllerSpec, RunSetup, _fast, simulate; "
              f"{_PID_RUN}; _fast.warm()")
@@ -47,7 +50,7 @@ def _warm() -> None:
 
         fuzzy = not _kernels.type_reduction_cached()
         sim = not _sim_cached()
-        script = (_FUZZY_PART + _SIM_PART if fuzzy and sim else _FUZZY_PART if fuzzy
+        script = (_FUZZY_PART + _FAST_PART if fuzzy and sim else _FUZZY_PART if fuzzy
                   else _SIM_PART if sim else "")
         if script:
             import subprocess
@@ -64,11 +67,11 @@ def _warm() -> None:
         system = default_rudder_system()
         x = np.zeros((1, len(system.inputs)))
         system.compiled()  # the membership kernels (the output sets on the grid)
-        if fuzzy:
-            _kernels.compile_pieces()
+        if fuzzy and sim:
+            simulate(ControllerSpec("pid"), [RunSetup("double-50", "I", 0)], time_limit_s=5.0)
         if fuzzy and helper is not None:
-            helper.stdout.readline()  # the helper's type-reduction kernels are cached ('' if
-            helper.stdout.close()  # it failed: then this process compiles them itself)
+            helper.stdout.readline()  # the helper's kernels are cached ('' if it failed: then
+            helper.stdout.close()  # this process compiles them itself)
         system.evaluate(x)
         fou_shift(system, 10.0).evaluate(x, "exact")
         if helper is not None:

@@ -57,6 +57,7 @@ class CompiledSystem:
         self.grid = np.linspace(lo, hi, system.n_points)
         k = len(out_labels)
         self.cons_t2 = system.output.is_type2
+        self._t1_centroid = self.is_t1 and not self.cons_t2  # (any alg: the T1 centroid)
         self.cgrid = np.empty((k, system.n_points))
         self.cgrid_l = np.empty((k, system.n_points)) if self.cons_t2 else np.empty((0, 0))
         self.slo = np.zeros(k, dtype=np.int64)
@@ -118,7 +119,7 @@ class CompiledSystem:
                 fl = np.minimum(_kernels.mf_values(code_l, mod_l, par_l, px, py, fine), fv)
                 nzf = np.nonzero(fv > 0.0)[0]
                 _kernels.reduce_interval(fine, fl, fv, int(nzf[0]), int(nzf[-1]) + 1,
-                                         _kernels.ALG_EXACT, res)
+                                         _kernels.ALG_EXACT, res, None)
                 ccent[i] = res[1]
                 ccent_r[i] = res[2]
             corder = np.argsort(ccent, kind="stable").astype(np.int64)
@@ -168,7 +169,12 @@ class CompiledSystem:
         arrays = self._arrays.get(form)
         if arrays is None:
             arrays = self._arrays[form] = self._system_arrays(form)
-        _kernels.infer(x, form, alg, no_fire, y, yl, yr, *arrays)
+        # the centroid form's exact type-reduction (and any type-1 system's centroid) takes the
+        # kernel compiled for it alone (general None): a first run compiles only that
+        general = (None if form == _kernels.FORM_CENTROID and (alg == _kernels.ALG_EXACT
+                                                              or self._t1_centroid)
+                   else _kernels.GENERAL)
+        _kernels.infer(x, form, alg, no_fire, general, y, yl, yr, *arrays)
 
     def _pieces(self):
         """``(ok, peak, sorder, cross, slope, cpre)`` for the exact centroid's sums over pieces

@@ -39,6 +39,11 @@ from numba import njit
 
 ALG_EXACT, ALG_KM, ALG_EKM, ALG_EIASC, ALG_NT, ALG_WM, ALG_BMM = range(7)
 FORM_CENTROID, FORM_COS = 0, 1
+# the ``general`` argument of :func:`infer` and :func:`reduce_interval`: GENERAL compiles every
+# form and type-reduction; None compiles only the centroid form's exact type-reduction (numba
+# drops the branches under ``general is not None`` before typing them), which is all the study
+# and every type-1 system need, so that a first run compiles about half of the engine
+GENERAL = np.int64(1)
 TINY = 2.2250738585072014e-308  # smallest normal float64
 
 
@@ -743,8 +748,9 @@ def _wu_mendel(x, l, u, lo, hi, cu, sxl, sl):
 
 
 @njit(cache=True, error_model="numpy")
-def reduce_interval(x, l, u, lo, hi, alg, out):
-    """Type-reduce the IT2 set (l, u) over sorted points x[lo:hi]; write y, yl, yr to out.
+def reduce_interval(x, l, u, lo, hi, alg, out, general):
+    """Type-reduce the IT2 set (l, u) over sorted points x[lo:hi]; write y, yl, yr to out
+    (``general`` None: only ALG_EXACT is compiled, and alg is not read).
 
     ``u`` must be > 0 somewhere in the range. If l == u over the whole range the answer is the
     T1 centroid of u, for every algorithm (same arithmetic as the T1 path)."""
@@ -773,7 +779,9 @@ def reduce_interval(x, l, u, lo, hi, alg, out):
         return
     sxu, su, sxl, sl = _sums(x, l, u, lo, hi)
     cu = sxu / su
-    if alg == ALG_NT:
+    if general is None:
+        yl, yr = _exact(x, l, u, lo, hi, cu, sxl, sl)
+    elif alg == ALG_NT:
         num = 0.0
         den = 0.0
         for i in range(np.uint64(lo), np.uint64(hi)):
@@ -783,7 +791,7 @@ def reduce_interval(x, l, u, lo, hi, alg, out):
         out[1] = np.nan
         out[2] = np.nan
         return
-    if alg == ALG_BMM:
+    elif alg == ALG_BMM:
         if sl > 0.0:
             out[0] = 0.5 * (sxl / sl) + 0.5 * cu
         else:
@@ -791,7 +799,7 @@ def reduce_interval(x, l, u, lo, hi, alg, out):
         out[1] = np.nan
         out[2] = np.nan
         return
-    if alg == ALG_EXACT:
+    elif alg == ALG_EXACT:
         yl, yr = _exact(x, l, u, lo, hi, cu, sxl, sl)
     elif alg == ALG_KM:
         yl = _km_side(x, l, u, lo, hi, cu, np.bool_(False))
@@ -1109,6 +1117,7 @@ def _seg_end(x, pre, iw, pw, nu, nl, lo, hi, x0, idx, right):
 def infer(
     xin,  # (n, n_inputs) float64
     form, alg, no_fire,
+    general,  # None: the centroid form with exact type-reduction only (GENERAL: any)
     out_y, out_yl, out_yr,
     # the system (fixed per compiled system: packed into few arrays, because each argument
     # costs the call ~65 ns to check and unpack, more than a row's inference)
@@ -1254,7 +1263,7 @@ def infer(
         if is_t1:
             for k in range(k_cons):
                 fl[k] = fu[k]
-        if form == FORM_COS:
+        if general is not None and form == FORM_COS:
             cnt = np.int64(0)
             for q in range(k_cons):
                 k = cons_int[2, q]
@@ -1286,17 +1295,17 @@ def infer(
                         if fu[k] > 0.0:
                             pts[cnt] = 0.5 * (ccent[0, k] + ccent[1, k])
                             cnt += 1
-                    reduce_interval(pts, wl, wu, np.int64(0), cnt, alg, res)
+                    reduce_interval(pts, wl, wu, np.int64(0), cnt, alg, res, general)
                     out_y[row] = res[0]
                     out_yl[row] = res[1]
                     out_yr[row] = res[2]
                     continue
                 if alg == ALG_EXACT:
-                    yl = _exact_end(pts, wl, wu, np.int64(0), cnt, False)
-                    yr = _exact_end(pts_r, wl_r, wu_r, np.int64(0), cnt, True)
+                    yl = _exact_end(pts, wl, wu, np.int64(0), cnt, np.bool_(False))
+                    yr = _exact_end(pts_r, wl_r, wu_r, np.int64(0), cnt, np.bool_(True))
                 else:
-                    reduce_interval(pts, wl, wu, np.int64(0), cnt, alg, res)
-                    reduce_interval(pts_r, wl_r, wu_r, np.int64(0), cnt, alg, res_r)
+                    reduce_interval(pts, wl, wu, np.int64(0), cnt, alg, res, general)
+                    reduce_interval(pts_r, wl_r, wu_r, np.int64(0), cnt, alg, res_r, general)
                     yl = res[1]
                     yr = res_r[2]
                 out_y[row] = 0.5 * (yl + yr)
@@ -1309,7 +1318,7 @@ def infer(
                 out_yl[row] = y
                 out_yr[row] = y
             else:
-                reduce_interval(pts, wl, wu, np.int64(0), cnt, alg, res)
+                reduce_interval(pts, wl, wu, np.int64(0), cnt, alg, res, general)
                 out_y[row] = res[0]
                 out_yl[row] = res[1]
                 out_yr[row] = res[2]
@@ -1411,7 +1420,7 @@ def infer(
             out_yl[row] = y
             out_yr[row] = y
         else:
-            reduce_interval(grid, agg_l, agg_u, lo, hi, alg, res)
+            reduce_interval(grid, agg_l, agg_u, lo, hi, alg, res, general)
             out_y[row] = res[0]
             out_yl[row] = res[1]
             out_yr[row] = res[2]
@@ -1466,8 +1475,8 @@ def infer_slices(x, form, alg, universe, sets, par, pl, ante, weight, cons, grid
     which marks a slice in which no rule fired). It lives in this module so that numba's cache,
     which is invalidated per source file, never keeps a copy of an older ``infer``."""
     for k in range(ys.shape[0]):
-        infer(x, form, alg, np.nan, ys[k], yls[k], yrs[k], universe, sets[k], par[k], pl[k],
-              ante, weight, cons, grid, cgrid[k], cons_int[k], ccent[k], flags[k])
+        infer(x, form, alg, np.nan, GENERAL, ys[k], yls[k], yrs[k], universe, sets[k], par[k],
+              pl[k], ante, weight, cons, grid, cgrid[k], cons_int[k], ccent[k], flags[k])
 
 
 def compile_pieces():
@@ -1518,7 +1527,8 @@ def compile_type_reduction() -> None:
     lower = np.zeros(8)
     upper = np.ones(8)
     work = np.empty(3)
-    reduce_interval(x, lower, upper, np.int64(0), np.int64(8), np.int64(ALG_EXACT), work[0:3])
+    reduce_interval(x, lower, upper, np.int64(0), np.int64(8), np.int64(ALG_EXACT), work[0:3],
+                    None)
     centroid(x, upper, np.int64(0), np.int64(8))
 
 

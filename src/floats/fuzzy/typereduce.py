@@ -30,5 +30,7 @@ def centroid_interval(x, lower, upper, algorithm: str = "exact") -> tuple[float,
     if nz.size == 0:
         raise FloatsError("upper: zero everywhere (an empty set has no centroid)")
     out = np.empty(3)
-    _kernels.reduce_interval(x, lo_, up, int(nz[0]), int(nz[-1]) + 1, ALGORITHMS[alg], out)
+    code = ALGORITHMS[alg]
+    _kernels.reduce_interval(x, lo_, up, int(nz[0]), int(nz[-1]) + 1, code, out,
+                             None if code == _kernels.ALG_EXACT else _kernels.GENERAL)
     return float(out[0]), float(out[1]), float(out[2])
