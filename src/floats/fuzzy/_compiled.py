@@ -169,12 +169,15 @@ class CompiledSystem:
         arrays = self._arrays.get(form)
         if arrays is None:
             arrays = self._arrays[form] = self._system_arrays(form)
-        # the centroid form's exact type-reduction (and any type-1 system's centroid) takes the
-        # kernel compiled for it alone (general None): a first run compiles only that
-        general = (None if form == _kernels.FORM_CENTROID and (alg == _kernels.ALG_EXACT
-                                                              or self._t1_centroid)
-                   else _kernels.GENERAL)
-        _kernels.infer(x, form, alg, no_fire, general, y, yl, yr, *arrays)
+        _kernels.infer(x, form, alg, no_fire, self.general(form, alg), y, yl, yr, *arrays)
+
+    def general(self, form, alg):
+        """The kernel's ``general`` argument: None (the kernel compiled for the centroid form's
+        exact type-reduction alone, so that a first run compiles only that) for that and for
+        any type-1 system's centroid, else ``_kernels.GENERAL``."""
+        if form == _kernels.FORM_CENTROID and (alg == _kernels.ALG_EXACT or self._t1_centroid):
+            return None
+        return _kernels.GENERAL
 
     def _pieces(self):
         """``(ok, peak, sorder, cross, slope, cpre)`` for the exact centroid's sums over pieces

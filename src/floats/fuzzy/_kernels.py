@@ -1467,15 +1467,15 @@ def combine_slices(z, ys, yls, yrs, x, no_fire, out_y, out_yl, out_yr):
 
 
 @njit(cache=True, error_model="numpy")
-def infer_slices(x, form, alg, universe, sets, par, pl, ante, weight, cons, grid, cgrid,
-                 cons_int, ccent, flags, ys, yls, yrs):
+def infer_slices(x, form, alg, general, universe, sets, par, pl, ante, weight, cons, grid,
+                 cgrid, cons_int, ccent, flags, ys, yls, yrs):
     """General type-2 (zSlices, :mod:`floats.fuzzy.zslices`): every slice system through
     :func:`infer` in one compiled call (the per-slice arrays ``sets`` ... ``flags`` are
     stacked on a leading axis; universes, rules and the output grid are shared; no_fire is NaN,
     which marks a slice in which no rule fired). It lives in this module so that numba's cache,
     which is invalidated per source file, never keeps a copy of an older ``infer``."""
     for k in range(ys.shape[0]):
-        infer(x, form, alg, np.nan, GENERAL, ys[k], yls[k], yrs[k], universe, sets[k], par[k],
+        infer(x, form, alg, np.nan, general, ys[k], yls[k], yrs[k], universe, sets[k], par[k],
               pl[k], ante, weight, cons, grid, cgrid[k], cons_int[k], ccent[k], flags[k])
 
 

@@ -113,7 +113,10 @@ class ZSliceSystem:
             st = self._stacked[form] = (
                 shared[0], *(_stack([a[i] for a in per_slice]) for i in (1, 2, 3)),
                 *shared[4:8], *(_stack([a[i] for a in per_slice]) for i in (8, 9, 10, 11)))
-        _kernels.infer_slices(x, form, alg, *st, ys, yls, yrs)
+        # (the exact centroid's kernel only when every slice takes it, whatever its type)
+        general = (None if form == _kernels.FORM_CENTROID and alg == _kernels.ALG_EXACT
+                   else _kernels.GENERAL)
+        _kernels.infer_slices(x, form, alg, general, *st, ys, yls, yrs)
         return ys, yls, yrs
 
     def evaluate_slices(self, x, type_reduction=None) -> SliceResult:
