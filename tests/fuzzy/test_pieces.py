@@ -307,3 +307,71 @@ def test_lower_mfs_without_the_structure_take_the_grid_path(reference_system):
     # and as the system evaluates: the grid path's bits
     r = system.evaluate(x, "exact")
     assert np.array_equal(np.stack([r.y, r.yl, r.yr]), want, equal_nan=True)
+
+
+def _envelope_check(rng, cg, ci, slope, k, imp_prod, n_rows):
+    """_pieces against max_k min(f_k, c_k) (max_k f_k c_k) on every grid point: equal, exactly
+    (the set a piece takes attains the maximum there), for random firings, some zero."""
+    n_grid = cg.shape[2] - 1
+    iw = np.zeros((4, 4 * k + 3), dtype=np.int64)
+    pw = np.zeros((10, 4 * k + 3))
+    c = cg[0, :k, :n_grid]
+    for _ in range(n_rows):
+        f = rng.uniform(0, 1, k) * (rng.uniform(0, 1, k) < 0.7)
+        f[rng.uniform(0, 1, k) < 0.2] = 1.0
+        fired = (f > 0) & (ci[1, :k] > ci[0, :k])
+        if not fired.any():
+            continue
+        lo, hi = int(ci[0, :k][fired].min()), int(ci[1, :k][fired].max())
+        n = _kernels._pieces(f, cg, ci, slope, np.bool_(imp_prod), np.int64(lo), np.int64(hi),
+                             iw, pw, np.int64(0))
+        want = (f[:, None] * c if imp_prod else np.minimum(f[:, None], c)).max(axis=0)[lo:hi]
+        got = np.empty(hi - lo)
+        assert iw[0, 0] == lo and iw[0, n] == hi and np.all(np.diff(iw[0, :n + 1]) >= 0)
+        for j in range(n):
+            a, b, pk, v = iw[0, j], iw[0, j + 1], iw[1, j], pw[0, j]
+            got[a - lo:b - lo] = v if pk == k else v * c[pk, a:b]
+        assert np.array_equal(got, want)
+
+
+def test_pieces_are_the_aggregated_set(reference_system):
+    """The pieces of upper and lower sets are the aggregated sets on every grid point: fou_shift's
+    consequents (three over a point, supports starting together, zero lower MFs), random
+    IT2-consequent layouts that have the structure, and the type-1 consequents."""
+    from floats.fuzzy import LagSet
+
+    rng = np.random.default_rng(23)
+    systems = [fou_shift(reference_system, 10.0, consequents=c) for c in (3.0, 10.0, 14.0)]
+    systems.append(fou_shift(reference_system, 10.0))
+    for _ in range(30):
+        gaps = rng.uniform(5, 18, 6)
+        centres = -40 + np.cumsum(gaps)[:5]
+        ps = [0.0, *(float(rng.uniform(0, 0.6 * g)) for g in gaps[:5]), 0.0]
+        mfs = []
+        for j, c in enumerate(centres):
+            p = ps[j + 1]
+            w1 = max(rng.uniform(0.3, 1.0) * (gaps[j] - p + ps[j]), 0.5)
+            w2 = max(rng.uniform(0.3, 1.0) * (gaps[j + 1] - p + ps[j + 2]), 0.5)
+            mfs.append(LagSet(Trapezoid(c - p - w1, c - p, c + p, c + p + w2),
+                              float(rng.uniform(0.2, 1.0)), float(rng.uniform(0, 0.9))))
+        terms = tuple(Term(t.label, mf) for t, mf in zip(reference_system.output.terms, mfs))
+        try:
+            systems.append(fou_shift(replace(reference_system, output=replace(
+                reference_system.output, terms=terms)), 10.0))
+        except Exception as exc:
+            assert "zero over the whole" in str(exc)
+    checked = 0
+    for system in systems:
+        arrays = CompiledSystem(system)._system_arrays(_kernels.FORM_CENTROID)
+        cg, ci, slope, flag = arrays[8], arrays[9], arrays[10], arrays[11][4]
+        if flag == 0:
+            continue
+        k = ci.shape[1]
+        sets = [(cg, ci, slope)]
+        if flag == 2:
+            sets.append((cg[1:], ci[7:], slope[2:]))
+        for c_, i_, s_ in sets:
+            for imp in (False, True):
+                _envelope_check(rng, c_, i_, s_, k, imp, 150)
+        checked += 1
+    assert checked >= 15

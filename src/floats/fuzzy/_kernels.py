@@ -883,96 +883,95 @@ def _pieces(f, cg, ci, slope, imp_prod, lo, hi, iw, pw, r):
     rk = 2 * r + 1
     n = 0
     pos = lo
-    q = 0
-    while q < n_k and (f[ci[5, q]] <= 0.0 or ci[1, ci[5, q]] <= ci[0, ci[5, q]]):
-        q += 1
-    a = ci[0, ci[5, q]] if q < n_k else lo
-    while q < n_k:
+    carry_q = -1  # the set that takes over from the current one, and where
+    carry_t = 0
+    for q in range(n_k):
         k = ci[5, q]
         fk = f[k]
+        if fk <= 0.0:
+            continue
+        a = ci[0, k]
         b = ci[1, k]
+        if carry_q == q:
+            a = carry_t
+        elif carry_q > q or a < pos or b <= a:  # below the sets before or after it, or zero
+            continue
         pe = ci[4, k]
         end = b
-        nxt = n_k  # the set that takes over at end (n_k: none)
-        for q2 in range(q + 1, n_k):
+        carry_q = n_k
+        q2 = q + 1
+        while q2 < n_k:
             k2 = ci[5, q2]
             a2 = ci[0, k2]
             if a2 >= end:
                 break
             f2 = f[k2]
-            b2 = ci[1, k2]
-            if f2 <= 0.0 or b2 <= a2:
-                continue
-            # the overlap [a2, b): where does k2 rise above k?
-            if imp_prod:
-                t = _cross_prod(cg, k, fk, k2, f2, a2, b)
-            else:
-                # min(f2, c2) > min(fk, ck) iff (f2 > fk or ck < f2) and (c2 > fk or
-                # c2 > ck): each holds from some point on, the whole from the later
-                if f2 > fk:
-                    ta = a2
+            if f2 > 0.0 and ci[1, k2] > a2:
+                # the overlap [a2, b): where does k2 rise above k?
+                if imp_prod:
+                    t = _cross_prod(cg, k, fk, k2, f2, a2, b)
                 else:
-                    g = b - np.int64((f2 - cg[0, k, b - 1]) * slope[1, k])
-                    ta = _down(cg, k, a2, b, f2, g)
-                g = a2 + np.int64((fk - cg[0, k2, a2]) * slope[0, k2])
-                tb = _up(cg, k2, a2, b, fk, g, np.bool_(True))
-                tc = ci[6, q] if q2 == q + 1 else _cross_prod(cg, k, 1.0, k2, 1.0, a2, b)
-                if tc < tb:
-                    tb = tc
-                t = ta if ta > tb else tb
-            if t >= b and b2 <= b:  # never above k, and ends with it
-                continue
-            if t < a:
-                t = a
-            if t < end or (t == end and nxt == n_k):
-                end = t
-                nxt = q2
-        if a < end:
-            if a > pos:  # a gap: no set fired here
-                iw[ra, n] = pos
-                iw[rk, n] = n_k
-                pw[r, n] = 0.0
-                n += 1
-            top = cg[0, k, pe]
-            if imp_prod or fk >= top:
+                    # min(f2, c2) > min(fk, ck) iff (f2 > fk or ck < f2) and (c2 > fk or
+                    # c2 > ck): each holds from some point on, the whole from the later
+                    if f2 > fk:
+                        ta = a2
+                    else:
+                        g = b - 1 - np.int64((f2 - cg[0, k, b - 1]) * slope[1, k])
+                        ta = _down(cg, k, a2, b, f2, g)
+                    g = a2 + np.int64((fk - cg[0, k2, a2]) * slope[0, k2])
+                    tb = _up(cg, k2, a2, b, fk, g, np.bool_(True))
+                    tc = ci[6, q] if q2 == q + 1 else _cross_prod(cg, k, 1.0, k2, 1.0, a2, b)
+                    if tc < tb:
+                        tb = tc
+                    t = ta if ta > tb else tb
+                # (t == b: never above k on the overlap, above it after b if it lasts longer)
+                if t < b or ci[1, k2] > b:
+                    if t < a:
+                        t = a
+                    if t < end or carry_q == n_k:  # (a tie: the earlier set, then the later)
+                        end = t
+                        carry_q = q2
+            q2 += 1
+        if carry_q == n_k:  # none: the next set that fired and ends after k
+            carry_q = -1
+        carry_t = end
+        if a >= end:
+            continue
+        if a > pos:  # a gap: no set fired here
+            iw[ra, n] = pos
+            iw[rk, n] = n_k
+            pw[r, n] = 0.0
+            n += 1
+        top = cg[0, k, pe]
+        if imp_prod or fk >= top:
+            iw[ra, n] = a
+            iw[rk, n] = k
+            pw[r, n] = fk if imp_prod else 1.0
+            n += 1
+        else:  # c_k below f_k, the plateau f_k on [r0, r1), c_k again
+            a0 = ci[0, k]
+            g = a0 + np.int64((fk - cg[0, k, a0]) * slope[0, k])
+            r0 = _up(cg, k, a0, pe, fk, g, np.bool_(False))
+            g = b - 1 - np.int64((fk - cg[0, k, b - 1]) * slope[1, k])
+            r1 = _down(cg, k, pe + 1, b, fk, g)
+            if a < r0:
                 iw[ra, n] = a
                 iw[rk, n] = k
-                pw[r, n] = fk if imp_prod else 1.0
+                pw[r, n] = 1.0
                 n += 1
-            else:  # c_k below f_k, the plateau f_k on [r0, r1), c_k again
-                a0 = ci[0, k]
-                g = a0 + np.int64((fk - cg[0, k, a0]) * slope[0, k])
-                r0 = _up(cg, k, a0, pe, fk, g, np.bool_(False))
-                r1 = _down(cg, k, pe + 1, b, fk, b - np.int64((fk - cg[0, k, b - 1]) * slope[1, k]))
-                if a < r0:
-                    iw[ra, n] = a
-                    iw[rk, n] = k
-                    pw[r, n] = 1.0
-                    n += 1
-                s = max(a, r0)
-                if s < min(r1, end):
-                    iw[ra, n] = s
-                    iw[rk, n] = n_k
-                    pw[r, n] = fk
-                    n += 1
-                s = max(a, r1)
-                if s < end:
-                    iw[ra, n] = s
-                    iw[rk, n] = k
-                    pw[r, n] = 1.0
-                    n += 1
-            pos = end
-        if nxt < n_k:
-            q = nxt
-            a = end
-            continue
-        # k ended with no set above it: the next set that fired starts after it
-        q += 1
-        while q < n_k and (f[ci[5, q]] <= 0.0 or ci[1, ci[5, q]] <= ci[0, ci[5, q]]
-                           or ci[0, ci[5, q]] < b):
-            q += 1
-        if q < n_k:
-            a = ci[0, ci[5, q]]
+            s = max(a, r0)
+            if s < min(r1, end):
+                iw[ra, n] = s
+                iw[rk, n] = n_k
+                pw[r, n] = fk
+                n += 1
+            s = max(a, r1)
+            if s < end:
+                iw[ra, n] = s
+                iw[rk, n] = k
+                pw[r, n] = 1.0
+                n += 1
+        pos = end
     if pos < hi:
         iw[ra, n] = pos
         iw[rk, n] = n_k
