@@ -375,3 +375,24 @@ def test_pieces_are_the_aggregated_set(reference_system):
                 _envelope_check(rng, c_, i_, s_, k, imp, 150)
         checked += 1
     assert checked >= 15
+
+
+def test_zslices_with_it2_consequents(reference_system, monkeypatch):
+    """Every zSlices slice of a system with IT2 consequents takes the pieces (its own lower
+    MFs), within rounding of the grid path; KM keeps its bits."""
+    def make():
+        return fou_shift(reference_system, 10.0, consequents=3.0, zslices=4)
+
+    x = _rows(1000, 31)
+    got = {tr: make().evaluate(x, tr) for tr in ("exact", "km")}
+    orig = CompiledSystem._system_arrays
+    monkeypatch.setattr(CompiledSystem, "_system_arrays",
+                        lambda self, form, pieces=True: orig(self, form, pieces=False))
+    want = {tr: make().evaluate(x, tr) for tr in ("exact", "km")}
+    g = np.stack([got["exact"].y, got["exact"].yl, got["exact"].yr])
+    w = np.stack([want["exact"].y, want["exact"].yl, want["exact"].yr])
+    assert np.array_equal(np.isnan(g), np.isnan(w))
+    assert np.nanmax(np.abs(g - w)) <= TOL
+    assert np.mean(g[0] != w[0]) > 0.5
+    for f in ("y", "yl", "yr"):
+        assert np.array_equal(getattr(got["km"], f), getattr(want["km"], f), equal_nan=True)
