@@ -169,15 +169,12 @@ class CompiledSystem:
         arrays = self._arrays.get(form)
         if arrays is None:
             arrays = self._arrays[form] = self._system_arrays(form)
-        _kernels.infer(x, form, alg, no_fire, self.general(form, alg), y, yl, yr, *arrays)
-
-    def general(self, form, alg):
-        """The kernel's ``general`` argument: None (the kernel compiled for the centroid form's
-        exact type-reduction alone, so that a first run compiles only that) for that and for
-        any type-1 system's centroid, else ``_kernels.GENERAL``."""
-        if form == _kernels.FORM_CENTROID and (alg == _kernels.ALG_EXACT or self._t1_centroid):
-            return None
-        return _kernels.GENERAL
+        # general None: the kernel compiled for the centroid form's exact type-reduction alone
+        # (so that a first run compiles only that), which every type-1 system's centroid takes
+        # too; written out here, because a method call costs a one-row call ~80 ns
+        general = (None if form == _CENTROID and (alg == _EXACT or self._t1_centroid)
+                   else _GENERAL)
+        _kernels.infer(x, form, alg, no_fire, general, y, yl, yr, *arrays)
 
     def _pieces(self):
         """``(flag, upper, lower)`` for the exact centroid's sums over pieces of the aggregated
@@ -349,6 +346,9 @@ def _exact_prefix(v) -> np.ndarray:
         out[0, i + 1] = h
         out[1, i + 1] = (total - num * (scale // den)) / scale
     return out
+
+
+_GENERAL, _CENTROID, _EXACT = _kernels.GENERAL, _kernels.FORM_CENTROID, _kernels.ALG_EXACT
 
 
 def input_rows(x, system, n_inputs: int | None = None) -> np.ndarray:
