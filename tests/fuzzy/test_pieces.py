@@ -28,6 +28,15 @@ def _rows(n, seed):
     return x
 
 
+def _agree(got, want, pieces_used):
+    """The pieces path within TOL of the grid path; the grid path (fallback) bit for bit."""
+    assert np.array_equal(np.isnan(got), np.isnan(want))
+    if pieces_used:
+        assert np.nanmax(np.abs(got - want)) <= TOL
+    else:
+        assert np.array_equal(got, want, equal_nan=True)
+
+
 def _both(system, x):
     """(pieces, grid, pieces used): y, yl, yr stacked, by each path."""
     cs = CompiledSystem(system)
@@ -104,11 +113,7 @@ def test_random_consequent_layouts(reference_system):
             assert "zero over the whole output universe" in str(exc)
             continue
         seen[used] += 1
-        assert np.array_equal(np.isnan(got), np.isnan(want))
-        if used:
-            assert np.nanmax(np.abs(got - want)) <= TOL
-        else:
-            assert np.array_equal(got, want, equal_nan=True)
+        _agree(got, want, used)
     assert seen[True] >= 5 and seen[False] >= 5, seen
 
 
@@ -275,11 +280,7 @@ def test_it2_consequent_layouts(reference_system):
             continue
         flag = int(CompiledSystem(system)._system_arrays(_kernels.FORM_CENTROID)[11][4])
         seen[flag] += 1
-        assert np.array_equal(np.isnan(got), np.isnan(want))
-        if flag:
-            assert np.nanmax(np.abs(got - want)) <= TOL
-        else:
-            assert np.array_equal(got, want, equal_nan=True)
+        _agree(got, want, flag)
     assert seen[2] >= 10 and seen[0] >= 5, seen
 
 
