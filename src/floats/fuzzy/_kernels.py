@@ -1568,10 +1568,11 @@ def compile_pieces():
 # ---------------------------------------------------------------------------------------------
 # compiling in parallel
 def compile_type_reduction() -> None:
-    """Compile (or load from numba's cache) the type-reduction kernels with the argument types
-    :func:`infer` calls them with. Compiled in another process, they are in the on-disk cache
-    when this process's :func:`infer` compiles, which then only loads them: the engine's first
-    compilation splits over two cores (``floats.experiment._warm``). About half of it is here."""
+    """Compile (or load from numba's cache) the type-reduction kernels of the exact centroid's
+    variant (``general`` None) with the argument types :func:`infer` calls them with. Compiled
+    in another process (with :func:`compile_pieces`), they are in the on-disk cache when this
+    process's :func:`infer` compiles, which then only loads them: the engine's first
+    compilation splits over two cores (``floats.experiment._warm``)."""
     x = np.linspace(0.0, 1.0, 8)
     lower = np.zeros(8)
     upper = np.ones(8)
