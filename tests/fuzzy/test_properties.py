@@ -57,6 +57,33 @@ def test_iterative_equal_exact(data):
             np.testing.assert_allclose(r.y, ex.y, rtol=0, atol=1e-9 * span)
 
 
+def test_iterative_equal_exact_down_a_gaussian_tail():
+    """Found by test_iterative_equal_exact: an IT2 input whose lower MF is zero, so the lower
+    aggregated set is zero and the upper one a Gaussian's tail down to 1e-43 over the universe;
+    yr is the universe's end. EKM's running sums cancelled there, and its final local check,
+    stepping down the tail one point at a time, lost the sums' accuracy (yr came out 15.68, past
+    the universe's end 14): it now takes them afresh once half the denominator is gone."""
+    from floats.fuzzy import FuzzySystem, Gauss2, Rule, ShiftedSet, Term, Triangle, Variable
+
+    def spike():
+        return Triangle(a=0.0, b=0.0, c=0.0, height=1.0)
+
+    system = FuzzySystem(  # (as hypothesis drew it)
+        inputs=(Variable("x0", (0.0, 5.0), (Term("S0", ShiftedSet(base=spike(), fou=1.0)),
+                                            Term("S1", spike()))),
+                Variable("x1", (0.0, 5.0), (Term("S0", spike()), Term("S1", spike())))),
+        output=Variable("y", (0.0, 14.0), (Term("S0", Gauss2(sigma1=1.0, c1=0.0, sigma2=1.0,
+                                                             c2=0.0, height=1.0)),
+                                           Term("S1", spike()))),
+        rules=(Rule((("x0", "S0"),), "S0", 1.0),))
+    x = np.array([[0.0, 0.0]])
+    ex = system.evaluate(x, "exact")
+    assert (ex.yl[0], ex.yr[0]) == (0.0, 14.0)
+    for alg in ("km", "ekm", "eiasc", "wu_mendel"):
+        r = system.evaluate(x, alg)
+        np.testing.assert_allclose([r.yl[0], r.yr[0]], [0.0, 14.0], rtol=0, atol=1e-9, err_msg=alg)
+
+
 @SETTINGS
 @given(st.data())
 def test_fou0_is_t1_bit_for_bit(data):

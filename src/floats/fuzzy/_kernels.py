@@ -471,12 +471,14 @@ def _polish(x, l, u, lo, hi, k, right, y, num0, den0):
     so plateaus are crossed. The true objective is quasi-convex in k; this repairs stops that
     rounding made at a tie (y == x[k] to the last bits) or on a plateau of absorbed tiny
     weights. ``num0, den0`` are the sums taken afresh at k (``_switch_sums``); they are updated
-    by one point per step, recomputed afresh whenever an update removes more than half the
-    denominator (no bad cancellation)."""
+    by one point per step, recomputed afresh whenever the updates since the sums were last taken
+    afresh have removed more than half the denominator (no bad cancellation, also not from many
+    small steps: walking down a Gaussian's tail removes a fifth of it per point)."""
     for step in (-1, 1):
         kk = k
         num = num0
         den = den0
+        den_fresh = den0
         moved = False
         for _ in range(hi - lo + 1):
             kn = kk + step
@@ -491,8 +493,9 @@ def _polish(x, l, u, lo, hi, k, right, y, num0, den0):
             sgn = 1.0 if (step > 0) != right else -1.0
             nn = num + sgn * x[p] * d
             dn = den + sgn * d
-            if sgn < 0.0 and dn < 0.5 * den:
+            if sgn < 0.0 and dn < 0.5 * den_fresh:
                 nn, dn = _switch_sums(x, l, u, lo, hi, kn, not right)
+                den_fresh = dn
             if dn <= 0.0:
                 break
             yn = nn / dn
