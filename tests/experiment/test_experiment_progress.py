@@ -86,3 +86,50 @@ def test_kernels_cached_reads_the_cache_index_only():
     from floats.experiment.progress import kernels_cached
 
     assert kernels_cached() in (True, False, None)
+
+
+def test_kernels_cached_tells_the_engines_variants_apart(monkeypatch):
+    """The study's variant of the inference (general None) is what a first run compiles; a
+    grid with another type-reduction needs the general one (general int64) too."""
+    from numba import types
+
+    from floats.experiment.progress import kernels_cached
+    from floats.fuzzy import _kernels
+    from floats.sim import _common, tracksail
+
+    for disp in (tracksail.advance, _common.sense, _kernels.mf_values, _kernels.infer_slices):
+        monkeypatch.setattr(disp._cache._cache_file, "_load_index", lambda: {"key": "file"})
+
+    def infer_index(*variants):
+        keys = {((types.float64,) * 4 + (g,), "magic", "hashes"): "file" for g in variants}
+        monkeypatch.setattr(_kernels.infer._cache._cache_file, "_load_index", lambda: keys)
+
+    infer_index(types.none)
+    assert kernels_cached() is True
+    assert kernels_cached(general=True) is False
+    infer_index(types.none, types.int64)
+    assert kernels_cached(general=True) is True
+    infer_index(types.int64)  # only the general variant: a first run of the study compiles
+    assert kernels_cached() is False
+    monkeypatch.setattr(_kernels.infer_slices._cache._cache_file, "_load_index", lambda: {})
+    infer_index(types.none)
+    assert kernels_cached() is True
+    assert kernels_cached(slices=True) is False
+
+
+def test_engine_needs_from_the_grid():
+    from floats.experiment.runner import engine_needs
+    from floats.experiment.spec import load_preset, parse_spec
+
+    assert engine_needs(load_preset("paper")) == (False, False)
+
+    def grid(controllers):
+        return parse_spec({"name": "g", "courses": ["single-0"], "winds": ["A"],
+                           "replicates": 1, "controllers": controllers})
+
+    assert engine_needs(grid([{"kind": "t1", "type_reduction": "km"}])) == (False, False)
+    assert engine_needs(grid([{"kind": "t1", "type_reduction": "cos"}])) == (True, False)
+    assert engine_needs(grid([{"kind": "it2", "fou": [5], "type_reduction": "km"}])) == (
+        True, False)
+    assert engine_needs(grid([{"kind": "gt2", "fou": [5], "zslices": 4}])) == (False, True)
+    assert engine_needs(grid([{"kind": "pid"}])) == (False, False)

@@ -29,6 +29,8 @@ system = load_system(sys.argv[1])
 fou_shift(system, 10.0).evaluate(np.zeros((2, 2)), "exact")
 system.evaluate(np.zeros((2, 2)))
 assert "infer" in compiled, compiled
+# the variants in the cache, as floats.experiment.progress.kernels_cached reads them
+print(",".join(sorted({str(k[0][4]) for k in _kernels.infer._cache._cache_file._load_index()})))
 print(",".join(sorted(set(compiled))))
 """
 
@@ -43,7 +45,9 @@ def test_infer_loads_the_helpers_type_reduction_kernels(tmp_path):
     system = Path(__file__).parent / "data" / "reference_pd.toml"
     out = subprocess.run([sys.executable, "-c", "import sys\n" + MAIN, str(system)], env=env,
                          check=True, timeout=300, capture_output=True, text=True).stdout
-    compiled = set(out.strip().split(","))
+    variants, compiled = out.strip().splitlines()[-2:]
+    assert variants == "none"  # only the study's variant was compiled
+    compiled = set(compiled.split(","))
     assert not compiled & {"reduce_interval", "_reduce", "centroid", "_sums", "_exact",
                            "_km_side", "_pieces", "_piece_sums", "_seg_end", "_switched",
                            "_exact_end", "_chain_up", "_chain_down", "_ekm_side", "_eiasc",

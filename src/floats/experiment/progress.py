@@ -39,22 +39,37 @@ def _eta(seconds: float) -> str:
     return f"{h}:{m:02d}:{s:02d}"
 
 
-def kernels_cached() -> bool | None:
+def kernels_cached(general: bool = False, slices: bool = False) -> bool | None:
     """True if numba's on-disk cache holds current machine code for the kernels a run sails
     with (simulator step and readings, fuzzy inference), False if some must be compiled,
-    None if that cannot be told. Reads the cache index only: compiles and loads nothing."""
+    None if that cannot be told. Reads the cache index only: compiles and loads nothing.
+
+    The engine's inference is cached per compiled variant: the study's (centroid form, exact
+    type-reduction) always counts; ``general`` (another type-reduction or centre of sets) and
+    ``slices`` (general type-2) add the kernels those runs need, which the forkserver's warm-up
+    does not compile (the workers do, in their first batch)."""
     try:
         from floats.fuzzy import _kernels
         from floats.sim import _common, tracksail
 
-        for disp in (tracksail.advance, _common.sense, _kernels.infer, _kernels.mf_values):
+        def index(disp):
             cache = getattr(disp, "_cache", None)
             load = getattr(getattr(cache, "_cache_file", None), "_load_index", None)
-            if load is None:
+            return None if load is None else load()
+
+        for disp in (tracksail.advance, _common.sense, _kernels.mf_values) + (
+                (_kernels.infer_slices,) if slices else ()):
+            idx = index(disp)
+            if idx is None:
                 return None
-            if not load():  # no index, or one written for another version of the source
+            if not idx:  # no index, or one written for another version of the source
                 return False
-        return True
+        idx = index(_kernels.infer)
+        if idx is None:
+            return None
+        # an entry's key starts with the signature; infer's 5th argument is `general`
+        variants = {str(key[0][4]) for key in idx}
+        return "none" in variants and (not general or "int64" in variants)
     except Exception:  # noqa: BLE001 - informative only (numba internals may change)
         return None
 
@@ -105,7 +120,8 @@ class ProgressReporter:
             return
         if not self._started:
             self._started = True
-            compiling = kernels_cached() is False if self.compiling is None else self.compiling
+            compiling = (kernels_cached(p.general_engine, p.slices_engine) is False
+                         if self.compiling is None else self.compiling)
             if compiling and p.todo > p.done:
                 self._write(f"{self.prog}: {COMPILING}")
         if p.stopping and not self._said_stopping:

@@ -51,6 +51,26 @@ class Progress:
     elapsed_s: float
     stopping: bool = False
     batch_wall_s: float = 0.0  # the wall time of the batch just stored (0: unknown / none)
+    # the grid needs the engine's general variant (a type-reduction other than the centroid
+    # form's exact) / its general type-2 kernel: compiled in the workers if not cached yet
+    general_engine: bool = False
+    slices_engine: bool = False
+
+
+def engine_needs(spec) -> tuple[bool, bool]:
+    """(general, slices): whether the grid's fuzzy controllers need the engine's general
+    variant (a type-reduction other than the centroid form's ``exact``; for a type-1 design
+    only the form counts) and its general type-2 (zSlices) kernel."""
+    from floats.fuzzy import parse_type_reduction
+
+    general = slices = False
+    for c in spec.controllers:
+        if c.kind == "pid":
+            continue
+        form, alg = parse_type_reduction(c.type_reduction)
+        general = general or form != "centroid" or (c.kind != "t1" and alg != "exact")
+        slices = slices or c.kind == "gt2"
+    return general, slices
 
 
 @dataclass(frozen=True)
@@ -246,7 +266,9 @@ def run_experiment(
         simulated = 0.0
         interrupted = False
         if progress and todo:
-            progress(Progress(0, len(todo), 0, time.perf_counter() - t0))
+            general, slices = engine_needs(eff)
+            progress(Progress(0, len(todo), 0, time.perf_counter() - t0,
+                              general_engine=general, slices_engine=slices))
         with _Stop() as stop:
             def should_stop() -> bool:
                 return stop.requested
