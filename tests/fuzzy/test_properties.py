@@ -84,6 +84,37 @@ def test_iterative_equal_exact_down_a_gaussian_tail():
         np.testing.assert_allclose([r.yl[0], r.yr[0]], [0.0, 14.0], rtol=0, atol=1e-9, err_msg=alg)
 
 
+def test_ekm_keeps_the_better_of_a_two_cycle():
+    """Found by test_it2_consequents (hypothesis seed 18): a Gaussian consequent clipped at
+    0.054 with a zero lower firing, so yr comes from tail weights around 1e-28. EKM's running
+    sums cancel there and it ends in a 2-cycle between two switch points; it kept the better
+    one's y but checked its neighbours from the other one's sums, found no step better, and
+    returned 15.87 instead of 16.12 (exact, KM and EIASC)."""
+    from floats.fuzzy import FuzzySystem, Gaussian, LagSet, Rule, Term, Triangle, Variable
+
+    def tri(a, b, c):
+        return Triangle(a=a, b=b, c=c, height=1.0)
+
+    system = FuzzySystem(  # (as hypothesis drew it, with type-1 consequents)
+        inputs=(Variable("x0", (-64.0, -46.0), (
+                    Term("S0", tri(-43.0, -43.0, -43.0)), Term("S1", tri(-43.0, -43.0, -43.0)),
+                    Term("S2", Gaussian(mean=-60.0, sigma=1.25, height=1.0)))),
+                Variable("x1", (0.0, 35.0), (
+                    Term("S0", LagSet(upper=tri(0.0, 0.0, 37.0), scale=1.0, lag=(0.2, 0.1))),
+                    Term("S1", tri(0.0, 0.0, 0.0))))),
+        output=Variable("y", (0.0, 17.0), (
+            Term("S0", tri(0.0, 0.0, 0.0)), Term("S1", Gaussian(mean=0.0, sigma=1.5, height=1.0)),
+            Term("S2", tri(0.0, 0.0, 0.0)))),
+        rules=(Rule((("x1", "S0"),), "S1", 1.0), Rule((("x0", "S2"),), "S0", 1.0)),
+        n_points=101)
+    x = np.array([[-28.0, 35.0]])
+    ex = system.evaluate(x, "exact")
+    for alg in ("km", "ekm", "eiasc"):
+        r = system.evaluate(x, alg)
+        np.testing.assert_allclose([r.yl[0], r.yr[0]], [ex.yl[0], ex.yr[0]], rtol=0, atol=1e-9,
+                                   err_msg=alg)
+
+
 @SETTINGS
 @given(st.data())
 def test_fou0_is_t1_bit_for_bit(data):

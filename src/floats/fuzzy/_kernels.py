@@ -665,7 +665,12 @@ def _ekm_side(x, l, u, lo, hi, cu, right):
         if den > 0.0:
             y2 = num / den
             if (right and y2 > y) or (not right and y2 < y):
+                # the partner is better: the local check starts there, from its own sums
+                # (it started at k with k's sums, so one step never beat y2 and it stopped)
                 y = y2
+                k = k_prev
+                num_k = num
+                den_k = den
     return _polish(x, l, u, lo, hi, k, right, y, num_k, den_k)
 
 
