@@ -212,23 +212,20 @@ class CompiledSystem:
         inference). ``pieces=False``: the exact centroid sums the grid points
         (the path the other type-reductions take; the tests compare the two). With IT2
         consequents cgrid, cons_int and (centroid form) ccent have the lower MFs' rows too."""
-        if form == _kernels.FORM_COS:
-            ccent, corder, ccent_r, corder_r = self.centres()
-            if not self.cons_t2:  # type-1 consequents: the right ends are the left ends
-                ccent_r, corder_r = ccent, corder
-        else:  # the centroid form reads no centres: placeholders of the right shape
-            k = self.cgrid.shape[0]
-            ccent = ccent_r = np.zeros(k)
-            corder = corder_r = np.arange(k, dtype=np.int64)
         if self._piece_arrays is None:
             self._piece_arrays = self._pieces()
         flag, (peak, sorder, cross, slope, cpre), lower = self._piece_arrays
         if not (pieces and form == _kernels.FORM_CENTROID):
             flag = 0
-        cent = [ccent, ccent_r]
-        ints = [self.slo, self.shi, corder, corder_r, peak, sorder, cross]
-        if form == _kernels.FORM_CENTROID:  # (the centroid form reads no centres)
+        if form == _kernels.FORM_COS:
+            ccent, corder, ccent_r, corder_r = self.centres()
+            if not self.cons_t2:  # type-1 consequents: the right ends are the left ends
+                ccent_r, corder_r = ccent, corder
+            cent = [ccent, ccent_r]
+        else:  # the centroid form reads no centres: ccent holds the pieces' slopes instead
+            corder = corder_r = np.arange(self.cgrid.shape[0], dtype=np.int64)
             cent = [*slope]
+        ints = [self.slo, self.shi, corder, corder_r, peak, sorder, cross]
         if self.cons_t2:
             slo_l, shi_l, peak_l, sorder_l, cross_l, slope_l, cpre_l = lower
             ints += [slo_l, shi_l, corder, corder_r, peak_l, sorder_l, cross_l]
