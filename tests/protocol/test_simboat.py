@@ -121,3 +121,19 @@ def test_a_failing_simulation_is_reported_not_silent(monkeypatch):
     monkeypatch.setattr(simboat.SimBoat, "_advance", broken)
     with pytest.raises(RuntimeError, match="kernel exploded"):
         serve(ServeConfig(start="now", speed=100), "127.0.0.1", 0, linger_s=0.1)
+
+
+@pytest.mark.parametrize("kwargs, field", [
+    (dict(model="boat"), "model"), (dict(speed=True), "speed"), (dict(seed=1.5), "seed"),
+    (dict(time_limit_s=float("inf")), "time_limit_s"),
+])
+def test_serve_and_boatd_driver_refuse_the_same_settings(kwargs, field):
+    """floats serve and boatd's driver check a boat's settings with one function: the same
+    bad value is refused by both, each naming the field as its user writes it."""
+    from floats.protocol.boatd_launch import DriverConfig
+
+    flag = "--" + field.replace("_s", "").replace("_", "-")
+    with pytest.raises(FloatsError, match=f"^{flag}: "):
+        ServeConfig(**kwargs)
+    with pytest.raises(FloatsError, match=rf"^floats\.{field}: "):
+        DriverConfig(**kwargs)

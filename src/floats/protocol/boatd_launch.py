@@ -29,7 +29,7 @@ from pathlib import Path
 
 from floats.errors import FloatsError
 
-from .simboat import MODELS, ServeConfig
+from .simboat import ServeConfig, check_boat_settings
 
 STARTS = ("command", "now")
 
@@ -52,16 +52,7 @@ class DriverConfig:
         if self.start not in STARTS:
             raise FloatsError(f"floats.start: must be one of {', '.join(STARTS)}, "
                               f"got {self.start!r}")
-        if self.model not in MODELS:
-            raise FloatsError(f"floats.model: must be one of {', '.join(MODELS)}, "
-                              f"got {self.model!r}")
-        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
-            raise FloatsError(f"floats.seed: must be an integer >= 0, got {self.seed!r}")
-        for name in ("speed", "time_limit_s"):
-            v = getattr(self, name)
-            if (isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v)
-                    or v <= 0):
-                raise FloatsError(f"floats.{name}: must be a finite number > 0, got {v!r}")
+        check_boat_settings(self, ("speed", "time_limit_s"), lambda name: f"floats.{name}")
         if self.sync_s is not None and (
                 isinstance(self.sync_s, bool) or not isinstance(self.sync_s, (int, float))
                 or not math.isfinite(self.sync_s) or self.sync_s <= 0):

@@ -72,16 +72,8 @@ class ServeConfig:
     max_logs: int = 100  # runs (or per-client boats) that get a log file; later ones log nothing
 
     def __post_init__(self):
-        if self.model not in MODELS:
-            raise FloatsError(f"--model: unknown boat model {self.model!r} "
-                              f"(known: {', '.join(MODELS)})")
-        for name in ("speed", "time_limit_s", "dt_s", "log_every_s", "max_lag_s"):
-            v = getattr(self, name)
-            if not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
-                raise FloatsError(f"--{name.replace('_s', '').replace('_', '-')}: "
-                                  f"must be a finite number > 0, got {v!r}")
-        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
-            raise FloatsError(f"--seed: must be an integer >= 0, got {self.seed!r}")
+        check_boat_settings(self, ("speed", "time_limit_s", "dt_s", "log_every_s", "max_lag_s"),
+                            lambda name: f"--{name.replace('_s', '').replace('_', '-')}")
         if self.start not in STARTS:
             raise FloatsError(f"--start: must be one of {', '.join(STARTS)}, got {self.start!r}")
         if isinstance(self.max_logs, bool) or not isinstance(self.max_logs, int) \
@@ -90,6 +82,24 @@ class ServeConfig:
         if self.on_end not in ON_END:
             raise FloatsError(f"--on-end: must be one of {', '.join(ON_END)}, "
                               f"got {self.on_end!r}")
+
+
+def check_boat_settings(config, positive: tuple[str, ...], label) -> None:
+    """The checks a simulated boat's settings share wherever they are given (``floats serve``'s
+    :class:`ServeConfig`, boatd's driver section): ``model`` one of :data:`MODELS`, ``seed`` an
+    integer >= 0, and each field named in ``positive`` a finite number > 0. ``label(field)`` is
+    how the caller's user names the field (``--time-limit``, ``floats.time_limit_s``); a bad
+    value raises :class:`FloatsError` with that name first."""
+    if config.model not in MODELS:
+        raise FloatsError(f"{label('model')}: unknown boat model {config.model!r} "
+                          f"(known: {', '.join(MODELS)})")
+    for name in positive:
+        v = getattr(config, name)
+        if (isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v)
+                or v <= 0):
+            raise FloatsError(f"{label(name)}: must be a finite number > 0, got {v!r}")
+    if isinstance(config.seed, bool) or not isinstance(config.seed, int) or config.seed < 0:
+        raise FloatsError(f"{label('seed')}: must be an integer >= 0, got {config.seed!r}")
 
 
 def run_log_path(log_path: str | None, run: int) -> Path | None:
