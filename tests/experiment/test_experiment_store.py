@@ -270,3 +270,49 @@ def test_the_quick_trace_check_finds_what_decoding_finds():
             expect.append(key)
     assert sorted(st._bad_traces(con)) == sorted(expect)
     assert len(expect) > len(rows) // 2
+
+
+def test_the_one_query_read_checks_the_rows_it_returns(tmp_path):
+    """read_runs selects each row once, with its checksum and plan: a value changed behind
+    the store's back, a damaged key and a missing checksum are caught in that same read (as
+    :func:`_bad_rows`, used by ``status --check``, finds them), and a store made before
+    checksums reads its planned runs as it did."""
+    from floats.experiment.store import StoreError, _bad_rows
+
+    spec = _spec()
+    with Store.open(tmp_path, spec) as store:
+        todo = store.todo()
+        store.write_batch([_row(p.key, i) for i, p in enumerate(todo[:6])], batch_id=0)
+    good = read_runs(tmp_path)
+    path = store_path(tmp_path)
+    damages = [  # (what is changed, in which run, the key the damaged run is stored under)
+        ("UPDATE runs SET rmse_deg = rmse_deg + 1e-9 WHERE key = ?", todo[2].key, todo[2].key),
+        ("UPDATE runs SET key = 'X' || substr(key, 2) WHERE key = ?", todo[4].key,
+         "X" + todo[4].key[1:]),
+        ("DELETE FROM checks WHERE key = ?", todo[1].key, todo[1].key),
+    ]
+    for i, (sql, key, damaged) in enumerate(damages):
+        copy = tmp_path / f"c{i}"
+        copy.mkdir()
+        with sqlite3.connect(path) as src, sqlite3.connect(store_path(copy)) as dst:
+            src.backup(dst)
+            dst.execute(sql, (key,))
+        with sqlite3.connect(store_path(copy)) as con:
+            assert _bad_rows(con) == [damaged]
+        with pytest.raises(StoreError, match="1 stored runs no longer match their checksum"):
+            read_runs(copy)
+    old = tmp_path / "old"  # before checksums: no checks table, no 'checksums' mark
+    old.mkdir()
+    with sqlite3.connect(path) as src, sqlite3.connect(store_path(old)) as dst:
+        src.backup(dst)
+        dst.execute("DROP TABLE checks")
+        dst.execute("DELETE FROM meta WHERE name = 'checksums'")
+        dst.execute("UPDATE runs SET key = 'X' || substr(key, 2) WHERE key = ?", (todo[4].key,))
+    runs = read_runs(old)  # the unplanned row is left out, the others read as they were
+    keep = good["key"] != todo[4].key
+    assert runs["key"].tolist() == good["key"][keep].tolist()
+    for name in good:
+        assert np.array_equal(runs[name], good[name][keep]) or name in ("rmse_deg",
+                                                                           "finish_time_s")
+    assert np.array_equal(runs["rmse_deg"], good["rmse_deg"][keep], equal_nan=True)
+    assert np.array_equal(runs["finish_time_s"], good["finish_time_s"][keep], equal_nan=True)

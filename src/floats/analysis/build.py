@@ -61,7 +61,8 @@ def build_report(exp_dir, *, fou: float | None = None, alpha: float = 0.0005,
     pool = cache.CachedFigurePool(exp_dir / "report", workers, svg=svg).start() if figures \
         else None
     try:
-        runs = store.read_runs(exp_dir)
+        # (the runs, and the planned count: every stored run is planned, or the read fails)
+        runs, n_planned = store._read_runs(exp_dir)
         if runs["key"].size == 0:
             raise FloatsError(f"experiment: {str(exp_dir)!r} has no finished runs yet")
     except BaseException:
@@ -69,14 +70,10 @@ def build_report(exp_dir, *, fou: float | None = None, alpha: float = 0.0005,
             pool.close(cancel=True)
         raise
     extra = []
-    try:
-        st = store.status(exp_dir)
-        if st.get("missing"):
-            extra.append(f"{st['missing']} of {st['total']} planned runs are not in the store "
-                         "yet (the experiment is unfinished); the report covers the "
-                         f"{st['done'] + st['failed']} stored runs.")
-    except Exception:  # status is informative only
-        pass
+    if n_planned > runs["key"].size:
+        extra.append(f"{n_planned - runs['key'].size} of {n_planned} planned runs are not in "
+                     "the store yet (the experiment is unfinished); the report covers the "
+                     f"{runs['key'].size} stored runs.")
     from floats.analysis import variants
 
     found = variants.variants_of(runs)

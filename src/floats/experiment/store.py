@@ -23,9 +23,11 @@ stored at most once.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import io
 import json
+import operator
 import os
 import platform
 import sqlite3
@@ -132,26 +134,41 @@ def _row_sha(row: Sequence) -> str:
     return hashlib.sha256(repr(tuple(row)).encode("utf-8", "surrogatepass")).hexdigest()[:24]
 
 
+def _checks_state(con: sqlite3.Connection) -> tuple[bool, bool]:
+    """(the store has a ``checks`` table, the store checksums every run)."""
+    have = {n for (n,) in con.execute("SELECT name FROM sqlite_master WHERE type = 'table'")}
+    every = con.execute("SELECT value FROM meta WHERE name = 'checksums'").fetchone() is not None
+    return "checks" in have, every
+
+
+def _bad_of(rows: Sequence[tuple], every: bool) -> list[str]:
+    """The keys of ``rows`` that are damaged. Each row starts with the ``_RUN_FIELDS`` values,
+    then its stored checksum (or None) and whether its key is planned (None when not). The
+    checksums are computed as :func:`_row_sha` does, one C-level ``map`` per step (the
+    per-row Python loop was most of a report's store read)."""
+    n = len(_RUN_FIELDS)
+    fields = map(operator.itemgetter(slice(0, n)), rows)
+    texts = map(functools.partial(str.encode, encoding="utf-8", errors="surrogatepass"),
+                map(repr, fields))
+    digests = map(operator.methodcaller("hexdigest"), map(hashlib.sha256, texts))
+    return [row[0] for row, d in zip(rows, digests)
+            if row[n + 1] is None or (row[n] is None and every)
+            or (row[n] is not None and d[:24] != row[n])]
+
+
 def _bad_rows(con: sqlite3.Connection) -> list[str]:
     """Keys (as stored) of the runs rows that are damaged: values that no longer match their
     checksum, a row whose checksum is missing (in a store that checksums every row), or a key
     that is not in the plan (a damaged key, which would silently drop the run from reads)."""
-    have = {n for (n,) in con.execute("SELECT name FROM sqlite_master WHERE type = 'table'")}
-    every = con.execute("SELECT value FROM meta WHERE name = 'checksums'").fetchone() is not None
-    if "checks" not in have:
+    has_checks, every = _checks_state(con)
+    if not has_checks:
         # a store made before checksums has none; one that checksums every run lost the table
         # (dropped): none of its runs can be verified
         return [k for (k,) in con.execute("SELECT key FROM runs")] if every else []
     cols = ", ".join(f"r.{c}" for c in _RUN_FIELDS)
-    bad = []
-    for row in con.execute(f"SELECT {cols}, c.sha, p.key FROM runs r "
-                           "LEFT JOIN checks c ON c.key = r.key "
-                           "LEFT JOIN plan p ON p.key = r.key"):
-        sha, planned = row[-2], row[-1]
-        if planned is None or (sha is None and every) or (
-                sha is not None and _row_sha(row[:-2]) != sha):
-            bad.append(row[0])
-    return bad
+    return _bad_of(con.execute(f"SELECT {cols}, c.sha, p.key FROM runs r "
+                               "LEFT JOIN checks c ON c.key = r.key "
+                               "LEFT JOIN plan p ON p.key = r.key").fetchall(), every)
 
 
 def _utc() -> str:
@@ -495,27 +512,36 @@ def read_spec(exp_dir: str | Path) -> dict:
         return stored
 
 
-_READ_SQL = """
-SELECT p.key, p.controller, p.fou, p.type_reduction, p.course, p.wind, p.replicate, r.status,
-       r.rmse_deg, r.finished, r.finish_time_s, r.distance_m, r.mean_cross_track_m,
-       r.rudder_effort_deg, r.n_steps, r.wall_time_s, p.label, p.system, r.error
-FROM runs r JOIN plan p ON p.key = r.key
-ORDER BY p.idx
-"""
+# What read_runs selects, in one query: the runs row as its checksum covers it
+# (``_RUN_FIELDS``), the stored checksum, whether the key is planned, then the plan's columns.
+_PLAN_FIELDS = ("controller", "fou", "type_reduction", "course", "wind", "replicate", "label",
+                "system")
+_READ_SQL = ("SELECT " + ", ".join(f"r.{c}" for c in _RUN_FIELDS) + ", {sha}, p.key, "
+             + ", ".join(f"p.{c}" for c in _PLAN_FIELDS) + " FROM runs r {join}"
+             "LEFT JOIN plan p ON p.key = r.key ORDER BY p.idx")
+# where each of RUN_COLUMNS is in a row of _READ_SQL
+_READ_AT = {name: (_RUN_FIELDS.index(name) if name in _RUN_FIELDS
+                   else len(_RUN_FIELDS) + 2 + _PLAN_FIELDS.index(name)) for name in RUN_COLUMNS}
 
 
 def _columns(rows: Sequence[tuple]) -> dict[str, np.ndarray]:
+    """The RUN_COLUMNS arrays of the rows of ``_READ_SQL`` (one transposition, one numpy
+    conversion per column; None becomes NaN, 0, False or "")."""
+    cols = list(zip(*rows)) if rows else [()] * (len(_RUN_FIELDS) + 2 + len(_PLAN_FIELDS))
     out: dict[str, np.ndarray] = {}
-    for j, (name, kind) in enumerate(RUN_COLUMNS.items()):
-        vals = [row[j] for row in rows]
-        if kind == "f8":
-            out[name] = np.array([np.nan if v is None else v for v in vals], dtype=np.float64)
+    for name, kind in RUN_COLUMNS.items():
+        vals = cols[_READ_AT[name]]
+        if kind == "f8":  # numpy makes None NaN
+            out[name] = np.array(vals, dtype=np.float64)
         elif kind == "i8":
-            out[name] = np.array([0 if v is None else v for v in vals], dtype=np.int64)
+            out[name] = np.array([0 if v is None else v for v in vals] if None in vals
+                                 else vals, dtype=np.int64)
         elif kind == "bool":
-            out[name] = np.array([bool(v) for v in vals], dtype=bool)
+            out[name] = np.array(list(map(bool, vals)), dtype=bool)
         else:
-            out[name] = np.array(["" if v is None else str(v) for v in vals], dtype=str)
+            if None in vals:
+                vals = ["" if v is None else v for v in vals]
+            out[name] = np.array(list(map(str, vals)), dtype=str)
     return out
 
 
@@ -523,17 +549,10 @@ def _columns(rows: Sequence[tuple]) -> dict[str, np.ndarray]:
 VARIANT_COLUMNS = ("design", "gain", "de", "readings", "fou_spec")
 
 
-def _variant_columns(exp_dir, labels: np.ndarray) -> dict[str, np.ndarray]:
+def _variant_columns(spec: ExperimentSpec | None, labels: np.ndarray) -> dict[str, np.ndarray]:
     """design, gain, de, readings and fou_spec (``10`` or ``de=10,e=20``) of every run, from the
     spec's controller entries matched by label (defaults for labels the spec does not know)."""
-    from floats.experiment.spec import spec_from_canonical
-
-    by_label = {}
-    try:
-        spec = spec_from_canonical(read_spec(exp_dir), check_files=False)
-        by_label = {c.label: c for c in spec.controllers}
-    except (FloatsError, KeyError, TypeError, ValueError):
-        pass
+    by_label = {c.label: c for c in spec.controllers} if spec is not None else {}
     uniq, inv = np.unique(labels, return_inverse=True) if labels.size else (labels, labels)
     cols = {name: [] for name in VARIANT_COLUMNS}
     for label in uniq:
@@ -560,21 +579,45 @@ def read_runs(exp_dir: str | Path) -> dict[str, np.ndarray]:
     ``fou_spec`` (the FOU as text) follow the stored ones. The database's structure and every
     run's checksum are checked first: a damaged store raises StoreError rather than return
     values read from damaged pages."""
+    return _read_runs(exp_dir)[0]
+
+
+def _read_runs(exp_dir: str | Path) -> tuple[dict[str, np.ndarray], int]:
+    """:func:`read_runs`, and the number of planned runs. One connection, one parse of the
+    spec, one query: the rows that are checked against their checksums are the rows that
+    are returned (they are not selected a second time)."""
     r = _Reader(exp_dir)
     with r as con:
         _check_db(con, r.path, "quick")  # never hand out values read from a damaged file
-        _check_plan_shape(con, r.path, _spec_of(_meta(con, r.path)[1], r.path))
-        bad = _bad_rows(con)
+        stored = _meta(con, r.path)[1]
+        spec = _spec_of(stored, r.path)
+        _check_plan_shape(con, r.path, spec)
+        has_checks, every = _checks_state(con)
+        if has_checks:
+            sql = _READ_SQL.format(sha="c.sha", join="LEFT JOIN checks c ON c.key = r.key ")
+        else:
+            sql = _READ_SQL.format(sha="NULL", join="")
+        # the join looks every run up in checks and plan by key: with SQLite's default 2 MB
+        # page cache it re-reads pages (0.24 s of CPU for the paper grid's 39,690 runs,
+        # 0.14 s with the cache; only the pages read are held)
+        con.execute("PRAGMA cache_size = -131072")
+        rows = con.execute(sql).fetchall()
+        planned = len(_RUN_FIELDS) + 1  # where a row says whether its key is planned
+        if has_checks:
+            bad = _bad_of(rows, every)
+        elif every:  # a store that checksums every run lost the table: none can be verified
+            bad = [row[0] for row in rows]
+        else:  # a store made before checksums: its unplanned rows are not read (as before)
+            bad, rows = [], [row for row in rows if row[planned] is not None]
         if bad:
             raise _damaged(r.path, f"{len(bad)} stored runs no longer match their checksum or "
                                    "plan; `floats run` on it sails them again")
-        rows = con.execute(_READ_SQL).fetchall()
     try:
         out = _columns(rows)
     except (TypeError, ValueError) as exc:
         raise _damaged(r.path, f"a value of the runs table is not of its type: {exc}") from None
-    out.update(_variant_columns(exp_dir, out["label"]))
-    return out
+    out.update(_variant_columns(spec, out["label"]))
+    return out, spec.n_runs
 
 
 def read_trace(exp_dir: str | Path, key: str) -> dict[str, np.ndarray] | None:
