@@ -123,9 +123,8 @@ def test_unfinished_experiment_is_said_so(smoke, monkeypatch):
     from floats.analysis.build import build_report
     from floats.experiment import store
 
-    real = store.status(smoke)
-    monkeypatch.setattr(store, "status",
-                        lambda d: {**real, "total": real["total"] + 5, "missing": 5})
+    real = store._read_runs  # (the runs, and the planned count the note is made from)
+    monkeypatch.setattr(store, "_read_runs", lambda d: (lambda r, n: (r, n + 5))(*real(d)))
     rep = build_report(smoke, figures=False)
     assert any("5 of 41 planned runs are not in the store" in n for n in rep.notes)
     assert "5 of 41 planned runs" in rep.index.read_text()
