@@ -18,6 +18,7 @@ which also carry the title and a note saying which test the table uses).
 from __future__ import annotations
 
 import csv
+import functools
 import html
 import io
 import math
@@ -109,7 +110,14 @@ class Table:
         return len(next(iter(self.data.values()))) if self.data else 0
 
     def formatted_rows(self) -> list[list[str]]:
-        return [[c.fmt(self.data[c.key][i]) for c in self.columns] for i in range(self.n_rows)]
+        return [list(row) for row in self._rows]
+
+    @functools.cached_property
+    def _rows(self) -> tuple[tuple[str, ...], ...]:
+        """The formatted cells, made once for the table files and the page (a table's data
+        is not changed after it is made)."""
+        cols = [(c.fmt, self.data[c.key]) for c in self.columns]
+        return tuple(tuple(fmt(vals[i]) for fmt, vals in cols) for i in range(self.n_rows))
 
     def to_csv(self) -> str:
         buf = io.StringIO()
@@ -156,13 +164,24 @@ class Table:
         head = "".join(
             ('<th class="t">' if text else "<th>") + html.escape(c.header) + "</th>"
             for c, text in zip(self.columns, text_cols))
+        rows = self._rows
+        escaped = _escape_all([x for row in rows for x in row])  # one pass, not one per cell
+        opens = ['<td class="t">' if text else "<td>" for text in text_cols]
+        verdict = [c.key == "verdict" for c in self.columns]
         body = []
-        for row in self.formatted_rows():
+        k = 0
+        for row in rows:
             cells = []
-            for c, x, text in zip(self.columns, row, text_cols):
-                cls = " ".join(filter(None, (_html_class(c.key, x), "t" if text else "")))
-                attr = f' class="{cls}"' if cls else ""
-                cells.append(f"<td{attr}>{html.escape(x)}</td>")
+            for j, x in enumerate(row):
+                if verdict[j]:
+                    cls = " ".join(filter(None, (_html_class("verdict", x),
+                                                 "t" if text_cols[j] else "")))
+                    cells.append(f'<td class="{cls}">' if cls else "<td>")
+                else:
+                    cells.append(opens[j])
+                cells.append(escaped[k])
+                cells.append("</td>")
+                k += 1
             body.append("<tr>" + "".join(cells) + "</tr>")
         note = f'<p class="note">{html.escape(self.note)}</p>' if self.note else ""
         return (
@@ -171,6 +190,15 @@ class Table:
             f"<table><thead><tr>{head}</tr></thead><tbody>{''.join(body)}</tbody></table>"
             f"</figure>"
         )
+
+
+def _escape_all(texts: list[str]) -> list[str]:
+    """``[html.escape(t) for t in texts]``, escaping them joined by NUL (which escaping
+    leaves alone) in one call: a page's tables have some 60,000 cells."""
+    joined = "\0".join(texts)
+    if joined.count("\0") != max(len(texts) - 1, 0):  # a cell holds a NUL itself
+        return [html.escape(t) for t in texts]
+    return html.escape(joined).split("\0") if texts else []
 
 
 def _html_class(key: str, text: str) -> str:
@@ -221,7 +249,7 @@ def write_tables(tables: Sequence[Table], out_dir) -> list[Path]:
     out.mkdir(parents=True, exist_ok=True)
     paths = []
     for t in tables:
-        rows = t.formatted_rows()  # once for both formatted files
+        rows = t._rows  # once for both formatted files (and the page)
         for ext, text in (("csv", t.to_csv()), ("md", t.to_markdown(rows)),
                           ("tex", t.to_latex(rows))):
             p = out / f"{t.name}.{ext}"
