@@ -225,3 +225,25 @@ def test_constant_samples_are_flagged():
     np.testing.assert_array_equal(c["samples_constant"], c["wind"] == "A")
     assert any("every T1 run and every IT2 run had the same RMSE" in n for n in a.notes)
     assert set(a.sanity["verdict"]) == {"identical"}
+
+
+def test_the_batched_cell_statistics_are_those_of_each_sample_alone():
+    """_cells takes every cell's quartiles, mean and medians one numpy call per sample size:
+    the same floats, bit for bit, as stats.describe and _median on each sample (sizes 0 to
+    31, odd and even, ties, NaN in a metric)."""
+    from floats.analysis import cells as C
+    from floats.analysis import stats
+
+    rng = np.random.default_rng(7)
+    samples = [rng.gamma(2.0, 3.0, size=n) for n in (*range(32), 30, 30, 29)]
+    samples[5][2] = samples[5][3]  # a tie
+    samples[6][1] = np.nan  # a metric missing for one run: its median is nan
+    q1, med, q3, mean = C._describe_many(samples[:5] + samples[7:])
+    for j, s in enumerate(samples[:5] + samples[7:]):
+        d = stats.describe(s)
+        got = (q1[j], med[j], q3[j], mean[j])
+        want = (d["q1"], d["median"], d["q3"], d["mean"])
+        assert np.array(got).tobytes() == np.array(want).tobytes(), s.size
+    meds = C._median_many(samples)
+    assert np.array([C._median(s) for s in samples]).tobytes() == meds.tobytes()
+    assert np.isnan(meds[0]) and np.isnan(meds[6])

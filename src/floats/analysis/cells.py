@@ -359,11 +359,18 @@ def _py(v):
 
 
 def _cells(r, groups, usable, courses, winds, show_tr) -> dict[str, np.ndarray]:
+    oks = [idx[usable[idx]] for idx in groups.values()]
+    fins = [ok[r["finished"][ok]] for ok in oks]
+    q1, med, q3, mean = _describe_many([r["rmse_deg"][ok] for ok in oks])
+    medians = {name: _median_many([r[col][ix] for ix in (fins if col == "finish_time_s"
+                                                         else oks)])
+               for name, col in (("median_finish_time_s", "finish_time_s"),
+                                 ("median_distance_m", "distance_m"),
+                                 ("median_cross_track_m", "mean_cross_track_m"),
+                                 ("median_rudder_effort_deg", "rudder_effort_deg"))}
     rows = []
-    for (course, wind, controller, fou, tr), idx in groups.items():
-        ok = idx[usable[idx]]
-        fin = ok[r["finished"][ok]]
-        d = stats.describe(r["rmse_deg"][ok])
+    for g, ((course, wind, controller, fou, tr), idx) in enumerate(groups.items()):
+        ok, fin = oks[g], fins[g]
         rows.append({
             "course": course,
             "wind": wind,
@@ -375,15 +382,12 @@ def _cells(r, groups, usable, courses, winds, show_tr) -> dict[str, np.ndarray]:
             "n_failed": int(idx.size - ok.size),
             "n_done": int(ok.size),
             "dnf": int(ok.size - fin.size),
-            "median_rmse_deg": d["median"],
-            "mean_rmse_deg": d["mean"],
-            "q1_rmse_deg": d["q1"],
-            "q3_rmse_deg": d["q3"],
-            "iqr_rmse_deg": d["iqr"],
-            "median_finish_time_s": _median(r["finish_time_s"][fin]),
-            "median_distance_m": _median(r["distance_m"][ok]),
-            "median_cross_track_m": _median(r["mean_cross_track_m"][ok]),
-            "median_rudder_effort_deg": _median(r["rudder_effort_deg"][ok]),
+            "median_rmse_deg": float(med[g]),
+            "mean_rmse_deg": float(mean[g]),
+            "q1_rmse_deg": float(q1[g]),
+            "q3_rmse_deg": float(q3[g]),
+            "iqr_rmse_deg": float(q3[g] - q1[g]),
+            **{name: float(m[g]) for name, m in medians.items()},
         })
     ci = {c: i for i, c in enumerate(courses)}
     wi = {w: i for i, w in enumerate(winds)}
@@ -422,6 +426,40 @@ def _median(values) -> float:
         return float("nan")
     m = n // 2
     return float(s[m]) if n % 2 else float((s[m - 1] + s[m]) / 2.0)
+
+
+def _by_size(samples: list[np.ndarray]):
+    """``(positions, k x n array)`` for each size n > 0 of ``samples``: the samples of one
+    size stacked, so that a statistic is one numpy call per size, not one per cell (the
+    report takes some 7,000 medians)."""
+    sizes = np.array([s.size for s in samples], dtype=np.int64)
+    for n in np.unique(sizes):
+        if n > 0:
+            where = np.flatnonzero(sizes == n)
+            yield where, np.stack([np.asarray(samples[i], dtype=np.float64) for i in where])
+
+
+def _describe_many(samples: list[np.ndarray]):
+    """``stats.describe`` of each sample (q1, median, q3, mean; nan for an empty one), batched
+    by size: ``np.percentile`` and the mean along rows are the same operations on the same
+    numbers as on each sample alone (tests/analysis/test_cells.py checks the bits)."""
+    out = np.full((4, len(samples)), np.nan)
+    for where, a in _by_size(samples):
+        out[:3, where] = np.percentile(a, [25.0, 50.0, 75.0], axis=1)
+        out[3, where] = a.mean(axis=1)
+    return out
+
+
+def _median_many(samples: list[np.ndarray]) -> np.ndarray:
+    """:func:`_median` of each sample, batched by size (the same floats)."""
+    out = np.full(len(samples), np.nan)
+    for where, a in _by_size(samples):
+        s = np.sort(a, axis=1)
+        n = s.shape[1]
+        m = n // 2
+        med = s[:, m] if n % 2 else (s[:, m - 1] + s[:, m]) / 2.0
+        out[where] = np.where(np.isnan(s[:, -1]), np.nan, med)
+    return out
 
 
 def _columns(rows: list[dict], names) -> dict[str, np.ndarray]:
