@@ -12,7 +12,9 @@ temporary directory and times it the same way, one after the other (PYTHONPATH p
 so old and new are measured in the same session, their repeats interleaved (old, new, new,
 old, ...: a change of the machine's load hits both); the CPU time of the whole process tree is
 printed too (on Linux the benchmark adopts orphaned descendants, so that the figure pool's
-forkserver and its workers are counted). ``--profile`` runs the report under cProfile (for both
+forkserver and its workers are counted), and apart from it the CPU time of the report's main
+process alone (read, statistics, tables, pages: what the figure workers run beside).
+``--profile`` runs the report under cProfile (for both
 codes) twice and prints the top lines by cumulative time: the main process as it runs (the
 figures are drawn in worker processes), then everything in one process
 (``FLOATS_REPORT_WORKERS=1``), which shows where the figure workers' time goes.
@@ -77,8 +79,8 @@ def _cpu() -> float:
 
 
 def _time_report(store: Path, src: Path | None, repeat: int,
-                 cpus: list | None = None, extra: tuple = (), env: dict | None = None
-                 ) -> list[float]:
+                 cpus: list | None = None, extra: tuple = (), env: dict | None = None,
+                 mains: list | None = None) -> list[float]:
     walls = []
     for _ in range(repeat):
         c0 = _cpu()
@@ -86,6 +88,8 @@ def _time_report(store: Path, src: Path | None, repeat: int,
         subprocess.run([sys.executable, "-m", "floats.cli", "report", str(store), *extra],
                        check=True, env=_env(src, env), stdout=subprocess.DEVNULL)
         walls.append(time.perf_counter() - t0)
+        if mains is not None:  # the report's own process (its figure workers are the
+            mains.append(_cpu() - c0)  # forkserver's children, not yet waited for)
         _reap()  # the forkserver and its workers, reparented here
         if cpus is not None:
             cpus.append(_cpu() - c0)
@@ -182,10 +186,12 @@ def main(argv=None) -> int:
         _time_report(args.store, None, 1, env=off)  # warm the disk cache and numba's
         walls: dict[str, list[float]] = {label: [] for label, *_ in codes}
         cpus: dict[str, list[float]] = {label: [] for label, *_ in codes}
+        mains: dict[str, list[float]] = {label: [] for label, *_ in codes}
         grids: list[float] = []
         for i in range(args.repeat):  # interleaved: a change of the machine's load hits both
             for label, src, extra, env, where in (codes if i % 2 == 0 else codes[::-1]):
-                walls[label] += _time_report(where, src, 1, cpus[label], extra, env)
+                walls[label] += _time_report(where, src, 1, cpus[label], extra, env,
+                                             mains[label])
             if args.grid:  # the grid too, in every round
                 grids.append(_time_grid(tmp / "grid"))
         best = {}
@@ -194,13 +200,18 @@ def main(argv=None) -> int:
             best[label] = min(w)
             print(f"{label:>22}: best {min(w):.2f} s wall, median {statistics.median(w):.2f} "
                   f"(all: {', '.join(f'{x:.2f}' for x in w)}); CPU (all processes) best "
-                  f"{min(c):.2f} s, median {statistics.median(c):.2f}", flush=True)
+                  f"{min(c):.2f} s, median {statistics.median(c):.2f}; the main process's "
+                  f"CPU best {min(mains[label]):.2f} s, median "
+                  f"{statistics.median(mains[label]):.2f}", flush=True)
         print(f"load average now {os.getloadavg()[0]:.2f}")
         if args.old:
             a = best[codes[0][0]]
             for label, *_ in codes[1:]:
                 b = best[label]
                 print(f"speed-up, {label}: {a / b:.2f}x ({a:.2f} s -> {b:.2f} s)")
+                ma, mb = (statistics.median(mains[k]) for k in (codes[0][0], label))
+                print(f"main process CPU, {label}: {ma / mb:.2f}x less (median {ma:.2f} s -> "
+                      f"{mb:.2f} s)")
         new = best["new (this tree)"]
         floor = args.floor
         if args.grid:
