@@ -123,8 +123,7 @@ class Table:
         buf = io.StringIO()
         w = csv.writer(buf, lineterminator="\n")
         w.writerow([c.key for c in self.columns])
-        for i in range(self.n_rows):
-            w.writerow([_csv_value(self.data[c.key][i]) for c in self.columns])
+        w.writerows(zip(*(_csv_column(self.data[c.key]) for c in self.columns)))
         return buf.getvalue()
 
     def to_markdown(self, rows: list[list[str]] | None = None) -> str:
@@ -154,8 +153,11 @@ class Table:
             " & ".join(latex_escape(c.header) for c in self.columns) + " \\\\",
             "\\midrule",
         ]
-        for row in self.formatted_rows() if rows is None else rows:
-            lines.append(" & ".join(latex_escape(x) for x in row) + " \\\\")
+        rows = self._rows if rows is None else rows
+        cells = _latex_all([x for row in rows for x in row])  # one pass, not one per cell
+        k = len(self.columns)
+        for i in range(len(rows)):
+            lines.append(" & ".join(cells[i * k:(i + 1) * k]) + " \\\\")
         lines += ["\\bottomrule", "\\end{tabular}", "\\end{table}"]
         return "\n".join(lines) + "\n"
 
@@ -219,6 +221,22 @@ def _is_text(table: Table, column: Column) -> bool:
     return len(vals) > 0 and isinstance(vals[0], str | np.str_)
 
 
+def _csv_column(vals) -> list:
+    """``[_csv_value(v) for v in vals]``, a numpy column of bools, whole numbers, floats or
+    text converted at once (``tolist`` gives the Python values ``_csv_value`` makes)."""
+    if isinstance(vals, np.ndarray) and vals.ndim == 1:
+        kind = vals.dtype.kind
+        if kind == "b":
+            return ["true" if v else "false" for v in vals.tolist()]
+        if kind in "iu":
+            return vals.tolist()
+        if kind == "f":
+            return ["" if v != v else repr(v) for v in vals.astype(np.float64).tolist()]
+        if kind == "U":
+            return vals.tolist()
+    return [_csv_value(v) for v in vals]
+
+
 def _csv_value(v):
     if isinstance(v, bool | np.bool_):
         return "true" if v else "false"
@@ -241,6 +259,15 @@ _LATEX_TABLE = str.maketrans(_LATEX)
 
 def latex_escape(text: str) -> str:
     return str(text).translate(_LATEX_TABLE)
+
+
+def _latex_all(texts: list[str]) -> list[str]:
+    """``[latex_escape(t) for t in texts]`` in one call (joined by NUL, which it leaves
+    alone)."""
+    joined = "\0".join(map(str, texts))
+    if joined.count("\0") != max(len(texts) - 1, 0):  # a cell holds a NUL itself
+        return [latex_escape(t) for t in texts]
+    return latex_escape(joined).split("\0") if texts else []
 
 
 def write_tables(tables: Sequence[Table], out_dir) -> list[Path]:
