@@ -26,8 +26,11 @@ fixed number of seconds instead), for the default report (every figure as PNG); 
 also times ``floats report --svg`` (every figure as SVG too, as every report before 0.2
 wrote: old against ``new --svg`` is the like-for-like comparison). New and old code run
 with ``FLOATS_REPORT_CACHE=0`` (the whole report is written: old code with a report cache
-would read one back); ``--cache`` also times a report of an unchanged store (a copy of
-``--store`` whose report and cache were written once: ``floats.analysis.cache`` reads it back).
+would read one back); ``--phases`` also times the main process's work without figures phase
+by phase (its imports, reading the store, ``scipy.special``'s import, the analyses, the tables;
+CPU seconds, old and new interleaved, medians); ``--cache`` also times a report of an
+unchanged store (a copy of ``--store`` whose report and cache were written once:
+``floats.analysis.cache`` reads it back).
 """
 
 from __future__ import annotations
@@ -120,6 +123,77 @@ def _profile(store: Path, src: Path | None, top: int, label: str, one_process: b
         print("\n".join(lines[-(top + 2):]))
 
 
+PHASES = ("imports", "read", "scipy.special", "analyse", "tables", "tables html")
+
+
+def _phases(store: Path) -> None:
+    """(In a child process, with old or new code on PYTHONPATH.) The report's main-process
+    work without figures, one phase after another, and print the CPU seconds of each as JSON:
+    the imports, reading the store (old code: ``read_runs`` and the ``status`` it did next),
+    ``scipy.special``'s import, the analysis of every variant, the tables written, their
+    HTML."""
+    import json
+
+    c = time.process_time
+    times, t = {}, c()
+    import numpy  # noqa: F401
+
+    from floats.analysis import variants
+    from floats.analysis.cells import AnalysisConfig, analyse
+    from floats.analysis.page import wind_table
+    from floats.analysis.tables import study_tables, write_tables
+    from floats.experiment import store as st
+    times["imports"], t = c() - t, c()
+    spec = st.read_spec(store)
+    if hasattr(st, "_read_runs"):
+        runs = st._read_runs(store)[0]
+    else:  # the old code read the runs, then counted the missing ones with status()
+        runs = st.read_runs(store)
+        st.status(store)
+    times["read"], t = c() - t, c()
+    import scipy.special  # noqa: F401 - the analysis' normal CDF
+    times["scipy.special"], t = c() - t, c()
+    defs = dict(spec.get("course_defs") or {})
+    found = [analyse(variants.runs_of_variant(runs, v), AnalysisConfig(), course_defs=defs)
+             for v in variants.variants_of(runs)]
+    times["analyse"], t = c() - t, c()
+    with tempfile.TemporaryDirectory() as tmp:
+        tables = [t_ for a in found for t_ in (*study_tables(a), wind_table(spec, a.winds))]
+        write_tables(tables, tmp)
+        times["tables"], t = c() - t, c()
+        "".join(t_.to_html() for t_ in tables)
+        times["tables html"] = c() - t
+    print(json.dumps(times))
+
+
+def _time_phases(store: Path, codes: list[tuple], repeat: int) -> None:
+    """The main process's phases (:func:`_phases`), old and new interleaved, medians."""
+    import json
+
+    got: dict[str, list[dict]] = {label: [] for label, *_ in codes}
+    for _label, src, *_ in codes:  # once each, not counted: the old code's bytecode compiled
+        subprocess.run([sys.executable, __file__, "--store", str(store), "--_phases"],
+                       check=True, env=_env(src), capture_output=True)
+    for i in range(repeat):
+        for label, src, *_ in (codes if i % 2 == 0 else codes[::-1]):
+            out = subprocess.run([sys.executable, __file__, "--store", str(store), "--_phases"],
+                                 check=True, env=_env(src), capture_output=True, text=True)
+            got[label].append(json.loads(out.stdout.strip().splitlines()[-1]))
+    print(f"--- the main process's work without figures, CPU s, median of {repeat} "
+          f"(load average now {os.getloadavg()[0]:.2f}) ---")
+    print(f"{'':>22}  " + "  ".join(f"{p:>13}" for p in (*PHASES, "total")))
+    med = {}
+    for label, runs in got.items():
+        med[label] = {p: statistics.median(r[p] for r in runs) for p in PHASES}
+        med[label]["total"] = statistics.median(sum(r.values()) for r in runs)
+        print(f"{label:>22}: " + "  ".join(f"{med[label][p]:13.3f}" for p in
+                                           (*PHASES, "total")))
+    if len(codes) > 1:
+        a, b = med[codes[0][0]], med[codes[-1][0]]
+        print(f"{'new / old':>22}: " + "  ".join(
+            f"{b[p] / a[p]:13.2f}" if a[p] else f"{'':>13}" for p in (*PHASES, "total")))
+
+
 def _time_grid(out: Path) -> float:
     """Wall time of ``floats run --preset paper`` (this tree) into a new directory ``out``."""
     t0 = time.perf_counter()
@@ -157,7 +231,14 @@ def main(argv=None) -> int:
     ap.add_argument("--cache", action="store_true",
                     help="also time this tree's report of an unchanged store (the report cache "
                          "current; on a copy of the store)")
+    ap.add_argument("--phases", action="store_true",
+                    help="also time the main process's phases without figures (read, "
+                         "analysis, tables), old and new interleaved, --repeat times each")
+    ap.add_argument("--_phases", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
+    if args._phases:
+        _phases(args.store)
+        return 0
     _subreaper()
     if args.make and not (args.store / "floats.sqlite").is_file():
         subprocess.run([sys.executable, "-m", "floats.cli", "run", "--preset", "paper",
@@ -184,6 +265,9 @@ def main(argv=None) -> int:
             _time_report(copy, None, 1)  # its report and cache, written once
             codes.append(("new, unchanged store", None, (), {}, copy))
         _time_report(args.store, None, 1, env=off)  # warm the disk cache and numba's
+        if args.phases:
+            _time_phases(args.store, [c for c in codes if c[0].startswith(("old", "new ("))],
+                         args.repeat)
         walls: dict[str, list[float]] = {label: [] for label, *_ in codes}
         cpus: dict[str, list[float]] = {label: [] for label, *_ in codes}
         mains: dict[str, list[float]] = {label: [] for label, *_ in codes}
