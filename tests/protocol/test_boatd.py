@@ -233,3 +233,20 @@ def test_tracksail_readings_send_whole_degrees():
                                         time_limit_s=1.0, controller=None))
         assert res.error is None and res.params["readings"] == "tracksail"
         assert all(float(v).is_integer() for p, v in fake.posts)
+
+
+def test_the_cli_knows_boatds_default_url_without_importing_the_protocol():
+    """The CLI's copy of the default URL is the client's, and building the parsers (every
+    floats command does) imports no part of floats.protocol."""
+    import subprocess
+    import sys
+
+    from floats.cli import boatd as cli_boatd
+    from floats.protocol import boatd
+
+    assert cli_boatd.DEFAULT_URL == boatd.DEFAULT_URL
+    code = ("import sys\nfrom floats.cli import build_parser\nbuild_parser()\n"
+            "print(sorted(m for m in sys.modules if m.startswith('floats.protocol')))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout
+    assert out.strip() == "[]"

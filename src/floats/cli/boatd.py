@@ -11,12 +11,14 @@ from ._base import EXIT_RUNTIME, fail
 from .common import MAX_TIME_LIMIT_S, _course, _number, controller_spec_from_args
 
 TCP_DEFAULTS = {"host": "127.0.0.1", "port": 5555, "bearing": "waypointdir"}
+# floats.protocol.boatd.DEFAULT_URL (tests/protocol/test_boatd.py pins them equal), not
+# imported: every floats command builds this parser, and that import pulls in the whole
+# protocol package and urllib (0.1-0.2 s of CPU before, say, `floats report` starts)
+DEFAULT_URL = "http://127.0.0.1:2222"
 
 
 def add_control_options(p) -> None:
     """The options ``floats control`` takes for boatd (next to Tracksail's TCP ones)."""
-    from floats.protocol.boatd import DEFAULT_URL
-
     p.add_argument("--boatd", nargs="?", const=DEFAULT_URL, default=None, metavar="URL",
                    help=f"steer through a boatd daemon's HTTP API instead of Tracksail's TCP "
                         f"protocol (URL default {DEFAULT_URL}; docs/boatd.md)")
