@@ -41,7 +41,7 @@ from floats.fuzzy import _cachekey
 from floats.fuzzy._codes import ALG_BMM, ALG_EXACT, ALG_NT, FORM_CENTROID, FORM_COS, TINY
 from floats.fuzzy._membership import mf_value, trap_moved
 from floats.fuzzy._piecewise import piece_sums, seg_end, set_pieces
-from floats.fuzzy._reduction import centroid, exact_end, reduce_interval
+from floats.fuzzy._reduction import centroid, exact_end, max_centroid, reduce_interval
 
 
 # ---------------------------------------------------------------------------------------------
@@ -315,9 +315,16 @@ def infer(
                 out_yl[row] = yl
                 out_yr[row] = yr
                 continue
+        if is_t1 and not cons_t2:  # type-1: the aggregated set's centroid, the set unmade
+            y = max_centroid(grid, fu, cgrid_u, pts_r, pts, imp_prod, lo, hi)
+            if np.isnan(y):  # (products underflowed to zero everywhere)
+                y = no_fire
+            out_y[row] = y
+            out_yl[row] = y
+            out_yr[row] = y
+            continue
         aggregate_max(fu, cgrid_u, cons_int, imp_prod, lo, hi, agg_u)
-        if not is_t1 or cons_t2:  # (a type-1 system has no lower set)
-            aggregate_max(fl, cgrid_l if cons_t2 else cgrid_u, cons_int, imp_prod, lo, hi, agg_l)
+        aggregate_max(fl, cgrid_l if cons_t2 else cgrid_u, cons_int, imp_prod, lo, hi, agg_l)
         # trim zero ends (products can underflow)
         while lo < hi and agg_u[lo] <= 0.0:
             lo += 1
@@ -328,16 +335,10 @@ def infer(
             out_yl[row] = no_fire
             out_yr[row] = no_fire
             continue
-        if is_t1 and not cons_t2:
-            y = centroid(grid, agg_u, lo, hi)
-            out_y[row] = y
-            out_yl[row] = y
-            out_yr[row] = y
-        else:
-            reduce_interval(grid, agg_l, agg_u, lo, hi, alg, res, general)
-            out_y[row] = res[0]
-            out_yl[row] = res[1]
-            out_yr[row] = res[2]
+        reduce_interval(grid, agg_l, agg_u, lo, hi, alg, res, general)
+        out_y[row] = res[0]
+        out_yl[row] = res[1]
+        out_yr[row] = res[2]
 
 
 # ---------------------------------------------------------------------------------------------

@@ -19,7 +19,7 @@ from numba.extending import intrinsic, overload
 from floats.fuzzy import _cachekey
 from floats.fuzzy._codes import ALG_BMM, ALG_EIASC, ALG_EKM, ALG_EXACT, ALG_KM, ALG_NT, TINY
 
-__all__ = ["centroid", "exact_end", "reduce_interval"]
+__all__ = ["centroid", "exact_end", "max_centroid", "reduce_interval"]
 
 
 # ---------------------------------------------------------------------------------------------
@@ -116,6 +116,14 @@ def _load4(builder, base, i, dbl, v4):
         return builder.load(ptr, align=8)
 
 
+def _load1(builder, base, i, ety):
+    """The element ``base[i]`` of type ``ety``."""
+    try:  # opaque pointers (llvmlite >= 0.45)
+        return builder.load(builder.gep(base, [i], inbounds=True, source_etype=ety), typ=ety)
+    except TypeError:  # typed pointers
+        return builder.load(builder.gep(base, [i], inbounds=True))
+
+
 @intrinsic
 def _lanes4(typingctx, x, w, start, stop, acc):
     """:func:`_lane_sums` on C-contiguous float64 arrays, as LLVM IR over <4 x double>."""
@@ -158,6 +166,269 @@ def _lanes4(typingctx, x, w, start, stop, acc):
         d.add_incoming(d_next, body)
         builder.branch(head)
         builder.position_at_end(done)
+        out = [builder.extract_element(n, ir.Constant(i64, lane)) for lane in range(4)]
+        out += [builder.extract_element(d, ir.Constant(i64, lane)) for lane in range(4)]
+        return context.make_tuple(builder, signature.return_type, out)
+
+    return sig, codegen
+
+
+@njit(cache=True, error_model="numpy")
+def max_centroid(x, f, cg, ks, fs, imp_prod, lo, hi):
+    """``centroid(x, agg, lo, hi)`` of the max aggregation ``agg[i]`` = max over the
+    consequents k with ``f[k] > 0`` of ``f[k]`` AND ``cg[k, i]`` (min, or the product with
+    ``imp_prod``), without making ``agg``: each point's weight is made where it is added, in
+    the centroid's order (point i into partial i % 4), so the result has every bit of
+    ``aggregate_max`` then :func:`centroid` (max and min are exact; a weight of either zero
+    adds nothing). NaN when every weight is zero (no rule fired on the range). ``ks``, ``fs``:
+    float64 scratch of at least K entries (``ks`` holds the fired consequents' indices, as
+    floats: exact, and no integer scratch to make per call); ``cg``'s rows must be 0 outside the
+    consequents' supports (as on the grid). The blocks of four points are one 4-wide vector
+    each on C-contiguous arrays (:func:`_max_lanes`), so the aggregation's work hides under
+    the latency of the sums' additions."""
+    nk = 0
+    for k in range(f.shape[0]):
+        if f[k] > 0.0:
+            ks[nk] = np.float64(k)
+            fs[nk] = f[k]
+            nk += 1
+    n0 = 0.0
+    n1 = 0.0
+    n2 = 0.0
+    n3 = 0.0
+    d0 = 0.0
+    d1 = 0.0
+    d2 = 0.0
+    d3 = 0.0
+    i = np.uint64(lo)
+    top = np.uint64(hi)
+    three = np.uint64(3)
+    while i < top and (i & three) != 0:
+        r = i & three
+        w = _max_at(cg, ks, fs, nk, imp_prod, i)
+        if r == 1:
+            n1 += x[i] * w
+            d1 += w
+        elif r == 2:
+            n2 += x[i] * w
+            d2 += w
+        else:
+            n3 += x[i] * w
+            d3 += w
+        i += np.uint64(1)
+    if i + np.uint64(4) <= top:
+        stop = i + ((top - i) & ~three)
+        n0, n1, n2, n3, d0, d1, d2, d3 = _max_lanes(x, cg, ks, fs, np.int64(nk), imp_prod, i,
+                                                    stop, (n0, n1, n2, n3, d0, d1, d2, d3))
+        i = stop
+    while i < top:
+        r = i & three
+        w = _max_at(cg, ks, fs, nk, imp_prod, i)
+        if r == 0:
+            n0 += x[i] * w
+            d0 += w
+        elif r == 1:
+            n1 += x[i] * w
+            d1 += w
+        else:
+            n2 += x[i] * w
+            d2 += w
+        i += np.uint64(1)
+    den = (d0 + d1) + (d2 + d3)
+    if den == 0.0:
+        return np.nan
+    return ((n0 + n1) + (n2 + n3)) / den
+
+
+@njit(cache=True, error_model="numpy")
+def _max_at(cg, ks, fs, nk, imp_prod, i):
+    """The aggregated weight at point i (:func:`max_centroid`)."""
+    g = 0.0
+    for j in range(nk):
+        c = cg[np.int64(ks[j]), i]
+        f = fs[j]
+        if imp_prod:
+            v = f * c
+        else:
+            v = c if c < f else f
+        g = v if v > g else g
+    return g
+
+
+def _max_lanes(x, cg, ks, fs, nk, imp_prod, start, stop, acc):
+    """:func:`max_centroid`'s blocks of four points ``start <= i < stop`` (both multiples of
+    4) added to ``acc`` = (n0..n3, d0..d3), point i into partial i % 4 (as
+    :func:`_lane_sums`); compiled as 4-wide vectors on C-contiguous float64 arrays (the
+    overload below), the scalar loop otherwise."""
+    n0, n1, n2, n3, d0, d1, d2, d3 = acc
+    i = start
+    while i < stop:
+        i1 = i + np.uint64(1)
+        i2 = i + np.uint64(2)
+        i3 = i + np.uint64(3)
+        w0 = _max_at(cg, ks, fs, nk, imp_prod, i)
+        w1 = _max_at(cg, ks, fs, nk, imp_prod, i1)
+        w2 = _max_at(cg, ks, fs, nk, imp_prod, i2)
+        w3 = _max_at(cg, ks, fs, nk, imp_prod, i3)
+        n0 += x[i] * w0
+        n1 += x[i1] * w1
+        n2 += x[i2] * w2
+        n3 += x[i3] * w3
+        d0 += w0
+        d1 += w1
+        d2 += w2
+        d3 += w3
+        i += np.uint64(4)
+    return n0, n1, n2, n3, d0, d1, d2, d3
+
+
+@overload(_max_lanes)
+def _max_lanes_impl(x, cg, ks, fs, nk, imp_prod, start, stop, acc):
+    if all(isinstance(a, types.Array) and a.layout == "C" for a in (x, cg, ks, fs)) and (
+            x.dtype == types.float64 and cg.dtype == types.float64 and cg.ndim == 2
+            and fs.dtype == types.float64 and ks.dtype == types.float64):
+        return (lambda x, cg, ks, fs, nk, imp_prod, start, stop, acc:
+                _max_lanes4(x, cg, ks, fs, nk, imp_prod, start, stop, acc))
+    return _max_lanes
+
+
+_FIXED = 4  # fired consequents up to this many: a loop with their rows and firings hoisted
+
+
+@intrinsic
+def _max_lanes4(typingctx, x, cg, ks, fs, nk, imp_prod, start, stop, acc):
+    """:func:`_max_lanes` on C-contiguous arrays, as LLVM IR over <4 x double>: per block,
+    the weights w = max_j (fs[j] AND cg[ks[j], i:i + 4]), then n += x w and d += w, lane by
+    lane the scalar code's IEEE operations (the max starts from the first consequent's
+    values rather than +0: they differ at most in the sign of a zero, which adds nothing).
+    One loop per count of fired consequents up to ``_FIXED`` and per implication (the rows'
+    offsets and the firings loaded once, before the loop), a loop over them otherwise."""
+    sig = types.UniTuple(types.float64, 8)(x, cg, ks, fs, nk, imp_prod, start, stop, acc)
+
+    def codegen(context, builder, signature, args):
+        xa, ca, ka, fa, nkv, impv, lo, hi, ini = args
+        xary = context.make_array(signature.args[0])(context, builder, xa)
+        cary = context.make_array(signature.args[1])(context, builder, ca)
+        kary = context.make_array(signature.args[2])(context, builder, ka)
+        fary = context.make_array(signature.args[3])(context, builder, fa)
+        dbl = ir.DoubleType()
+        v4 = ir.VectorType(dbl, 4)
+        i64 = ir.IntType(64)
+        ncol = builder.extract_value(cary.shape, 1)
+        imp = builder.icmp_unsigned("!=", impv, ir.Constant(impv.type, 0))
+        nv = ir.Constant(v4, ir.Undefined)
+        dv = ir.Constant(v4, ir.Undefined)
+        for lane in range(4):
+            at = ir.Constant(i64, lane)
+            nv = builder.insert_element(nv, builder.extract_value(ini, lane), at)
+            dv = builder.insert_element(dv, builder.extract_value(ini, 4 + lane), at)
+
+        def splat(f):
+            fv = ir.Constant(v4, ir.Undefined)
+            for lane in range(4):
+                fv = builder.insert_element(fv, f, ir.Constant(i64, lane))
+            return fv
+
+        def fired(j):  # (row offset, firing as a vector) of the j-th fired consequent
+            k = builder.fptosi(_load1(builder, kary.data, j, dbl), i64)
+            return builder.mul(k, ncol), splat(_load1(builder, fary.data, j, dbl))
+
+        def weight(prod, row, fv, i):
+            cv = _load4(builder, cary.data, builder.add(row, i), dbl, v4)
+            if prod:
+                return builder.fmul(fv, cv)
+            return builder.select(builder.fcmp_ordered("<", cv, fv), cv, fv)
+
+        def highest(v, g):
+            return v if g is None else builder.select(builder.fcmp_ordered(">", v, g), v, g)
+
+        def loop(tag, prod, weights):
+            """A loop over the blocks from the current block; ``weights(i)`` emits a block's
+            weights. Returns (its exit block, n, d)."""
+            pre = builder.basic_block
+            head = builder.append_basic_block(f"maxlanes.{tag}.head")
+            body = builder.append_basic_block(f"maxlanes.{tag}.body")
+            out = builder.append_basic_block(f"maxlanes.{tag}.out")
+            builder.branch(head)
+            builder.position_at_end(head)
+            i = builder.phi(i64)
+            n = builder.phi(v4)
+            d = builder.phi(v4)
+            i.add_incoming(lo, pre)
+            n.add_incoming(nv, pre)
+            d.add_incoming(dv, pre)
+            builder.cbranch(builder.icmp_unsigned("<", i, hi), body, out)
+            builder.position_at_end(body)
+            xv = _load4(builder, xary.data, i, dbl, v4)
+            g = weights(i)
+            tail = builder.basic_block
+            i.add_incoming(builder.add(i, ir.Constant(i64, 4)), tail)
+            n.add_incoming(builder.fadd(n, builder.fmul(xv, g)), tail)
+            d.add_incoming(builder.fadd(d, g), tail)
+            builder.branch(head)
+            builder.position_at_end(out)
+            return out, n, d
+
+        def general(prod):
+            def weights(i):  # a loop over the fired consequents
+                pre = builder.basic_block
+                khead = builder.append_basic_block("maxlanes.khead")
+                kbody = builder.append_basic_block("maxlanes.kbody")
+                kdone = builder.append_basic_block("maxlanes.kdone")
+                builder.branch(khead)
+                builder.position_at_end(khead)
+                j = builder.phi(i64)
+                g = builder.phi(v4)
+                j.add_incoming(ir.Constant(i64, 0), pre)
+                g.add_incoming(ir.Constant(v4, [0.0] * 4), pre)
+                builder.cbranch(builder.icmp_signed("<", j, nkv), kbody, kdone)
+                builder.position_at_end(kbody)
+                row, fv = fired(j)
+                g_next = highest(weight(prod, row, fv, i), g)
+                j.add_incoming(builder.add(j, ir.Constant(i64, 1)), kbody)
+                g.add_incoming(g_next, kbody)
+                builder.branch(khead)
+                builder.position_at_end(kdone)
+                return g
+            return weights
+
+        def fixed(prod, m):
+            rows = [fired(ir.Constant(i64, j)) for j in range(m)]
+
+            def weights(i):
+                g = None
+                for row, fv in rows:
+                    g = highest(weight(prod, row, fv, i), g)
+                return g
+            return weights
+
+        done = builder.append_basic_block("maxlanes.done")
+        exits = []
+        by_imp = {}
+        for prod in (False, True):
+            by_imp[prod] = builder.append_basic_block(f"maxlanes.imp{int(prod)}")
+        builder.cbranch(imp, by_imp[True], by_imp[False])
+        for prod in (False, True):
+            builder.position_at_end(by_imp[prod])
+            other = builder.append_basic_block(f"maxlanes.imp{int(prod)}.any")
+            cases = [builder.append_basic_block(f"maxlanes.imp{int(prod)}.k{m}")
+                     for m in range(1, _FIXED + 1)]
+            sw = builder.switch(nkv, other)
+            for m, blk in enumerate(cases, start=1):
+                sw.add_case(ir.Constant(nkv.type, m), blk)
+            for m, blk in enumerate(cases, start=1):
+                builder.position_at_end(blk)
+                exits.append(loop(f"imp{int(prod)}.k{m}", prod, fixed(prod, m)))
+                builder.branch(done)
+            builder.position_at_end(other)
+            exits.append(loop(f"imp{int(prod)}.any", prod, general(prod)))
+            builder.branch(done)
+        builder.position_at_end(done)
+        n = builder.phi(v4)
+        d = builder.phi(v4)
+        for blk, n_out, d_out in exits:
+            n.add_incoming(n_out, blk)
+            d.add_incoming(d_out, blk)
         out = [builder.extract_element(n, ir.Constant(i64, lane)) for lane in range(4)]
         out += [builder.extract_element(d, ir.Constant(i64, lane)) for lane in range(4)]
         return context.make_tuple(builder, signature.return_type, out)
