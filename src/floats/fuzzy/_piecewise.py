@@ -284,6 +284,8 @@ def seg_end(x, pre, iw, pw, nu, nl, lo, hi, x0, idx, right):
     ju = np.int64(0)
     jl = np.int64(0)
     s = lo
+    d = 0.0
+    num = 0.0
     for it in range(hi - lo + 2):
         t = min(max(np.int64((y - x0) * idx) + 1, lo), hi)  # the first point above y
         while t > lo and x[t - 1] > y:
@@ -298,14 +300,22 @@ def seg_end(x, pre, iw, pw, nu, nl, lo, hi, x0, idx, right):
             break
         y = num / d
     # yl: the first s with s == hi or x[s] D(s) >= N(s); yr: the last with s == lo or
-    # x[s - 1] D(s) <= N(s). At s, then at its neighbour on the side where it fails
+    # x[s - 1] D(s) <= N(s). At s, then at its neighbour on the side where it fails. (The
+    # loop above took its last sums at s, and the pieces it walked to hold s: those are the
+    # sums at s, not taken again)
     step = 1 if right else -1
     q = s
+    d2 = d
+    n2 = num
     d = 0.0
     num = 0.0
     holds = True
+    known = True
     for _ in range(2 * (hi - lo) + 4):
-        ju, jl, d2, n2 = _switched(pre, iw, pw, nu, nl, q, ju, jl, right, sl0, sl1)
+        if known:
+            known = False
+        else:
+            ju, jl, d2, n2 = _switched(pre, iw, pw, nu, nl, q, ju, jl, right, sl0, sl1)
         if right:
             ok = q == lo or (d2 > 0.0 and x[q - 1] * d2 <= n2)
             edge = q == hi
