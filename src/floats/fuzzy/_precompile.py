@@ -13,7 +13,7 @@ import numpy as np
 
 from floats.fuzzy._codes import ALG_EXACT
 from floats.fuzzy._piecewise import piece_sums, seg_end, set_pieces
-from floats.fuzzy._reduction import centroid, reduce_interval
+from floats.fuzzy._reduction import centroid, max_centroid, reduce_interval
 
 __all__ = ["compile_pieces", "compile_type_reduction"]
 
@@ -81,4 +81,8 @@ def compile_type_reduction() -> None:
     reduce_interval(x, lower, upper, np.int64(0), np.int64(8), np.int64(ALG_EXACT), work[0:3],
                     None)
     centroid(x, upper, np.int64(0), np.int64(8))
+    cg = np.zeros((2, 9))
+    cg[0, :8] = upper
+    f = np.ones(1)
+    max_centroid(x, f, cg, work[0:1], work[1:2], np.bool_(False), np.int64(0), np.int64(8))
 

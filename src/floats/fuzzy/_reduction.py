@@ -301,8 +301,9 @@ def _max_lanes4(typingctx, x, cg, ks, fs, nk, imp_prod, start, stop, acc):
     the weights w = max_j (fs[j] AND cg[ks[j], i:i + 4]), then n += x w and d += w, lane by
     lane the scalar code's IEEE operations (the max starts from the first consequent's
     values rather than +0: they differ at most in the sign of a zero, which adds nothing).
-    One loop per count of fired consequents up to ``_FIXED`` and per implication (the rows'
-    offsets and the firings loaded once, before the loop), a loop over them otherwise."""
+    With min implication one loop per count of fired consequents up to ``_FIXED`` (their
+    rows' offsets and firings loaded once, before the loop), a loop over them otherwise (and
+    with product implication: fewer loops, less to compile)."""
     sig = types.UniTuple(types.float64, 8)(x, cg, ks, fs, nk, imp_prod, start, stop, acc)
 
     def codegen(context, builder, signature, args):
@@ -410,17 +411,18 @@ def _max_lanes4(typingctx, x, cg, ks, fs, nk, imp_prod, start, stop, acc):
         builder.cbranch(imp, by_imp[True], by_imp[False])
         for prod in (False, True):
             builder.position_at_end(by_imp[prod])
-            other = builder.append_basic_block(f"maxlanes.imp{int(prod)}.any")
-            cases = [builder.append_basic_block(f"maxlanes.imp{int(prod)}.k{m}")
-                     for m in range(1, _FIXED + 1)]
-            sw = builder.switch(nkv, other)
-            for m, blk in enumerate(cases, start=1):
-                sw.add_case(ir.Constant(nkv.type, m), blk)
-            for m, blk in enumerate(cases, start=1):
-                builder.position_at_end(blk)
-                exits.append(loop(f"imp{int(prod)}.k{m}", prod, fixed(prod, m)))
-                builder.branch(done)
-            builder.position_at_end(other)
+            if not prod:  # min implication (the study's): fixed counts first
+                other = builder.append_basic_block("maxlanes.imp0.any")
+                cases = [builder.append_basic_block(f"maxlanes.imp0.k{m}")
+                         for m in range(1, _FIXED + 1)]
+                sw = builder.switch(nkv, other)
+                for m, blk in enumerate(cases, start=1):
+                    sw.add_case(ir.Constant(nkv.type, m), blk)
+                for m, blk in enumerate(cases, start=1):
+                    builder.position_at_end(blk)
+                    exits.append(loop(f"imp0.k{m}", prod, fixed(prod, m)))
+                    builder.branch(done)
+                builder.position_at_end(other)
             exits.append(loop(f"imp{int(prod)}.any", prod, general(prod)))
             builder.branch(done)
         builder.position_at_end(done)
