@@ -22,7 +22,9 @@ more with the report removed (written again from the stored runs). Floors: compi
 (a new empty cache each repeat) and warm (the same cache again), the same command for every
 ``--against SRC`` tree too (another checkout's ``src``, put first on ``PYTHONPATH``: old and
 new side by side, interleaved, in one sitting). Floor: cold <= 10 s over warm (the best of
-the repeats). The time counted is the command's, from start to exit.
+the repeats). The time counted is the command's, from start to exit; beside it the CPU
+seconds of the command and its helper process, cold over warm (the compilation's work,
+which other jobs on a shared machine inflate less than its wall time).
 
     .venv/bin/python benchmarks/bench_cold.py --sail --repeat 3 --against ../main/src
 """
@@ -31,6 +33,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import resource
 import shutil
 import sqlite3
 import statistics
@@ -116,18 +119,23 @@ def run_once(python: str, preset: str, cache_dir: Path, label: str, echo: bool,
 SAIL = ["sail", "--controller", "it2", "--fou", "20", "--json"]
 
 
-def sail_once(python: str, cache_dir: Path, src: str | None) -> tuple[float, str, str]:
-    """Seconds of one ``floats sail`` with this numba cache, its stdout and stderr."""
+def sail_once(python: str, cache_dir: Path, src: str | None) -> tuple[float, str, str, float]:
+    """Seconds of one ``floats sail`` with this numba cache, its stdout and stderr, and the
+    CPU seconds (user + system) of the command and the helper process it waits for (less
+    sensitive than wall time to other jobs on a shared machine)."""
     env = dict(os.environ, NUMBA_CACHE_DIR=str(cache_dir), PYTHONUNBUFFERED="1")
     if src is not None:
         env["PYTHONPATH"] = os.pathsep.join([src] + [p for p in [env.get("PYTHONPATH")] if p])
+    r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     proc = subprocess.run([python, "-m", "floats.cli", *SAIL], env=env, capture_output=True,
                           text=True)
     t = time.perf_counter() - t0
+    r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime)
     if proc.returncode != 0:
         raise SystemExit(f"floats sail failed ({proc.returncode}): {proc.stderr.strip()}")
-    return t, proc.stdout, proc.stderr
+    return t, proc.stdout, proc.stderr, cpu
 
 
 def bench_sail(python: str, repeat: int, against: list[str], floor: float, tmp: Path) -> int:
@@ -136,19 +144,22 @@ def bench_sail(python: str, repeat: int, against: list[str], floor: float, tmp: 
           f"same cache again")
     best: dict[str, tuple[float, float]] = {}
     over: dict[str, list[float]] = {}
+    cpu: dict[str, list[float]] = {}
     outs: dict[str, str] = {}
     for i in range(repeat):
         for label, src in trees:
             cache = Path(tempfile.mkdtemp(prefix="numba-cache-", dir=tmp))
             load = os.getloadavg()[0]
-            cold, out, err = sail_once(python, cache, src)
-            warm, out2, _ = sail_once(python, cache, src)
+            cold, out, err, cpu_cold = sail_once(python, cache, src)
+            warm, out2, _, cpu_warm = sail_once(python, cache, src)
             if out2 != out:
                 raise SystemExit(f"{label}: the warm run printed another result than the cold")
             outs.setdefault(label, out)
             said = "'compiling' said" if "compiling kernels" in err else "nothing said"
             print(f"  {label:>12} #{i + 1}: load {load:4.2f}  cold {cold:6.2f} s  warm "
-                  f"{warm:5.2f} s  over warm {cold - warm:6.2f} s  ({said})")
+                  f"{warm:5.2f} s  over warm {cold - warm:6.2f} s  ({said}); CPU s cold "
+                  f"{cpu_cold:5.2f}, warm {cpu_warm:4.2f}")
+            cpu.setdefault(label, []).append(cpu_cold - cpu_warm)
             shutil.rmtree(cache, ignore_errors=True)
             over.setdefault(label, []).append(cold - warm)
             b = best.get(label)
@@ -160,10 +171,12 @@ def bench_sail(python: str, repeat: int, against: list[str], floor: float, tmp: 
     med = statistics.median(over["this tree"])
     for label, (cold, warm) in best.items():
         m = statistics.median(over[label])
+        c = statistics.median(cpu[label])
         print(f"  {label:>12}: best cold {cold:6.2f} s, over warm {cold - warm:6.2f} s; median "
-              f"over warm {m:6.2f} s" + ("" if label == "this tree" else
-                                          f"; this tree / it: best {ref / (cold - warm):.2f}, "
-                                          f"median {med / m:.2f}"))
+              f"over warm {m:6.2f} s, CPU {c:5.2f} s" + (
+                  "" if label == "this tree" else
+                  f"; this tree / it: best {ref / (cold - warm):.2f}, median {med / m:.2f}, "
+                  f"CPU {statistics.median(cpu['this tree']) / c:.2f}"))
     ok = ref <= floor
     print(f"first floats sail: {ref:.2f} s over warm: {'PASS' if ok else 'FAIL'} "
           f"(floor {floor:g} s); load average now {os.getloadavg()[0]:.2f}")

@@ -68,7 +68,7 @@ def _engine_cached() -> bool:
     try:
         from floats.fuzzy import _kernels, _membership
 
-        if not _indexed(_membership.mf_values):
+        if not _indexed(_membership.mf_value):
             return False
         idx = _kernels.infer._cache._cache_file._load_index()
         # an entry's key starts with the signature; infer's 5th argument is `general`
@@ -158,7 +158,7 @@ def compile_first(kinds: Iterable[str], model: str | None = "tracksail",
             from floats.fuzzy import _precompile
 
             system = default_rudder_system()
-            system.compiled()  # the membership kernels (the output sets on the grid)
+            _precompile.compile_membership()
             _precompile.compile_pieces(ends=False)
             if helper is not None:
                 helper.stdout.readline()  # the helper's engine kernels are cached ('' if it

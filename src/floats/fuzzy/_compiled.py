@@ -8,7 +8,7 @@ import numpy as np
 
 from floats.errors import FloatsError
 from floats.fuzzy import _codes, _kernels, _membership, _reduction
-from floats.fuzzy.sets import encode_term
+from floats.fuzzy.sets import _mf_values, encode_term
 from floats.fuzzy.system import ALGORITHMS, FORMS, Inference, parse_type_reduction
 
 
@@ -70,13 +70,15 @@ class CompiledSystem:
             px = np.array([p[0] for p in plist] or [0.0])
             py = np.array([p[1] for p in plist] or [0.0])
             par = np.array(par)
-            vals = _membership.mf_values(code, mod, par, px, py, self.grid)
+            # (triangles and trapezoids by numpy, with the kernel's arithmetic: the same bits,
+            # and no membership kernel for a first run to compile)
+            vals = _mf_values(code, mod, par, px, py, self.grid)
             self.cgrid[i] = vals
             nz = np.nonzero(vals > 0.0)[0]
             if nz.size:
                 self.slo[i] = nz[0]
                 self.shi[i] = nz[-1] + 1
-            elif not np.any(_membership.mf_values(code, mod, par, px, py, self._fine_grid()) > 0.0):
+            elif not np.any(_mf_values(code, mod, par, px, py, self._fine_grid()) > 0.0):
                 # (the output grid's points are points of the fine grid: only a set that is zero
                 # on the output grid needs the fine one to be told apart)
                 raise FloatsError(
@@ -86,7 +88,7 @@ class CompiledSystem:
             self._cons_enc.append((code, mod, par, px, py, code_l, mod_l, par_l))
             if self.cons_t2:  # the lower MF (capped by the upper, as for inputs) on the grid
                 self.cgrid_l[i] = np.minimum(
-                    _membership.mf_values(code_l, mod_l, par_l, px, py, self.grid), vals)
+                    _mf_values(code_l, mod_l, par_l, px, py, self.grid), vals)
         # the consequents' centroids (on a fine grid of set_centroid_points) are needed by
         # centre of sets only: computed on its first use (they cost more than the rest)
         self._centres = None

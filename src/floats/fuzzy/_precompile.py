@@ -12,10 +12,11 @@ from __future__ import annotations
 import numpy as np
 
 from floats.fuzzy._codes import ALG_EXACT
+from floats.fuzzy._membership import mf_value, trap_moved
 from floats.fuzzy._piecewise import piece_sums, seg_end, set_pieces
 from floats.fuzzy._reduction import centroid, max_centroid, reduce_interval
 
-__all__ = ["compile_pieces", "compile_type_reduction"]
+__all__ = ["compile_membership", "compile_pieces", "compile_type_reduction"]
 
 
 def compile_pieces(sets: bool = True, ends: bool = True):
@@ -64,6 +65,20 @@ def compile_pieces(sets: bool = True, ends: bool = True):
     if not ends:
         return None
     return seg_end(x, cg, iw, pw, nu, nl, lo, hi, 0.0, 7.0, np.bool_(False))
+
+
+def compile_membership() -> None:
+    """Compile (or load from numba's cache) the membership kernels with the argument types
+    :func:`infer` calls them with (from the types, without running them: the compiled system
+    makes its output grid of triangles and trapezoids with numpy, so nothing else compiles
+    them first)."""
+    from numba import types
+
+    f64 = types.float64
+    vec = types.Array(f64, 1, "C")
+    mf_value.compile((types.int64, types.int64, types.Array(f64, 2, "C"), types.int64, vec,
+                      vec, f64))
+    trap_moved.compile((types.int64,) + (f64,) * 7)
 
 
 # ---------------------------------------------------------------------------------------------
