@@ -42,8 +42,7 @@ print(json.dumps({"first": first, "said": said, "compiled": sorted(before), "var
                   "needs": _firstrun.needs_compiling(["t1"], None)}))
 """
 
-HELPERS = {"reduce_interval", "centroid", "_sums", "_exact", "seg_end", "_switched",
-           "max_centroid", "_max_at"}
+HELPERS = {"reduce_interval", "centroid", "_sums", "_exact", "seg_end", "_switched"}
 
 
 def _run(cache):
@@ -59,7 +58,8 @@ def test_a_first_run_compiles_on_two_processes_once(tmp_path):
     assert first["first"] is True
     assert first["said"] == ["compiling kernels (first run only)…"]
     compiled = set(first["compiled"])
-    assert {"infer", "mf_value", "trap_moved", "set_pieces", "piece_sums"} <= compiled
+    assert {"infer", "mf_value", "trap_moved", "max_centroid", "set_pieces",
+            "piece_sums"} <= compiled
     assert "mf_values" not in compiled  # (the output grid's triangles: numpy)
     assert not compiled & {"advance", "sense", "pre_engine", "post_engine"}  # no simulator
     assert not compiled & HELPERS, compiled & HELPERS  # the helper's, loaded from the cache

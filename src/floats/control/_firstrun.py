@@ -159,6 +159,7 @@ def compile_first(kinds: Iterable[str], model: str | None = "tracksail",
 
             system = default_rudder_system()
             _precompile.compile_membership()
+            _precompile.compile_t1_centroid()
             _precompile.compile_pieces(ends=False)
             if helper is not None:
                 helper.stdout.readline()  # the helper's engine kernels are cached ('' if it

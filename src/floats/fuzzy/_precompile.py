@@ -16,7 +16,8 @@ from floats.fuzzy._membership import mf_value, trap_moved
 from floats.fuzzy._piecewise import piece_sums, seg_end, set_pieces
 from floats.fuzzy._reduction import centroid, max_centroid, reduce_interval
 
-__all__ = ["compile_membership", "compile_pieces", "compile_type_reduction"]
+__all__ = ["compile_membership", "compile_pieces", "compile_t1_centroid",
+           "compile_type_reduction"]
 
 
 def compile_pieces(sets: bool = True, ends: bool = True):
@@ -96,8 +97,16 @@ def compile_type_reduction() -> None:
     reduce_interval(x, lower, upper, np.int64(0), np.int64(8), np.int64(ALG_EXACT), work[0:3],
                     None)
     centroid(x, upper, np.int64(0), np.int64(8))
+
+
+def compile_t1_centroid() -> None:
+    """Compile (or load from numba's cache) the type-1 centroid of the aggregated set
+    (:func:`floats.fuzzy._reduction.max_centroid`) with the argument types :func:`infer`
+    calls it with."""
+    x = np.linspace(0.0, 1.0, 8)
     cg = np.zeros((2, 9))
-    cg[0, :8] = upper
-    f = np.ones(1)
-    max_centroid(x, f, cg, work[0:1], work[1:2], np.bool_(False), np.int64(0), np.int64(8))
+    cg[0, :8] = 1.0
+    work = np.empty(3)
+    max_centroid(x, work[2:3], cg, work[0:1], work[1:2], np.bool_(False), np.int64(0),
+                 np.int64(8))
 
