@@ -16,8 +16,10 @@ them, in the run's process).
 The split: a helper process (``python -m floats.control._firstrun MODEL``) compiles the
 type-reduction kernels and the pieces' ``seg_end`` (``floats.fuzzy._precompile``), says so on
 its stdout, then the simulator's kernels and the fused control step's; this process meanwhile
-compiles the membership kernels and the pieces' other kernels, then, once the helper's are
-cached, the engine's ``infer`` (which only loads the kernels it calls). Measured per phase
+compiles the membership kernels (from ``infer``'s argument types: the compiled system makes
+its output grid with numpy), the type-1 centroid of the aggregated set and the pieces' other
+kernels, then, once the helper's are cached, the engine's ``infer`` (which only loads the
+kernels it calls). Measured per phase
 (CPU seconds, load ~7): this process 0.65 import + 3.25 membership + 2.27 pieces + 5.24 infer,
 the helper 0.47 + 4.36 type-reduction and seg_end + 5.53 simulator: the critical path is
 this process's 11.4 of the 21.8 in all. Each kernel compiles in one process only
