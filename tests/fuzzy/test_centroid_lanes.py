@@ -54,7 +54,7 @@ def _aggregated(f, cg, imp_prod, lo, hi):
 
 def test_max_centroid_is_aggregate_then_centroid_bit_for_bit():
     """The type-1 path's fused aggregation and centroid (``max_centroid``, 4-wide vectors on
-    C-contiguous arrays, the scalar loop otherwise) gives every bit of the set made first
+    C-contiguous arrays) gives every bit of the set made first
     (aggregate_max) and its centroid after; NaN when every weight is zero."""
     from floats.fuzzy._kernels import aggregate_max
     from floats.fuzzy._reduction import max_centroid
@@ -91,8 +91,5 @@ def test_max_centroid_is_aggregate_then_centroid_bit_for_bit():
         fs = np.empty(k)
         got = max_centroid(x, f, cg, ks, fs, imp, np.int64(lo), np.int64(hi))
         assert np.float64(got).tobytes() == np.float64(want).tobytes(), (t, lo, hi)
-        got = max_centroid(x, f, np.asfortranarray(cg), ks, fs, imp, np.int64(lo),
-                           np.int64(hi))  # not C-contiguous: the scalar loop
-        assert np.float64(got).tobytes() == np.float64(want).tobytes(), (t, "fortran")
         checked += not np.isnan(want)
     assert checked > 150

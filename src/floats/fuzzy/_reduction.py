@@ -183,9 +183,10 @@ def max_centroid(x, f, cg, ks, fs, imp_prod, lo, hi):
     adds nothing). NaN when every weight is zero (no rule fired on the range). ``ks``, ``fs``:
     float64 scratch of at least K entries (``ks`` holds the fired consequents' indices, as
     floats: exact, and no integer scratch to make per call); ``cg``'s rows must be 0 outside the
-    consequents' supports (as on the grid). The blocks of four points are one 4-wide vector
-    each on C-contiguous arrays (:func:`_max_lanes`), so the aggregation's work hides under
-    the latency of the sums' additions."""
+    consequents' supports (as on the grid). The arrays must be C-contiguous, as :func:`infer`
+    passes them (no scalar version to compile as well). The blocks of four points are one
+    4-wide vector each (:func:`_max_lanes4`), so the aggregation's work hides under the
+    latency of the sums' additions."""
     nk = 0
     for k in range(f.shape[0]):
         if f[k] > 0.0:
@@ -218,8 +219,8 @@ def max_centroid(x, f, cg, ks, fs, imp_prod, lo, hi):
         i += np.uint64(1)
     if i + np.uint64(4) <= top:
         stop = i + ((top - i) & ~three)
-        n0, n1, n2, n3, d0, d1, d2, d3 = _max_lanes(x, cg, ks, fs, np.int64(nk), imp_prod, i,
-                                                    stop, (n0, n1, n2, n3, d0, d1, d2, d3))
+        n0, n1, n2, n3, d0, d1, d2, d3 = _max_lanes4(x, cg, ks, fs, np.int64(nk), imp_prod, i,
+                                                     stop, (n0, n1, n2, n3, d0, d1, d2, d3))
         i = stop
     while i < top:
         r = i & three
@@ -255,55 +256,24 @@ def _max_at(cg, ks, fs, nk, imp_prod, i):
     return g
 
 
-def _max_lanes(x, cg, ks, fs, nk, imp_prod, start, stop, acc):
-    """:func:`max_centroid`'s blocks of four points ``start <= i < stop`` (both multiples of
-    4) added to ``acc`` = (n0..n3, d0..d3), point i into partial i % 4 (as
-    :func:`_lane_sums`); compiled as 4-wide vectors on C-contiguous float64 arrays (the
-    overload below), the scalar loop otherwise."""
-    n0, n1, n2, n3, d0, d1, d2, d3 = acc
-    i = start
-    while i < stop:
-        i1 = i + np.uint64(1)
-        i2 = i + np.uint64(2)
-        i3 = i + np.uint64(3)
-        w0 = _max_at(cg, ks, fs, nk, imp_prod, i)
-        w1 = _max_at(cg, ks, fs, nk, imp_prod, i1)
-        w2 = _max_at(cg, ks, fs, nk, imp_prod, i2)
-        w3 = _max_at(cg, ks, fs, nk, imp_prod, i3)
-        n0 += x[i] * w0
-        n1 += x[i1] * w1
-        n2 += x[i2] * w2
-        n3 += x[i3] * w3
-        d0 += w0
-        d1 += w1
-        d2 += w2
-        d3 += w3
-        i += np.uint64(4)
-    return n0, n1, n2, n3, d0, d1, d2, d3
-
-
-@overload(_max_lanes)
-def _max_lanes_impl(x, cg, ks, fs, nk, imp_prod, start, stop, acc):
-    if all(isinstance(a, types.Array) and a.layout == "C" for a in (x, cg, ks, fs)) and (
-            x.dtype == types.float64 and cg.dtype == types.float64 and cg.ndim == 2
-            and fs.dtype == types.float64 and ks.dtype == types.float64):
-        return (lambda x, cg, ks, fs, nk, imp_prod, start, stop, acc:
-                _max_lanes4(x, cg, ks, fs, nk, imp_prod, start, stop, acc))
-    return _max_lanes
-
-
 _FIXED = 4  # fired consequents up to this many: a loop with their rows and firings hoisted
 
 
 @intrinsic
 def _max_lanes4(typingctx, x, cg, ks, fs, nk, imp_prod, start, stop, acc):
-    """:func:`_max_lanes` on C-contiguous arrays, as LLVM IR over <4 x double>: per block,
-    the weights w = max_j (fs[j] AND cg[ks[j], i:i + 4]), then n += x w and d += w, lane by
-    lane the scalar code's IEEE operations (the max starts from the first consequent's
+    """:func:`max_centroid`'s blocks of four points ``start <= i < stop`` (both multiples of
+    4) added to ``acc`` = (n0..n3, d0..d3), point i into partial i % 4 (as
+    :func:`_lane_sums`), as LLVM IR over <4 x double>: per block, the weights
+    w = max_j (fs[j] AND cg[ks[j], i:i + 4]), then n += x w and d += w, lane by lane the
+    scalar code's IEEE operations (the max starts from the first consequent's
     values rather than +0: they differ at most in the sign of a zero, which adds nothing).
     With min implication one loop per count of fired consequents up to ``_FIXED`` (their
     rows' offsets and firings loaded once, before the loop), a loop over them otherwise (and
     with product implication: fewer loops, less to compile)."""
+    arrays = (x, cg, ks, fs)
+    if not (all(isinstance(a, types.Array) and a.layout == "C" and a.dtype == types.float64
+                for a in arrays) and cg.ndim == 2):
+        return None  # (C-contiguous float64 arrays only)
     sig = types.UniTuple(types.float64, 8)(x, cg, ks, fs, nk, imp_prod, start, stop, acc)
 
     def codegen(context, builder, signature, args):
