@@ -16,8 +16,10 @@ them, in the run's process).
 The split: a helper process (``python -m floats.control._firstrun MODEL``) compiles the
 type-reduction kernels and the pieces' ``seg_end`` (``floats.fuzzy._precompile``), says so on
 its stdout, then the simulator's kernels and the fused control step's; this process meanwhile
-compiles the membership kernels and the pieces' other kernels, then, once the helper's are
-cached, the engine's ``infer`` (which only loads the kernels it calls). Measured per phase
+compiles the membership kernels (from ``infer``'s argument types: the compiled system makes
+its output grid with numpy), the type-1 centroid of the aggregated set and the pieces' other
+kernels, then, once the helper's are cached, the engine's ``infer`` (which only loads the
+kernels it calls). Measured per phase
 (CPU seconds, load ~7): this process 0.65 import + 3.25 membership + 2.27 pieces + 5.24 infer,
 the helper 0.47 + 4.36 type-reduction and seg_end + 5.53 simulator: the critical path is
 this process's 11.4 of the 21.8 in all. Each kernel compiles in one process only
@@ -68,7 +70,7 @@ def _engine_cached() -> bool:
     try:
         from floats.fuzzy import _kernels, _membership
 
-        if not _indexed(_membership.mf_values):
+        if not _indexed(_membership.mf_value):
             return False
         idx = _kernels.infer._cache._cache_file._load_index()
         # an entry's key starts with the signature; infer's 5th argument is `general`
@@ -158,7 +160,8 @@ def compile_first(kinds: Iterable[str], model: str | None = "tracksail",
             from floats.fuzzy import _precompile
 
             system = default_rudder_system()
-            system.compiled()  # the membership kernels (the output sets on the grid)
+            _precompile.compile_membership()
+            _precompile.compile_t1_centroid()
             _precompile.compile_pieces(ends=False)
             if helper is not None:
                 helper.stdout.readline()  # the helper's engine kernels are cached ('' if it

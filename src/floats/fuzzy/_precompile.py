@@ -12,10 +12,12 @@ from __future__ import annotations
 import numpy as np
 
 from floats.fuzzy._codes import ALG_EXACT
+from floats.fuzzy._membership import mf_value, trap_moved
 from floats.fuzzy._piecewise import piece_sums, seg_end, set_pieces
-from floats.fuzzy._reduction import centroid, reduce_interval
+from floats.fuzzy._reduction import centroid, max_centroid, reduce_interval
 
-__all__ = ["compile_pieces", "compile_type_reduction"]
+__all__ = ["compile_membership", "compile_pieces", "compile_t1_centroid",
+           "compile_type_reduction"]
 
 
 def compile_pieces(sets: bool = True, ends: bool = True):
@@ -66,6 +68,20 @@ def compile_pieces(sets: bool = True, ends: bool = True):
     return seg_end(x, cg, iw, pw, nu, nl, lo, hi, 0.0, 7.0, np.bool_(False))
 
 
+def compile_membership() -> None:
+    """Compile (or load from numba's cache) the membership kernels with the argument types
+    :func:`infer` calls them with (from the types, without running them: the compiled system
+    makes its output grid of triangles and trapezoids with numpy, so nothing else compiles
+    them first)."""
+    from numba import types
+
+    f64 = types.float64
+    vec = types.Array(f64, 1, "C")
+    mf_value.compile((types.int64, types.int64, types.Array(f64, 2, "C"), types.int64, vec,
+                      vec, f64))
+    trap_moved.compile((types.int64,) + (f64,) * 7)
+
+
 # ---------------------------------------------------------------------------------------------
 # compiling in parallel
 def compile_type_reduction() -> None:
@@ -81,4 +97,16 @@ def compile_type_reduction() -> None:
     reduce_interval(x, lower, upper, np.int64(0), np.int64(8), np.int64(ALG_EXACT), work[0:3],
                     None)
     centroid(x, upper, np.int64(0), np.int64(8))
+
+
+def compile_t1_centroid() -> None:
+    """Compile (or load from numba's cache) the type-1 centroid of the aggregated set
+    (:func:`floats.fuzzy._reduction.max_centroid`) with the argument types :func:`infer`
+    calls it with."""
+    x = np.linspace(0.0, 1.0, 8)
+    cg = np.zeros((2, 9))
+    cg[0, :8] = 1.0
+    work = np.empty(3)
+    max_centroid(x, work[2:3], cg, work[0:1], work[1:2], np.bool_(False), np.int64(0),
+                 np.int64(8))
 
