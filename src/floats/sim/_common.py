@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 from numba import njit
 
 
@@ -82,36 +81,119 @@ def after_move(i, x, y, ticks, wp, active, finished, dnf, wpx, wpy, n_wp, radius
 
 
 @njit(cache=True)
-def sense(x, y, heading, ticks, wp, n_wp, wpx, wpy, legx, legy, wdir, wspd, tpp):
-    """Per-boat derived readings in one pass (scalar libm calls, so every boat's values are
-    computed the same way whatever the batch): ``(wind_dir, wind_speed, wind_angle, bearing,
-    dist, cross_track)``."""
+def set_commands(rudder_in, sail_in, active, rudder, sail):
+    """The commands in force, in place: ``rudder[i]`` / ``sail[i]`` of every active boat from
+    ``rudder_in`` / ``sail_in`` ((n,) or (1,) for all), clipped to [-90, 90] / [0, 90] as
+    ``np.clip`` clips (a value equal to a bound is kept, so -0.0 stays -0.0) and NaN read as
+    0; True if any boat is active."""
+    one_r = rudder_in.shape[0] == 1
+    one_s = sail_in.shape[0] == 1
+    any_active = False
+    for i in range(active.shape[0]):
+        if not active[i]:
+            continue
+        any_active = True
+        r = rudder_in[0] if one_r else rudder_in[i]
+        if math.isnan(r):
+            r = 0.0
+        else:
+            if r < -90.0:
+                r = -90.0
+            if r > 90.0:
+                r = 90.0
+        v = sail_in[0] if one_s else sail_in[i]
+        if math.isnan(v):
+            v = 0.0
+        else:
+            if v < 0.0:
+                v = 0.0
+            if v > 90.0:
+                v = 90.0
+        rudder[i] = r
+        sail[i] = v
+    return any_active
+
+
+#: rows of the float block :func:`sense` fills (``World.sensors`` makes its arrays of them)
+SENSE_ROWS = ("time_s", "x_m", "y_m", "heading_deg", "speed_ms", "wind_dir_deg",
+              "wind_speed_ms", "wind_angle_deg", "waypoint_bearing_deg", "waypoint_dist_m",
+              "cross_track_m", "distance_m", "rudder_deg", "sail_deg")
+#: rows of its bool block
+SENSE_FLAGS = ("finished", "dnf", "active")
+
+
+@njit(cache=True)
+def sense(x, y, heading, speed, dist, ticks, wp, n_wp, wpx, wpy, legx, legy, wdir, wspd, tpp,
+          rudder, sail, finished, dnf, active, dt, vcache, out, flags, wp_out):
+    """Every boat's readings, into ``out`` (len(SENSE_ROWS), n), ``flags``
+    (3, n) and ``wp_out`` (n,): the state's copies, ``time_s = ticks * dt``, and the derived
+    readings (wind at the boat's tick, wind angle, bearing and distance to the current
+    waypoint, cross-track), with scalar libm calls so that every boat's values are computed
+    the same way whatever the batch.
+
+    ``vcache``: the Tracksail kernel's per-boat cache rows (see ``tracksail.advance``; any
+    array narrower than 16 columns for none). Where a row is valid for the boat's tick and the
+    wind table's width, the wind index and its values come from it, and the waypoint's
+    coordinates where they are the current waypoint's: the same numbers as the tables hold
+    (copies of them), read from one row instead of across the tables (no division, no cache
+    line of the (n, periods) wind table per boat)."""
     n = x.shape[0]
     n_val = wdir.shape[1]
-    out_wd = np.empty(n)
-    out_ws = np.empty(n)
-    out_wa = np.empty(n)
-    out_b = np.empty(n)
-    out_d = np.empty(n)
-    out_xt = np.empty(n)
+    wide = vcache.shape[1] >= 16 and vcache.shape[0] == n
     rad = 180.0 / math.pi
     for i in range(n):
+        ti = ticks[i]
         k = wp[i]
         if k > n_wp[i] - 1:
             k = n_wp[i] - 1
-        j = wind_index(ticks[i], tpp[i], n_val)
-        out_wd[i] = wdir[i, j]
-        out_ws[i] = wspd[i, j]
-        out_wa[i] = wrap360(wdir[i, j] - heading[i])
-        dx = wpx[i, k] - x[i]
-        dy = wpy[i, k] - y[i]
-        out_b[i] = wrap360(math.atan2(dx, dy) * rad)
-        out_d[i] = math.sqrt(dx * dx + dy * dy)
-        ux = wpx[i, k] - legx[i, k]
-        uy = wpy[i, k] - legy[i, k]
+        if wide and vcache[i, 6] == ti + 1 and vcache[i, 8] == n_val and ti < vcache[i, 5]:
+            wd = vcache[i, 9]
+            ws = vcache[i, 10]
+        else:
+            j = wind_index(ti, tpp[i], n_val)
+            wd = wdir[i, j]
+            ws = wspd[i, j]
+        if wide and vcache[i, 13] == k + 1:
+            wx = vcache[i, 14]
+            wy = vcache[i, 15]
+        else:
+            wx = wpx[i, k]
+            wy = wpy[i, k]
+        xi = x[i]
+        yi = y[i]
+        out[5, i] = wd
+        out[6, i] = ws
+        out[7, i] = wrap360(wd - heading[i])
+        dx = wx - xi
+        dy = wy - yi
+        out[8, i] = dx  # the bearing's arguments, until the last loop
+        out[9, i] = dy
+        lx = legx[i, k]
+        ly = legy[i, k]
+        ux = wx - lx
+        uy = wy - ly
         leg = math.sqrt(ux * ux + uy * uy)
         if leg > 0.0:
-            out_xt[i] = (uy * (x[i] - legx[i, k]) - ux * (y[i] - legy[i, k])) / leg
+            out[10, i] = (uy * (xi - lx) - ux * (yi - ly)) / leg
         else:
-            out_xt[i] = 0.0
-    return out_wd, out_ws, out_wa, out_b, out_d, out_xt
+            out[10, i] = 0.0
+    # the copies, then the libm calls in loops of their own (a call in the loop above keeps
+    # its other work from overlapping)
+    for i in range(n):
+        out[0, i] = ticks[i] * dt
+        out[1, i] = x[i]
+        out[2, i] = y[i]
+        out[3, i] = heading[i]
+        out[4, i] = speed[i]
+        out[11, i] = dist[i]
+        out[12, i] = rudder[i]
+        out[13, i] = sail[i]
+        flags[0, i] = finished[i]
+        flags[1, i] = dnf[i]
+        flags[2, i] = active[i]
+        wp_out[i] = wp[i]
+    for i in range(n):
+        dx = out[8, i]
+        dy = out[9, i]
+        out[8, i] = wrap360(math.atan2(dx, dy) * rad)
+        out[9, i] = math.sqrt(dx * dx + dy * dy)

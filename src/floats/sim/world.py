@@ -65,13 +65,14 @@ import numpy as np
 
 from floats.errors import FloatsError
 from floats.sim import dynamic, tracksail
-from floats.sim._common import sense
+from floats.sim._common import SENSE_FLAGS, SENSE_ROWS, sense, set_commands
 from floats.sim.courses import Course, get_course
 from floats.sim.wind import WindConfig, get_wind, n_periods, seed_key, wind_table
 
 __all__ = ["World", "Sensors", "MODELS"]
 
 MODELS: tuple[str, ...] = ("tracksail", "dynamic")
+_NO_CACHE = np.zeros((1, 1))  # sense's cache rows for a model without them
 
 
 @dataclass(frozen=True)
@@ -96,6 +97,12 @@ class Sensors:
     finished: np.ndarray
     dnf: np.ndarray
     active: np.ndarray
+
+
+# the fields in the order of sense's rows, the waypoint index (int) after the first _BEFORE_WP
+_BEFORE_WP = SENSE_ROWS.index("waypoint_bearing_deg")
+assert tuple(f for f in Sensors.__dataclass_fields__) == (
+    *SENSE_ROWS[:_BEFORE_WP], "waypoint_index", *SENSE_ROWS[_BEFORE_WP:], *SENSE_FLAGS)
 
 
 def _per_boat(value, n: int, field: str, single_types: tuple, what: str = "boats (seeds)") -> list:
@@ -236,6 +243,8 @@ class World:
         self._tpp = _ticks_per_period(self.winds, self.dt_s)
         if model == "tracksail":
             # velocity, wind-index and turn cache of the Tracksail kernel (see advance)
+            self._ticks_per_turn = (
+                int(round(tracksail.TURN_PERIOD_S / self.dt_s)) if not self.options.smooth else 1)
             self._vcache = np.zeros((n, 16))
             self._vkey = np.full((n, 3), -1.0)
             self._dvx, self._dvy = tracksail.drift_velocity(
@@ -395,17 +404,18 @@ class World:
     def active(self) -> np.ndarray:
         return self._active.copy()
 
-    def _command(self, value, lo: float, field: str) -> np.ndarray:
+    def _command(self, value, field: str) -> np.ndarray:
+        """A command as a float array of shape (n,) or (1,) (one value for every boat)."""
         try:
             a = np.asarray(value, dtype=float)
         except (TypeError, ValueError):
             raise FloatsError(f"{field}: expected numbers, got {value!r}") from None
         if a.ndim == 0:
-            a = np.full(self.n, float(a))
-        elif a.shape != (self.n,):
+            return a.reshape(1)
+        if a.shape != (self.n,):
             raise FloatsError(f"{field}: expected a scalar or shape ({self.n},), got {a.shape}")
-        a = np.clip(a, lo, 90.0)
-        a[np.isnan(a)] = 0.0
+        if not (a.flags.c_contiguous and a.flags.writeable):
+            a = a.copy()  # (the kernel's one compiled layout)
         return a
 
     def step(self, rudder_deg, sail_deg, ticks: int = 1, mask=None) -> None:
@@ -415,8 +425,8 @@ class World:
         if isinstance(ticks, bool) or not isinstance(ticks, (int, np.integer)) or ticks < 0:
             raise FloatsError(f"ticks: must be an integer >= 0, got {ticks!r}")
         ticks = int(ticks)
-        r = self._command(rudder_deg, -90.0, "rudder_deg")
-        s = self._command(sail_deg, 0.0, "sail_deg")
+        r = self._command(rudder_deg, "rudder_deg")
+        s = self._command(sail_deg, "sail_deg")
         if mask is not None:
             m = np.asarray(mask, dtype=bool)
             if m.shape != (self.n,):
@@ -424,15 +434,17 @@ class World:
             held = self._active & ~m
             self._active = self._active & m  # the kernels advance (and retire) only these
             try:
-                self.step(r, s, ticks)
+                self._advance(r, s, ticks)
             finally:
                 self._active = self._active | held
             return
-        act = self._active
-        self._rudder = np.where(act, r, self._rudder)
-        self._sail = np.where(act, s, self._sail)
+        self._advance(r, s, ticks)
+
+    def _advance(self, r: np.ndarray, s: np.ndarray, ticks: int) -> None:
+        """The commands into force for the active boats (clipped, NaN as 0), then the model's
+        kernel for ``ticks`` ticks."""
         self.tick += ticks
-        if ticks == 0 or not act.any():
+        if not set_commands(r, s, self._active, self._rudder, self._sail) or ticks == 0:
             return
         common = (
             self._x, self._y, self._heading, self._speed,
@@ -444,8 +456,7 @@ class World:
                 self._finished, self._dnf, self._wpx, self._wpy, self.n_waypoints, self._radius,
                 self._wdir, self._wspd, self._dvx, self._dvy, self._tpp, self._rudder,
                 self._sail, self.dt_s, self.limit_ticks, float(o.rudder_threads), o.smooth,
-                int(round(tracksail.TURN_PERIOD_S / self.dt_s)) if not o.smooth else 1,
-                self._vcache, self._vkey,
+                self._ticks_per_turn, self._vcache, self._vkey,
             )  # fmt: skip
         else:
             o = self.options
@@ -472,30 +483,20 @@ class World:
     # ------------------------------------------------------------------ sensing
     def sensors(self) -> Sensors:
         """The current readings of every boat (new arrays, safe to keep)."""
-        wdir, wspd, wangle, bearing, dist, xt = sense(
-            self._x, self._y, self._heading, self._ticks, self._wp, self.n_waypoints,
-            self._wpx, self._wpy, self._legx, self._legy, self._wdir, self._wspd, self._tpp,
+        n = self.n
+        out = np.empty((len(SENSE_ROWS), n))
+        flags = np.empty((len(SENSE_FLAGS), n), dtype=bool)
+        wp = np.empty(n, dtype=np.int64)
+        sense(
+            self._x, self._y, self._heading, self._speed, self._dist, self._ticks, self._wp,
+            self.n_waypoints, self._wpx, self._wpy, self._legx, self._legy, self._wdir,
+            self._wspd, self._tpp, self._rudder, self._sail, self._finished, self._dnf,
+            self._active, self.dt_s, self._vcache if self.model == "tracksail" else _NO_CACHE,
+            out, flags, wp,
         )  # fmt: skip
-        return Sensors(
-            time_s=self._ticks * self.dt_s,
-            x_m=self._x.copy(),
-            y_m=self._y.copy(),
-            heading_deg=self._heading.copy(),
-            speed_ms=self._speed.copy(),
-            wind_dir_deg=wdir,
-            wind_speed_ms=wspd,
-            wind_angle_deg=wangle,
-            waypoint_index=self._wp.copy(),
-            waypoint_bearing_deg=bearing,
-            waypoint_dist_m=dist,
-            cross_track_m=xt,
-            distance_m=self._dist.copy(),
-            rudder_deg=self._rudder.copy(),
-            sail_deg=self._sail.copy(),
-            finished=self._finished.copy(),
-            dnf=self._dnf.copy(),
-            active=self._active.copy(),
-        )
+        # one pass, one allocation per dtype: each field a row of them (new memory, the
+        # World's own arrays are not shared)
+        return Sensors(*out[:_BEFORE_WP], wp, *out[_BEFORE_WP:], *flags)
 
     def current_waypoint_xy(self) -> tuple[np.ndarray, np.ndarray]:
         """Every boat's current waypoint ``(x_m, y_m)``, (n,) each (the last one once
