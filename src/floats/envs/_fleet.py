@@ -195,7 +195,24 @@ class Fleet:
         self.sheet[idx] = 0.0
         self.over[idx] = False
         self.s = self.world.sensors()
-        self._observe(mask, mask)
+        if self.readings == "exact" and self.use_kernels:
+            self._observe_fresh(mask)
+        else:
+            self._observe(mask, mask)
+
+    def _observe_fresh(self, update) -> None:
+        """``_observe(update, update)`` with exact readings, by the step's kernel: the boats in
+        ``update`` start an episode (their ``prev_e`` is NaN, so de = 0); the kernel's step
+        outcome (reward, ends, finish times) goes to scratch arrays."""
+        s = self.s
+        n = self.n
+        nav = self.nav
+        _kernels.observe(update, s.waypoint_bearing_deg, s.wind_dir_deg, s.heading_deg,
+                         float(nav.no_go_deg), float(nav.hysteresis_deg), nav._tack,
+                         self.desired, self.e, self.e_true, self.de, self.prev_e, s.finished,
+                         s.finished, s.active, s.time_s, self.finish_time,
+                         np.zeros(n, dtype=bool), self.finish_bonus, self.dnf_penalty,
+                         np.empty(n), np.empty(n, dtype=bool), np.empty(n, dtype=bool))
 
     def _waypoint_xy(self):
         return self.world.current_waypoint_xy() if self.readings == "tracksail" else None

@@ -149,10 +149,19 @@ def _resolve_winds(wind_list: list) -> tuple:
                  else get_wind(w) for w in wind_list)
 
 
-def _pack_courses(courses: Sequence[Course], min_width: int = 1) -> tuple:
+def _course_rows(c: Course) -> np.ndarray:
+    """A course's (4, k) rows: wpx, wpy, legx (start of each leg), legy."""
+    pts = np.asarray(c.sailed_waypoints, dtype=float)
+    starts = np.vstack([np.asarray(c.start_xy, float)[None, :], pts[:-1]])
+    return np.stack([pts[:, 0], pts[:, 1], starts[:, 0], starts[:, 1]])
+
+
+def _pack_courses(courses: Sequence[Course], min_width: int = 1,
+                  cache: dict | None = None) -> tuple:
     """Per-boat waypoint tables ``(wpx, wpy, legx, legy)``, each (n, m) with m the larger of
     ``min_width`` and the most waypoints, padded with each row's last value, plus ``radius``
-    and ``n_waypoints`` (n,). Each distinct course is packed once, then rows are gathered."""
+    and ``n_waypoints`` (n,). Each distinct course is packed once, then rows are gathered;
+    ``cache`` (a dict kept by the caller) keeps each course's rows for the next call."""
     n_waypoints = np.array([len(c.sailed_waypoints) for c in courses], dtype=np.int64)
     m = max(int(n_waypoints.max()), int(min_width))
     uniq: dict = {}  # by identity (hashing a Course per boat is slow; equal copies: same rows)
@@ -160,12 +169,18 @@ def _pack_courses(courses: Sequence[Course], min_width: int = 1) -> tuple:
                    dtype=np.int64)
     table = np.zeros((len(uniq), 4, m))  # wpx, wpy, legx (start of each leg), legy
     for u, c in uniq.values():
-        k = len(c.sailed_waypoints)
-        pts = np.asarray(c.sailed_waypoints, dtype=float)
-        starts = np.vstack([np.asarray(c.start_xy, float)[None, :], pts[:-1]])
-        for row, col in ((0, pts[:, 0]), (1, pts[:, 1]), (2, starts[:, 0]), (3, starts[:, 1])):
-            table[u, row, :k] = col
-            table[u, row, k:] = col[-1]
+        if cache is None:
+            rows = _course_rows(c)
+        else:
+            hit = cache.get(id(c))
+            if hit is None or hit[0] is not c:  # (the course is kept: its id stays its own)
+                if len(cache) >= 64:  # (courses made anew for each restart: stay bounded)
+                    cache.clear()
+                hit = cache[id(c)] = (c, _course_rows(c))
+            rows = hit[1]
+        k = rows.shape[1]
+        table[u, :, :k] = rows
+        table[u, :, k:] = rows[:, -1:]
     tables = tuple(np.ascontiguousarray(table[idx, r]) for r in range(4))
     radius = np.array([c.radius_m for c in courses])
     return (*tables, radius, n_waypoints)
@@ -335,7 +350,10 @@ class World:
             return
 
         # everything that can fail first, then the writes
-        wpx, wpy, legx, legy, radius, n_wp = _pack_courses(new_courses, self._wpx.shape[1])
+        if not hasattr(self, "_rows_cache"):
+            self._rows_cache: dict = {}
+        wpx, wpy, legx, legy, radius, n_wp = _pack_courses(new_courses, self._wpx.shape[1],
+                                                           self._rows_cache)
         # wind: the new boats' series over the table's width (the first values of each boat's
         # own stream); a table too short for a new config is widened by repeating each row's
         # last value (values a boat never reaches, see wind_series)
@@ -390,7 +408,7 @@ class World:
         a = a.reshape(-1).astype(np.int64)
         if a.min() < 0 or a.max() >= self.n:
             raise FloatsError(f"index: boat indices must be in [0, {self.n}), got {index!r}")
-        if np.unique(a).size != a.size:
+        if a.size > 1 and not (a[1:] > a[:-1]).all() and np.unique(a).size != a.size:
             raise FloatsError(f"index: boat indices must be distinct, got {index!r}")
         return a
 
