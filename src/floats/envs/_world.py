@@ -12,13 +12,23 @@ from __future__ import annotations
 import numpy as np
 
 from floats.sim import dynamic, tracksail
+from floats.sim._common import set_commands
 
 
 def kernel_and_args(world) -> tuple:
     """``(kernel, args)`` so that ``kernel(ticks, *args)`` is ``World.step``'s kernel call (the
-    World's arrays as they are now: gather again after anything that may replace them, such as
-    ``reset_boats`` or ``World.step`` itself)."""
+    World's arrays as they are now; kept on the World until ``reset_boats``, the one method
+    that may replace them, counts up its ``_version``)."""
     w = world
+    kept = getattr(w, "_kernel_args", None)
+    if kept is not None and kept[0] == w._version:
+        return kept[1], kept[2]
+    kernel, args = _gather(w)
+    w._kernel_args = (w._version, kernel, args)
+    return kernel, args
+
+
+def _gather(w) -> tuple:
     o = w.options
     common = (w._x, w._y, w._heading, w._speed)
     if w.model == "tracksail":
@@ -37,10 +47,8 @@ def kernel_and_args(world) -> tuple:
 def step_checked_commands(world, rudder, sheet, ticks: int) -> None:
     """``world.step(rudder, sheet, ticks)`` for (n,) float64 commands already finite and within
     [-90, 90] / [0, 90]: commands to finished / DNF boats are ignored, as the World does."""
-    act = world._active
-    np.copyto(world._rudder, rudder, where=act)
-    np.copyto(world._sail, sheet, where=act)
     world.tick += ticks
-    if ticks and act.any():
+    # the World's own setter (its clip and NaN rule change nothing here); False: none active
+    if set_commands(rudder, sheet, world._active, world._rudder, world._sail) and ticks:
         kernel, args = kernel_and_args(world)
         kernel(ticks, *args)

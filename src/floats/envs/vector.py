@@ -156,14 +156,16 @@ class SailingVectorEnv(VectorEnv):
         fleet = self.fleet
         infos = {}
         every = bool(mask.all())
-        for k, v in fleet.info_arrays().items():
+        arrays = fleet.info_arrays()
+        masks = np.repeat(mask[None, :], len(arrays), axis=0)  # a row (its own) per key
+        for row, (k, v) in enumerate(arrays.items()):
             if every:  # the fleet's fresh arrays as they are, copies of its sensors' own
                 arr = v if k in _FRESH_INFO else v.copy()
             else:
                 arr = np.zeros_like(v) if v.dtype != object else \
                     np.full(self.num_envs, None, object)
                 arr[mask] = v[mask]
-            infos[k], infos[f"_{k}"] = arr, mask.copy()
+            infos[k], infos[f"_{k}"] = arr, masks[row]
         ended = mask & fleet.over
         if ended.any():
             metrics = {}
@@ -253,10 +255,10 @@ class SailingVectorEnv(VectorEnv):
                 self._restart(np.flatnonzero(resetting))
             infos = self._infos(np.ones(n, dtype=bool))
         if mode == AutoresetMode.NEXT_STEP:
-            self._autoreset = ended.copy()
+            self._autoreset = ended  # (a new array, as are the step's other results)
         reward = np.where(resetting, 0.0, reward)
-        return (fleet.observations(), reward.astype(np.float64), terminated.copy(),
-                truncated.copy(), infos)
+        return (fleet.observations(), reward.astype(np.float64, copy=False), terminated,
+                truncated, infos)
 
     def render(self):
         if self.render_mode is None:

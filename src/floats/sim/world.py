@@ -65,7 +65,7 @@ import numpy as np
 
 from floats.errors import FloatsError
 from floats.sim import dynamic, tracksail
-from floats.sim._common import SENSE_FLAGS, SENSE_ROWS, sense, set_commands
+from floats.sim._common import SENSE_FLAGS, SENSE_ROWS, restart_rows, sense, set_commands
 from floats.sim.courses import Course, get_course
 from floats.sim.wind import WindConfig, get_wind, n_periods, seed_key, wind_table
 
@@ -73,6 +73,7 @@ __all__ = ["World", "Sensors", "MODELS"]
 
 MODELS: tuple[str, ...] = ("tracksail", "dynamic")
 _NO_CACHE = np.zeros((1, 1))  # sense's cache rows for a model without them
+_NO_ROWS = np.zeros((0, 1))  # restart_rows's cache rows for a model without them
 
 
 @dataclass(frozen=True)
@@ -266,7 +267,9 @@ class World:
                 self._wdir, self._wspd, self.options.drift
             )
 
-        # state
+        # state (the arrays are updated in place; only reset_boats may replace some, and it
+        # counts up _version when it runs)
+        self._version = 0
         self.tick = 0
         self._x = np.empty(n)
         self._y = np.empty(n)
@@ -300,6 +303,10 @@ class World:
         self._finished[idx] = False
         self._dnf[idx] = self.limit_ticks == 0
         self._active[idx] = self.limit_ticks != 0
+        self._home_start(idx)
+
+    def _home_start(self, idx: np.ndarray) -> None:
+        """The start's waypoint rule for boats ``idx`` just put at their start."""
         # a Tracksail race (``home``) starts a few metres before gate 0, which Tracksail counts
         # as passed in its first frame: passed at the start here
         for i in idx:
@@ -349,7 +356,9 @@ class World:
         if k == 0:
             return
 
-        # everything that can fail first, then the writes
+        # everything that can fail first, then the writes (which may replace the tables by
+        # wider ones: a new version of the World's arrays)
+        self._version += 1
         if not hasattr(self, "_rows_cache"):
             self._rows_cache: dict = {}
         wpx, wpy, legx, legy, radius, n_wp = _pack_courses(new_courses, self._wpx.shape[1],
@@ -366,25 +375,34 @@ class World:
         width = wpx.shape[1]
         for name in ("_wpx", "_wpy", "_legx", "_legy"):
             setattr(self, name, _widen(getattr(self, name), width))
-        self._wpx[idx], self._wpy[idx], self._legx[idx], self._legy[idx] = wpx, wpy, legx, legy
-        self._radius[idx] = radius
-        self.n_waypoints[idx] = n_wp
         self._wdir, self._wspd = _widen(self._wdir, p), _widen(self._wspd, p)
-        self._wdir[idx], self._wspd[idx] = wdir, wspd
-        self._tpp[idx] = tpp
+        tables = (self._wpx, self._wpy, self._legx, self._legy)
         if self.model == "tracksail":
             dvx, dvy = tracksail.drift_velocity(wdir, wspd, self.options.drift)
             self._dvx, self._dvy = _widen(self._dvx, p), _widen(self._dvy, p)
-            self._dvx[idx], self._dvy[idx] = dvx, dvy
-            self._vcache[idx] = 0.0
-            self._vkey[idx] = -1.0
+            new_wind = (wdir, wspd, dvx, dvy)
+            wind = (self._wdir, self._wspd, self._dvx, self._dvy)
+            vcache, vkey = self._vcache, self._vkey
+        else:
+            new_wind, wind = (wdir, wspd), (self._wdir, self._wspd)
+            vcache = vkey = _NO_ROWS
+        start = np.array([(*new_courses[j].start_xy, new_courses[j].start_heading_deg)
+                          for j in range(k)], dtype=float).reshape(k, 3)
+        # every row write, and each boat at its start (as _start puts it), in one kernel call
+        restart_rows(
+            idx, (wpx, wpy, legx, legy), radius, n_wp, new_wind, tpp, start, tables,
+            self._radius, self.n_waypoints, wind, self._tpp, vcache, vkey,
+            (self._x, self._y, self._heading, self._speed, self._omega, self._dist,
+             self._rudder, self._sail), (self._ticks, self._wp),
+            (self._finished, self._dnf, self._active), self.limit_ticks,
+        )  # fmt: skip
 
         for name, new in (("courses", new_courses), ("winds", new_winds), ("seeds", new_seeds)):
             items = list(getattr(self, name))
             for j, i in enumerate(idx.tolist()):
                 items[i] = new[j]
             setattr(self, name, tuple(items))
-        self._start(idx)
+        self._home_start(idx)
 
     def _boat_index(self, index) -> np.ndarray:
         """Distinct boat indices (int64, 1-D) from an int, an index sequence or a bool mask."""
@@ -450,11 +468,11 @@ class World:
             if m.shape != (self.n,):
                 raise FloatsError(f"mask: expected shape ({self.n},), got {m.shape}")
             held = self._active & ~m
-            self._active = self._active & m  # the kernels advance (and retire) only these
-            try:
+            self._active &= m  # the kernels advance (and retire) only these (in place: the
+            try:               # World's arrays stay the same objects, see _version)
                 self._advance(r, s, ticks)
             finally:
-                self._active = self._active | held
+                self._active |= held
             return
         self._advance(r, s, ticks)
 
