@@ -39,6 +39,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from floats.errors import FloatsError
+from floats.sim import _common
 
 from . import _kernels
 from ._fleet import Fleet, check_wind_seed, draw_wind_seed, resolve_course, resolve_wind
@@ -94,6 +95,7 @@ class SailingVectorEnv(VectorEnv):
 
         kernels = ((_kernels.act, _kernels.observe, _kernels.observe_obs)  # (on the 1st step)
                    if self.fleet.readings == "exact" and self.fleet.use_kernels else ())
+        kernels += (_common.set_commands, _common.restart_rows)  # (the env's, and a restart's)
         compile_first([], self.fleet.model, also=kernels,
                       say=lambda line: gym.logger.warn(f"SailingVectorEnv: {line}"))
         self.single_observation_space = observation_space()

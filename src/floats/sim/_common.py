@@ -62,6 +62,18 @@ def wrap360(a: float) -> float:
 
 
 @njit(cache=True, inline="always")
+def wrap360_near(a: float) -> float:
+    """:func:`wrap360` for ``a`` in (-360, 360) (or NaN), with no ``%`` at all (which LLVM
+    may otherwise compute, as a call of ``fmod``, ahead of the branch that needs it)."""
+    if a < 0.0:
+        r = a + 360.0
+        if r >= 360.0:
+            r -= 360.0
+        return r
+    return a
+
+
+@njit(cache=True, inline="always")
 def after_move(i, x, y, ticks, wp, active, finished, dnf, wpx, wpy, n_wp, radius, limit_ticks):
     """Waypoint, finish and DNF rules for boat ``i`` after a tick; True if still active."""
     k = wp[i]
@@ -230,5 +242,5 @@ def sense(x, y, heading, speed, dist, ticks, wp, n_wp, wpx, wpy, legx, legy, wdi
     for i in range(n):
         dx = out[8, i]
         dy = out[9, i]
-        out[8, i] = wrap360(math.atan2(dx, dy) * rad)
+        out[8, i] = wrap360_near(math.atan2(dx, dy) * rad)  # (atan2: within ±180 deg)
         out[9, i] = math.sqrt(dx * dx + dy * dy)

@@ -203,7 +203,8 @@ def advance(
         else:
             wx = wpx[i, k]
             wy = wpy[i, k]
-        r2 = radius[i] * radius[i]
+        ri = radius[i]
+        r2 = ri * ri
         if wide and vcache[i, 6] == ti + 1 and vcache[i, 8] == n_val:
             j = np.int64(vcache[i, 4])
             next_change = np.int64(vcache[i, 5])
@@ -282,16 +283,28 @@ def advance(
             ad = sp * dt
             hit = False
             done = seg
-            for t in range(seg):
-                xi += ax
-                yi += ay
-                di += ad
-                dx = wx - xi
-                dy = wy - yi
-                if dx * dx + dy * dy <= r2:
-                    hit = True
-                    done = t + 1
-                    break
+            # a run that cannot reach the waypoint's circle (its length, a metre's thousandth
+            # and the sums' rounding to spare) needs no test per tick: the same additions
+            dx = wx - xi
+            dy = wy - yi
+            reach = (seg * (abs(ax) + abs(ay)) + ri + 1e-3
+                     + 1e-9 * (abs(xi) + abs(yi) + abs(wx) + abs(wy)))
+            if dx * dx + dy * dy > reach * reach:
+                for _t in range(seg):
+                    xi += ax
+                    yi += ay
+                    di += ad
+            else:
+                for t in range(seg):
+                    xi += ax
+                    yi += ay
+                    di += ad
+                    dx = wx - xi
+                    dy = wy - yi
+                    if dx * dx + dy * dy <= r2:
+                        hit = True
+                        done = t + 1
+                        break
             ti += done
             remaining -= done
             if smooth:
