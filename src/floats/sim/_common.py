@@ -224,20 +224,19 @@ def sense(x, y, heading, speed, dist, ticks, wp, n_wp, wpx, wpy, legx, legy, wdi
             out[10, i] = (uy * (xi - lx) - ux * (yi - ly)) / leg
         else:
             out[10, i] = 0.0
-    # the copies, then the libm calls in loops of their own (a call in the loop above keeps
-    # its other work from overlapping)
+    # the copies, a loop each (two memory streams, which the compiler vectorises), then the
+    # libm calls in a loop of their own (a call in the loop above keeps its other work from
+    # overlapping)
     for i in range(n):
         out[0, i] = ticks[i] * dt
-        out[1, i] = x[i]
-        out[2, i] = y[i]
-        out[3, i] = heading[i]
-        out[4, i] = speed[i]
-        out[11, i] = dist[i]
-        out[12, i] = rudder[i]
-        out[13, i] = sail[i]
-        flags[0, i] = finished[i]
-        flags[1, i] = dnf[i]
-        flags[2, i] = active[i]
+    for r, a in ((1, x), (2, y), (3, heading), (4, speed), (11, dist), (12, rudder),
+                 (13, sail)):
+        for i in range(n):
+            out[r, i] = a[i]
+    for r, f in ((0, finished), (1, dnf), (2, active)):
+        for i in range(n):
+            flags[r, i] = f[i]
+    for i in range(n):
         wp_out[i] = wp[i]
     for i in range(n):
         dx = out[8, i]
