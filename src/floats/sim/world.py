@@ -182,13 +182,20 @@ def _pack_courses(courses: Sequence[Course], min_width: int = 1,
         k = rows.shape[1]
         table[u, :, :k] = rows
         table[u, :, k:] = rows[:, -1:]
-    tables = tuple(np.ascontiguousarray(table[idx, r]) for r in range(4))
+    tables = tuple(np.ascontiguousarray(table[idx].transpose(1, 0, 2)))  # (4 rows of (n, m))
     radius = np.array([c.radius_m for c in courses])
     return (*tables, radius, n_waypoints)
 
 
 def _ticks_per_period(winds: Sequence[WindConfig], dt_s: float) -> np.ndarray:
     """Ticks per wind period per boat (snapped to an integer when within rounding of one)."""
+    if len(winds) <= 8:  # (a restart's few boats: the same operations on Python floats)
+        out = []
+        for w in winds:
+            t = w.period_s / dt_s
+            r = float(round(t))  # half to even, as np.round
+            out.append(r if abs(t - r) < 1e-9 else t)
+        return np.array(out)
     tpp = np.array([w.period_s / dt_s for w in winds])
     rounded = np.round(tpp)
     return np.where(np.abs(tpp - rounded) < 1e-9, rounded, tpp)
@@ -420,13 +427,20 @@ class World:
             return np.flatnonzero(a).astype(np.int64)
         if a.size == 0 and a.ndim == 1:
             return np.zeros(0, dtype=np.int64)
-        if not np.issubdtype(a.dtype, np.integer) or a.ndim > 1:
+        if a.dtype.kind not in "iu" or a.ndim > 1:
             raise FloatsError(f"index: expected integer boat indices (a scalar or 1-D) or a "
                               f"boolean mask, got {index!r}")
         a = a.reshape(-1).astype(np.int64)
+        if a.size <= 8:  # (a restart's few boats: Python's ints are quicker than numpy's calls)
+            vals = a.tolist()
+            if min(vals) < 0 or max(vals) >= self.n:
+                raise FloatsError(f"index: boat indices must be in [0, {self.n}), got {index!r}")
+            if len(set(vals)) != len(vals):
+                raise FloatsError(f"index: boat indices must be distinct, got {index!r}")
+            return a
         if a.min() < 0 or a.max() >= self.n:
             raise FloatsError(f"index: boat indices must be in [0, {self.n}), got {index!r}")
-        if a.size > 1 and not (a[1:] > a[:-1]).all() and np.unique(a).size != a.size:
+        if not (a[1:] > a[:-1]).all() and np.unique(a).size != a.size:
             raise FloatsError(f"index: boat indices must be distinct, got {index!r}")
         return a
 
