@@ -161,29 +161,18 @@ def restart_rows(idx, new_tables, new_radius, new_nwp, new_wind, new_tpp, start,
         flags[2][i] = limit_ticks != 0
 
 
-#: rows of the float block :func:`sense` fills (``World.sensors`` makes its arrays of them)
-SENSE_ROWS = ("time_s", "x_m", "y_m", "heading_deg", "speed_ms", "wind_dir_deg",
-              "wind_speed_ms", "wind_angle_deg", "waypoint_bearing_deg", "waypoint_dist_m",
-              "cross_track_m", "distance_m", "rudder_deg", "sail_deg")
-#: rows of its bool block
-SENSE_FLAGS = ("finished", "dnf", "active")
-
-
 @njit(cache=True)
-def sense(x, y, heading, speed, dist, ticks, wp, n_wp, wpx, wpy, legx, legy, wdir, wspd, tpp,
-          rudder, sail, finished, dnf, active, dt, vcache, out, flags, wp_out):
-    """Every boat's readings, into ``out`` (len(SENSE_ROWS), n), ``flags``
-    (3, n) and ``wp_out`` (n,): the state's copies, ``time_s = ticks * dt``, and the derived
-    readings (wind at the boat's tick, wind angle, bearing and distance to the current
-    waypoint, cross-track), with scalar libm calls so that every boat's values are computed
-    the same way whatever the batch.
+def sense(x, y, heading, ticks, wp, n_wp, wpx, wpy, legx, legy, wdir, wspd, tpp, vcache, out):
+    """Per-boat derived readings, into the rows of ``out`` (6, n): ``(wind_dir, wind_speed,
+    wind_angle, bearing, dist, cross_track)``, with scalar libm calls so that every boat's
+    values are computed the same way whatever the batch.
 
     ``vcache``: the Tracksail kernel's per-boat cache rows (see ``tracksail.advance``; any
     array narrower than 16 columns for none). Where a row is valid for the boat's tick and the
-    wind table's width, the wind index and its values come from it, and the waypoint's
-    coordinates where they are the current waypoint's: the same numbers as the tables hold
-    (copies of them), read from one row instead of across the tables (no division, no cache
-    line of the (n, periods) wind table per boat)."""
+    wind table's width, the wind's values come from it, and the waypoint's coordinates where
+    they are the current waypoint's: the same numbers as the tables hold (copies of them), read
+    from one row instead of across the tables (no division, no cache line of the (n, periods)
+    wind table per boat)."""
     n = x.shape[0]
     n_val = wdir.shape[1]
     wide = vcache.shape[1] >= 16 and vcache.shape[0] == n
@@ -208,38 +197,26 @@ def sense(x, y, heading, speed, dist, ticks, wp, n_wp, wpx, wpy, legx, legy, wdi
             wy = wpy[i, k]
         xi = x[i]
         yi = y[i]
-        out[5, i] = wd
-        out[6, i] = ws
-        out[7, i] = wrap360(wd - heading[i])
+        out[0, i] = wd
+        out[1, i] = ws
+        out[2, i] = wrap360(wd - heading[i])
         dx = wx - xi
         dy = wy - yi
-        out[8, i] = dx  # the bearing's arguments, until the last loop
-        out[9, i] = dy
+        out[3, i] = dx  # the bearing's arguments, until the last loop
+        out[4, i] = dy
         lx = legx[i, k]
         ly = legy[i, k]
         ux = wx - lx
         uy = wy - ly
         leg = math.sqrt(ux * ux + uy * uy)
         if leg > 0.0:
-            out[10, i] = (uy * (xi - lx) - ux * (yi - ly)) / leg
+            out[5, i] = (uy * (xi - lx) - ux * (yi - ly)) / leg
         else:
-            out[10, i] = 0.0
-    # the copies, a loop each (two memory streams, which the compiler vectorises), then the
-    # libm calls in a loop of their own (a call in the loop above keeps its other work from
-    # overlapping)
+            out[5, i] = 0.0
+    # the libm calls in a loop of their own (a call in the loop above keeps its other work
+    # from overlapping)
     for i in range(n):
-        out[0, i] = ticks[i] * dt
-    for r, a in ((1, x), (2, y), (3, heading), (4, speed), (11, dist), (12, rudder),
-                 (13, sail)):
-        for i in range(n):
-            out[r, i] = a[i]
-    for r, f in ((0, finished), (1, dnf), (2, active)):
-        for i in range(n):
-            flags[r, i] = f[i]
-    for i in range(n):
-        wp_out[i] = wp[i]
-    for i in range(n):
-        dx = out[8, i]
-        dy = out[9, i]
-        out[8, i] = wrap360_near(math.atan2(dx, dy) * rad)  # (atan2: within ±180 deg)
-        out[9, i] = math.sqrt(dx * dx + dy * dy)
+        dx = out[3, i]
+        dy = out[4, i]
+        out[3, i] = wrap360_near(math.atan2(dx, dy) * rad)  # (atan2: within ±180 deg)
+        out[4, i] = math.sqrt(dx * dx + dy * dy)

@@ -65,7 +65,7 @@ import numpy as np
 
 from floats.errors import FloatsError
 from floats.sim import dynamic, tracksail
-from floats.sim._common import SENSE_FLAGS, SENSE_ROWS, restart_rows, sense, set_commands
+from floats.sim._common import restart_rows, sense, set_commands
 from floats.sim.courses import Course, get_course
 from floats.sim.wind import WindConfig, get_wind, n_periods, seed_key, wind_table
 
@@ -100,10 +100,6 @@ class Sensors:
     active: np.ndarray
 
 
-# the fields in the order of sense's rows, the waypoint index (int) after the first _BEFORE_WP
-_BEFORE_WP = SENSE_ROWS.index("waypoint_bearing_deg")
-assert tuple(f for f in Sensors.__dataclass_fields__) == (
-    *SENSE_ROWS[:_BEFORE_WP], "waypoint_index", *SENSE_ROWS[_BEFORE_WP:], *SENSE_FLAGS)
 
 
 def _per_boat(value, n: int, field: str, single_types: tuple, what: str = "boats (seeds)") -> list:
@@ -533,20 +529,33 @@ class World:
     # ------------------------------------------------------------------ sensing
     def sensors(self) -> Sensors:
         """The current readings of every boat (new arrays, safe to keep)."""
-        n = self.n
-        out = np.empty((len(SENSE_ROWS), n))
-        flags = np.empty((len(SENSE_FLAGS), n), dtype=bool)
-        wp = np.empty(n, dtype=np.int64)
+        out = np.empty((6, self.n))
         sense(
-            self._x, self._y, self._heading, self._speed, self._dist, self._ticks, self._wp,
-            self.n_waypoints, self._wpx, self._wpy, self._legx, self._legy, self._wdir,
-            self._wspd, self._tpp, self._rudder, self._sail, self._finished, self._dnf,
-            self._active, self.dt_s, self._vcache if self.model == "tracksail" else _NO_CACHE,
-            out, flags, wp,
+            self._x, self._y, self._heading, self._ticks, self._wp, self.n_waypoints,
+            self._wpx, self._wpy, self._legx, self._legy, self._wdir, self._wspd, self._tpp,
+            self._vcache if self.model == "tracksail" else _NO_CACHE, out,
         )  # fmt: skip
-        # one pass, one allocation per dtype: each field a row of them (new memory, the
-        # World's own arrays are not shared)
-        return Sensors(*out[:_BEFORE_WP], wp, *out[_BEFORE_WP:], *flags)
+        wdir, wspd, wangle, bearing, dist, xt = out
+        return Sensors(
+            time_s=self._ticks * self.dt_s,
+            x_m=self._x.copy(),
+            y_m=self._y.copy(),
+            heading_deg=self._heading.copy(),
+            speed_ms=self._speed.copy(),
+            wind_dir_deg=wdir,
+            wind_speed_ms=wspd,
+            wind_angle_deg=wangle,
+            waypoint_index=self._wp.copy(),
+            waypoint_bearing_deg=bearing,
+            waypoint_dist_m=dist,
+            cross_track_m=xt,
+            distance_m=self._dist.copy(),
+            rudder_deg=self._rudder.copy(),
+            sail_deg=self._sail.copy(),
+            finished=self._finished.copy(),
+            dnf=self._dnf.copy(),
+            active=self._active.copy(),
+        )
 
     def current_waypoint_xy(self) -> tuple[np.ndarray, np.ndarray]:
         """Every boat's current waypoint ``(x_m, y_m)``, (n,) each (the last one once
