@@ -100,8 +100,6 @@ class Sensors:
     active: np.ndarray
 
 
-
-
 def _per_boat(value, n: int, field: str, single_types: tuple, what: str = "boats (seeds)") -> list:
     if isinstance(value, single_types):
         return [value] * n
@@ -273,6 +271,7 @@ class World:
         # state (the arrays are updated in place; only reset_boats may replace some, and it
         # counts up _version when it runs)
         self._version = 0
+        self._rows_cache: dict = {}  # each restart course's packed rows (see _pack_courses)
         self.tick = 0
         self._x = np.empty(n)
         self._y = np.empty(n)
@@ -362,8 +361,6 @@ class World:
         # everything that can fail first, then the writes (which may replace the tables by
         # wider ones: a new version of the World's arrays)
         self._version += 1
-        if not hasattr(self, "_rows_cache"):
-            self._rows_cache: dict = {}
         wpx, wpy, legx, legy, radius, n_wp = _pack_courses(new_courses, self._wpx.shape[1],
                                                            self._rows_cache)
         # wind: the new boats' series over the table's width (the first values of each boat's
