@@ -95,7 +95,7 @@ class SailingVectorEnv(VectorEnv):
 
         kernels = ((_kernels.act, _kernels.observe, _kernels.observe_obs)  # (on the 1st step)
                    if self.fleet.readings == "exact" and self.fleet.use_kernels else ())
-        kernels += (_common.set_commands, _common.restart_rows)  # (the env's, and a restart's)
+        kernels += (_common.set_commands,)  # (the env's commands)
         compile_first([], self.fleet.model, also=kernels,
                       say=lambda line: gym.logger.warn(f"SailingVectorEnv: {line}"))
         self.single_observation_space = observation_space()

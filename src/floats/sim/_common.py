@@ -127,41 +127,6 @@ def set_commands(rudder_in, sail_in, active, rudder, sail):
 
 
 @njit(cache=True)
-def restart_rows(idx, new_tables, new_radius, new_nwp, new_wind, new_tpp, start, tables, radius,
-                 n_wp, wind, tpp, vcache, vkey, state, counts, flags, limit_ticks):
-    """``World.reset_boats``'s writes for the boats ``idx`` in one call: row ``j`` of each
-    ``new_*`` array into row ``idx[j]`` of the World's (``tables``: the waypoint tables wpx,
-    wpy, legx, legy; ``wind``: wdir, wspd and, for the Tracksail model, the drift velocities;
-    ``new_tables`` and ``new_wind`` tuples of (k, width) arrays in the same order), the cache rows
-    cleared (``vcache`` 0, ``vkey`` -1; an empty array for a model without them), and the
-    boat at its start: ``state`` (x, y, heading, speed, omega, dist, rudder, sail) from
-    ``start`` (k, 3) and zeros, ``counts`` (ticks, waypoint) 0, ``flags`` (finished, dnf,
-    active) as a new World's."""
-    for j in range(idx.shape[0]):
-        i = idx[j]
-        for t in range(len(tables)):
-            tables[t][i, :] = new_tables[t][j, :]
-        radius[i] = new_radius[j]
-        n_wp[i] = new_nwp[j]
-        for t in range(len(wind)):
-            wind[t][i, :] = new_wind[t][j, :]
-        tpp[i] = new_tpp[j]
-        if vcache.shape[0] > 0:
-            vcache[i, :] = 0.0
-            vkey[i, :] = -1.0
-        state[0][i] = start[j, 0]
-        state[1][i] = start[j, 1]
-        state[2][i] = start[j, 2]
-        for t in range(3, len(state)):
-            state[t][i] = 0.0
-        counts[0][i] = 0
-        counts[1][i] = 0
-        flags[0][i] = False
-        flags[1][i] = limit_ticks == 0
-        flags[2][i] = limit_ticks != 0
-
-
-@njit(cache=True)
 def sense(x, y, heading, ticks, wp, n_wp, wpx, wpy, legx, legy, wdir, wspd, tpp, vcache, out):
     """Per-boat derived readings, into the rows of ``out`` (6, n): ``(wind_dir, wind_speed,
     wind_angle, bearing, dist, cross_track)``, with scalar libm calls so that every boat's

@@ -65,7 +65,7 @@ import numpy as np
 
 from floats.errors import FloatsError
 from floats.sim import dynamic, tracksail
-from floats.sim._common import restart_rows, sense, set_commands
+from floats.sim._common import sense, set_commands
 from floats.sim.courses import Course, get_course
 from floats.sim.wind import WindConfig, get_wind, n_periods, seed_key, wind_table
 
@@ -73,7 +73,6 @@ __all__ = ["World", "Sensors", "MODELS"]
 
 MODELS: tuple[str, ...] = ("tracksail", "dynamic")
 _NO_CACHE = np.zeros((1, 1))  # sense's cache rows for a model without them
-_NO_ROWS = np.zeros((0, 1))  # restart_rows's cache rows for a model without them
 
 
 @dataclass(frozen=True)
@@ -305,10 +304,6 @@ class World:
         self._finished[idx] = False
         self._dnf[idx] = self.limit_ticks == 0
         self._active[idx] = self.limit_ticks != 0
-        self._home_start(idx)
-
-    def _home_start(self, idx: np.ndarray) -> None:
-        """The start's waypoint rule for boats ``idx`` just put at their start."""
         # a Tracksail race (``home``) starts a few metres before gate 0, which Tracksail counts
         # as passed in its first frame: passed at the start here
         for i in idx:
@@ -375,34 +370,25 @@ class World:
         width = wpx.shape[1]
         for name in ("_wpx", "_wpy", "_legx", "_legy"):
             setattr(self, name, _widen(getattr(self, name), width))
+        self._wpx[idx], self._wpy[idx], self._legx[idx], self._legy[idx] = wpx, wpy, legx, legy
+        self._radius[idx] = radius
+        self.n_waypoints[idx] = n_wp
         self._wdir, self._wspd = _widen(self._wdir, p), _widen(self._wspd, p)
-        tables = (self._wpx, self._wpy, self._legx, self._legy)
+        self._wdir[idx], self._wspd[idx] = wdir, wspd
+        self._tpp[idx] = tpp
         if self.model == "tracksail":
             dvx, dvy = tracksail.drift_velocity(wdir, wspd, self.options.drift)
             self._dvx, self._dvy = _widen(self._dvx, p), _widen(self._dvy, p)
-            new_wind = (wdir, wspd, dvx, dvy)
-            wind = (self._wdir, self._wspd, self._dvx, self._dvy)
-            vcache, vkey = self._vcache, self._vkey
-        else:
-            new_wind, wind = (wdir, wspd), (self._wdir, self._wspd)
-            vcache = vkey = _NO_ROWS
-        start = np.array([(*new_courses[j].start_xy, new_courses[j].start_heading_deg)
-                          for j in range(k)], dtype=float).reshape(k, 3)
-        # every row write, and each boat at its start (as _start puts it), in one kernel call
-        restart_rows(
-            idx, (wpx, wpy, legx, legy), radius, n_wp, new_wind, tpp, start, tables,
-            self._radius, self.n_waypoints, wind, self._tpp, vcache, vkey,
-            (self._x, self._y, self._heading, self._speed, self._omega, self._dist,
-             self._rudder, self._sail), (self._ticks, self._wp),
-            (self._finished, self._dnf, self._active), self.limit_ticks,
-        )  # fmt: skip
+            self._dvx[idx], self._dvy[idx] = dvx, dvy
+            self._vcache[idx] = 0.0
+            self._vkey[idx] = -1.0
 
         for name, new in (("courses", new_courses), ("winds", new_winds), ("seeds", new_seeds)):
             items = list(getattr(self, name))
             for j, i in enumerate(idx.tolist()):
                 items[i] = new[j]
             setattr(self, name, tuple(items))
-        self._home_start(idx)
+        self._start(idx)
 
     def _boat_index(self, index) -> np.ndarray:
         """Distinct boat indices (int64, 1-D) from an int, an index sequence or a bool mask."""
