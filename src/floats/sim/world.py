@@ -65,13 +65,14 @@ import numpy as np
 
 from floats.errors import FloatsError
 from floats.sim import dynamic, tracksail
-from floats.sim._common import sense
+from floats.sim._common import sense, set_commands
 from floats.sim.courses import Course, get_course
 from floats.sim.wind import WindConfig, get_wind, n_periods, seed_key, wind_table
 
 __all__ = ["World", "Sensors", "MODELS"]
 
 MODELS: tuple[str, ...] = ("tracksail", "dynamic")
+_NO_CACHE = np.zeros((1, 1))  # sense's cache rows for a model without them
 
 
 @dataclass(frozen=True)
@@ -142,10 +143,19 @@ def _resolve_winds(wind_list: list) -> tuple:
                  else get_wind(w) for w in wind_list)
 
 
-def _pack_courses(courses: Sequence[Course], min_width: int = 1) -> tuple:
+def _course_rows(c: Course) -> np.ndarray:
+    """A course's (4, k) rows: wpx, wpy, legx (start of each leg), legy."""
+    pts = np.asarray(c.sailed_waypoints, dtype=float)
+    starts = np.vstack([np.asarray(c.start_xy, float)[None, :], pts[:-1]])
+    return np.stack([pts[:, 0], pts[:, 1], starts[:, 0], starts[:, 1]])
+
+
+def _pack_courses(courses: Sequence[Course], min_width: int = 1,
+                  cache: dict | None = None) -> tuple:
     """Per-boat waypoint tables ``(wpx, wpy, legx, legy)``, each (n, m) with m the larger of
     ``min_width`` and the most waypoints, padded with each row's last value, plus ``radius``
-    and ``n_waypoints`` (n,). Each distinct course is packed once, then rows are gathered."""
+    and ``n_waypoints`` (n,). Each distinct course is packed once, then rows are gathered;
+    ``cache`` (a dict kept by the caller) keeps each course's rows for the next call."""
     n_waypoints = np.array([len(c.sailed_waypoints) for c in courses], dtype=np.int64)
     m = max(int(n_waypoints.max()), int(min_width))
     uniq: dict = {}  # by identity (hashing a Course per boat is slow; equal copies: same rows)
@@ -153,19 +163,32 @@ def _pack_courses(courses: Sequence[Course], min_width: int = 1) -> tuple:
                    dtype=np.int64)
     table = np.zeros((len(uniq), 4, m))  # wpx, wpy, legx (start of each leg), legy
     for u, c in uniq.values():
-        k = len(c.sailed_waypoints)
-        pts = np.asarray(c.sailed_waypoints, dtype=float)
-        starts = np.vstack([np.asarray(c.start_xy, float)[None, :], pts[:-1]])
-        for row, col in ((0, pts[:, 0]), (1, pts[:, 1]), (2, starts[:, 0]), (3, starts[:, 1])):
-            table[u, row, :k] = col
-            table[u, row, k:] = col[-1]
-    tables = tuple(np.ascontiguousarray(table[idx, r]) for r in range(4))
+        if cache is None:
+            rows = _course_rows(c)
+        else:
+            hit = cache.get(id(c))
+            if hit is None or hit[0] is not c:  # (the course is kept: its id stays its own)
+                if len(cache) >= 64:  # (courses made anew for each restart: stay bounded)
+                    cache.clear()
+                hit = cache[id(c)] = (c, _course_rows(c))
+            rows = hit[1]
+        k = rows.shape[1]
+        table[u, :, :k] = rows
+        table[u, :, k:] = rows[:, -1:]
+    tables = tuple(np.ascontiguousarray(table[idx].transpose(1, 0, 2)))  # (4 rows of (n, m))
     radius = np.array([c.radius_m for c in courses])
     return (*tables, radius, n_waypoints)
 
 
 def _ticks_per_period(winds: Sequence[WindConfig], dt_s: float) -> np.ndarray:
     """Ticks per wind period per boat (snapped to an integer when within rounding of one)."""
+    if len(winds) <= 8:  # (a restart's few boats: the same operations on Python floats)
+        out = []
+        for w in winds:
+            t = w.period_s / dt_s
+            r = float(round(t))  # half to even, as np.round
+            out.append(r if abs(t - r) < 1e-9 else t)
+        return np.array(out)
     tpp = np.array([w.period_s / dt_s for w in winds])
     rounded = np.round(tpp)
     return np.where(np.abs(tpp - rounded) < 1e-9, rounded, tpp)
@@ -236,13 +259,18 @@ class World:
         self._tpp = _ticks_per_period(self.winds, self.dt_s)
         if model == "tracksail":
             # velocity, wind-index and turn cache of the Tracksail kernel (see advance)
+            self._ticks_per_turn = (
+                int(round(tracksail.TURN_PERIOD_S / self.dt_s)) if not self.options.smooth else 1)
             self._vcache = np.zeros((n, 16))
             self._vkey = np.full((n, 3), -1.0)
             self._dvx, self._dvy = tracksail.drift_velocity(
                 self._wdir, self._wspd, self.options.drift
             )
 
-        # state
+        # state (the arrays are updated in place; only reset_boats may replace some, and it
+        # counts up _version when it runs)
+        self._version = 0
+        self._rows_cache: dict = {}  # each restart course's packed rows (see _pack_courses)
         self.tick = 0
         self._x = np.empty(n)
         self._y = np.empty(n)
@@ -325,8 +353,11 @@ class World:
         if k == 0:
             return
 
-        # everything that can fail first, then the writes
-        wpx, wpy, legx, legy, radius, n_wp = _pack_courses(new_courses, self._wpx.shape[1])
+        # everything that can fail first, then the writes (which may replace the tables by
+        # wider ones: a new version of the World's arrays)
+        self._version += 1
+        wpx, wpy, legx, legy, radius, n_wp = _pack_courses(new_courses, self._wpx.shape[1],
+                                                           self._rows_cache)
         # wind: the new boats' series over the table's width (the first values of each boat's
         # own stream); a table too short for a new config is widened by repeating each row's
         # last value (values a boat never reaches, see wind_series)
@@ -375,13 +406,20 @@ class World:
             return np.flatnonzero(a).astype(np.int64)
         if a.size == 0 and a.ndim == 1:
             return np.zeros(0, dtype=np.int64)
-        if not np.issubdtype(a.dtype, np.integer) or a.ndim > 1:
+        if a.dtype.kind not in "iu" or a.ndim > 1:
             raise FloatsError(f"index: expected integer boat indices (a scalar or 1-D) or a "
                               f"boolean mask, got {index!r}")
         a = a.reshape(-1).astype(np.int64)
+        if a.size <= 8:  # (a restart's few boats: Python's ints are quicker than numpy's calls)
+            vals = a.tolist()
+            if min(vals) < 0 or max(vals) >= self.n:
+                raise FloatsError(f"index: boat indices must be in [0, {self.n}), got {index!r}")
+            if len(set(vals)) != len(vals):
+                raise FloatsError(f"index: boat indices must be distinct, got {index!r}")
+            return a
         if a.min() < 0 or a.max() >= self.n:
             raise FloatsError(f"index: boat indices must be in [0, {self.n}), got {index!r}")
-        if np.unique(a).size != a.size:
+        if not (a[1:] > a[:-1]).all() and np.unique(a).size != a.size:
             raise FloatsError(f"index: boat indices must be distinct, got {index!r}")
         return a
 
@@ -395,17 +433,18 @@ class World:
     def active(self) -> np.ndarray:
         return self._active.copy()
 
-    def _command(self, value, lo: float, field: str) -> np.ndarray:
+    def _command(self, value, field: str) -> np.ndarray:
+        """A command as a float array of shape (n,) or (1,) (one value for every boat)."""
         try:
             a = np.asarray(value, dtype=float)
         except (TypeError, ValueError):
             raise FloatsError(f"{field}: expected numbers, got {value!r}") from None
         if a.ndim == 0:
-            a = np.full(self.n, float(a))
-        elif a.shape != (self.n,):
+            return a.reshape(1)
+        if a.shape != (self.n,):
             raise FloatsError(f"{field}: expected a scalar or shape ({self.n},), got {a.shape}")
-        a = np.clip(a, lo, 90.0)
-        a[np.isnan(a)] = 0.0
+        if not (a.flags.c_contiguous and a.flags.writeable):
+            a = a.copy()  # (the kernel's one compiled layout)
         return a
 
     def step(self, rudder_deg, sail_deg, ticks: int = 1, mask=None) -> None:
@@ -415,24 +454,26 @@ class World:
         if isinstance(ticks, bool) or not isinstance(ticks, (int, np.integer)) or ticks < 0:
             raise FloatsError(f"ticks: must be an integer >= 0, got {ticks!r}")
         ticks = int(ticks)
-        r = self._command(rudder_deg, -90.0, "rudder_deg")
-        s = self._command(sail_deg, 0.0, "sail_deg")
+        r = self._command(rudder_deg, "rudder_deg")
+        s = self._command(sail_deg, "sail_deg")
         if mask is not None:
             m = np.asarray(mask, dtype=bool)
             if m.shape != (self.n,):
                 raise FloatsError(f"mask: expected shape ({self.n},), got {m.shape}")
             held = self._active & ~m
-            self._active = self._active & m  # the kernels advance (and retire) only these
-            try:
-                self.step(r, s, ticks)
+            self._active &= m  # the kernels advance (and retire) only these (in place: the
+            try:               # World's arrays stay the same objects, see _version)
+                self._advance(r, s, ticks)
             finally:
-                self._active = self._active | held
+                self._active |= held
             return
-        act = self._active
-        self._rudder = np.where(act, r, self._rudder)
-        self._sail = np.where(act, s, self._sail)
+        self._advance(r, s, ticks)
+
+    def _advance(self, r: np.ndarray, s: np.ndarray, ticks: int) -> None:
+        """The commands into force for the active boats (clipped, NaN as 0), then the model's
+        kernel for ``ticks`` ticks."""
         self.tick += ticks
-        if ticks == 0 or not act.any():
+        if not set_commands(r, s, self._active, self._rudder, self._sail) or ticks == 0:
             return
         common = (
             self._x, self._y, self._heading, self._speed,
@@ -444,8 +485,7 @@ class World:
                 self._finished, self._dnf, self._wpx, self._wpy, self.n_waypoints, self._radius,
                 self._wdir, self._wspd, self._dvx, self._dvy, self._tpp, self._rudder,
                 self._sail, self.dt_s, self.limit_ticks, float(o.rudder_threads), o.smooth,
-                int(round(tracksail.TURN_PERIOD_S / self.dt_s)) if not o.smooth else 1,
-                self._vcache, self._vkey,
+                self._ticks_per_turn, self._vcache, self._vkey,
             )  # fmt: skip
         else:
             o = self.options
@@ -472,10 +512,13 @@ class World:
     # ------------------------------------------------------------------ sensing
     def sensors(self) -> Sensors:
         """The current readings of every boat (new arrays, safe to keep)."""
-        wdir, wspd, wangle, bearing, dist, xt = sense(
+        out = np.empty((6, self.n))
+        sense(
             self._x, self._y, self._heading, self._ticks, self._wp, self.n_waypoints,
             self._wpx, self._wpy, self._legx, self._legy, self._wdir, self._wspd, self._tpp,
+            self._vcache if self.model == "tracksail" else _NO_CACHE, out,
         )  # fmt: skip
+        wdir, wspd, wangle, bearing, dist, xt = out
         return Sensors(
             time_s=self._ticks * self.dt_s,
             x_m=self._x.copy(),
