@@ -407,7 +407,8 @@ def _clear_figure(fig) -> None:
 
 def _save(fig, out_dir: Path, name: str, title: str, caption: str) -> FigureFile:
     """Write ``name.png``, and ``name.svg`` when the task asks for it (else an SVG left by an
-    earlier report is removed: it would show older data)."""
+    earlier report is removed: it would show older data). A legend given to
+    :func:`_figure_legend` is drawn in the PNG from its kept pixels (:func:`_write_png`)."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     png = out_dir / f"{name}.png"
@@ -415,16 +416,131 @@ def _save(fig, out_dir: Path, name: str, title: str, caption: str) -> FigureFile
     write_svg = _WRITE_SVG.get()
     import matplotlib
 
+    legend = fig.__dict__.pop("_floats_legend", None)
+    if fig.get_layout_engine() is not None:  # a layout engine places the legend too
+        _add_legend(fig, legend)
+        legend = None
     # stable ids (same data, same SVG); SVG text as <text> (not one path per glyph) and light
     # PNG compression: together an eighth of the report's drawing time, files 10% larger
     with matplotlib.rc_context({"svg.hashsalt": "floats", "svg.fonttype": "none"}):
-        fig.savefig(png, dpi=DPI, metadata={"Software": None},
-                    pil_kwargs={"compress_level": 1})
+        drawn = _write_png(fig, png, legend)
         if write_svg:
+            _add_legend(fig, None if drawn else legend)
             fig.savefig(svg, metadata={"Date": None, "Creator": None})
     if not write_svg:
         svg.unlink(missing_ok=True)
     return FigureFile(name, title, caption, png, svg if write_svg else None)
+
+
+# ---- PNGs from the Agg buffer, figure legends from kept pixels ---------------------------------
+#
+# A figure legend outside the axes (on the figure's plain background) looks the same in every
+# figure of a kind that has the same entries: its place depends only on the figure's size and
+# its own. Its pixels are rendered once per process on an empty figure of the same size (the
+# figure's background and the legend, nothing else) and kept; each figure is then drawn without
+# the legend and the kept pixels are copied into its buffer, after checking that the figure
+# drew nothing there (else the legend is drawn as an artist after all). Drawing the legend
+# (layout and text of every entry) was a third of the drawing time of these figures.
+# ``CACHE_LEGENDS = False`` draws every legend as an artist (the same bytes: tests).
+CACHE_LEGENDS = True
+
+
+def _figure_legend(fig, handles, labels, **kwargs) -> None:
+    """``fig.legend(handles, labels, **kwargs)``, deferred to :func:`_save`, which draws it
+    from kept pixels when it can."""
+    fig.__dict__["_floats_legend"] = (list(handles), list(labels), dict(kwargs))
+
+
+def _add_legend(fig, legend) -> None:
+    if legend is not None:
+        handles, labels, kwargs = legend
+        fig.legend(handles, labels, **kwargs)
+
+
+_LINE_PROPS = ("get_color", "get_linestyle", "get_linewidth", "get_marker", "get_markersize",
+               "get_markerfacecolor", "get_markeredgecolor", "get_markeredgewidth",
+               "get_fillstyle", "get_drawstyle", "get_alpha", "get_dash_capstyle",
+               "get_solid_capstyle", "get_dash_joinstyle", "get_solid_joinstyle",
+               "get_antialiased", "get_visible")
+
+
+def _legend_key(fig, legend):
+    """What a figure legend's pixels depend on, or None (a handle other than a line)."""
+    from matplotlib.lines import Line2D
+
+    handles, labels, kwargs = legend
+    if not all(type(h) is Line2D for h in handles):
+        return None
+    props = tuple((str(lab), tuple(repr(getattr(h, g)()) for g in _LINE_PROPS))
+                  for h, lab in zip(handles, labels))
+    return (tuple(fig.get_size_inches().tolist()), repr(fig.get_facecolor()), DPI, props,
+            repr(sorted(kwargs.items())))
+
+
+def _legend_pixels(fig, legend):
+    """``(rows, cols, pixels, background)`` of the legend drawn alone on an empty figure of
+    ``fig``'s size and colour, kept per process (None when it cannot be kept)."""
+    key = _legend_key(fig, legend)
+    if key is None:
+        return None
+    kept = getattr(_LOCAL, "legends", None)
+    if kept is None:
+        kept = _LOCAL.legends = {}
+    if key not in kept:
+        from matplotlib.backends.backend_agg import FigureCanvasAgg
+        from matplotlib.figure import Figure
+
+        blank = Figure(figsize=fig.get_size_inches(), dpi=DPI, facecolor=fig.get_facecolor())
+        canvas = FigureCanvasAgg(blank)
+        _add_legend(blank, legend)
+        canvas.draw()
+        rgba = np.asarray(canvas.buffer_rgba())
+        background = rgba[0, 0].copy()
+        touched = (rgba != background).any(axis=2)
+        rows, cols = np.flatnonzero(touched.any(axis=1)), np.flatnonzero(touched.any(axis=0))
+        if not rows.size or touched[0, 0]:
+            kept[key] = None
+        else:
+            rs = slice(max(rows[0] - 1, 0), rows[-1] + 2)
+            cs = slice(max(cols[0] - 1, 0), cols[-1] + 2)
+            kept[key] = (rs, cs, rgba[rs, cs].copy(), background)
+    return kept[key]
+
+
+def _write_png(fig, png: Path, legend) -> bool:
+    """``fig.savefig(png, dpi=DPI, metadata={"Software": None}, pil_kwargs={"compress_level":
+    1})``, byte for byte, from the Agg buffer (a figure of fixed margins: no layout engine),
+    with ``legend`` (:func:`_figure_legend`) pasted from its kept pixels when the figure left
+    their place empty, else drawn (then True: the legend is on the figure)."""
+    import PIL.Image
+    import PIL.PngImagePlugin
+    from matplotlib import cbook
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    canvas = fig.canvas if isinstance(fig.canvas, FigureCanvasAgg) else FigureCanvasAgg(fig)
+    kept = _legend_pixels(fig, legend) if (CACHE_LEGENDS and legend is not None) else None
+    drawn = kept is None and legend is not None
+    if drawn:
+        _add_legend(fig, legend)
+    with cbook._setattr_cm(fig, dpi=DPI), cbook._setattr_cm(canvas, _is_saving=True):
+        canvas.draw()
+        rgba = np.asarray(canvas.buffer_rgba())
+        if kept is not None:
+            rs, cs, pixels, background = kept
+            if (rgba[rs, cs] == background).all():
+                rgba = rgba.copy()
+                rgba[rs, cs] = pixels
+            else:  # the figure drew where the legend goes: draw it as an artist
+                _add_legend(fig, legend)
+                drawn = True
+                canvas.draw()
+                rgba = np.asarray(canvas.buffer_rgba())
+        h, w = rgba.shape[:2]
+        image = PIL.Image.frombuffer("RGBA", (w, h), np.require(rgba, requirements="C"),
+                                     "raw", "RGBA", 0, 1)
+        image.save(png, format="png", compress_level=1, dpi=(DPI, DPI),
+                   pnginfo=PIL.PngImagePlugin.PngInfo())
+    return drawn
 
 
 def _wind_colours(winds: Sequence[str]) -> dict[str, tuple]:
@@ -471,8 +587,9 @@ def rmse_vs_fou_figure(a: Analysis, course: str, out_dir) -> FigureFile | None:
     ax.set_xticks(list(a.fous))
     ax.set_title(f"{course}: RMSE against FOU size", y=TITLE_Y)
     ax.grid(alpha=0.3)
-    fig.legend(title="wind", loc="upper right", bbox_to_anchor=(1.0 - 0.05 / 7.0, 1 - 0.4 / 4.2),
-               fontsize=8, title_fontsize=8)
+    _figure_legend(fig, *ax.get_legend_handles_labels(), title="wind", loc="upper right",
+                   bbox_to_anchor=(1.0 - 0.05 / 7.0, 1 - 0.4 / 4.2), fontsize=8,
+                   title_fontsize=8)
     caption = ("Median RMSE over runs for IT2 at each FOU size, one line per wind config; the "
                "open squares at FOU 0 are T1 (which FOU 0 reproduces).")
     if len(trs) > 1:
@@ -556,9 +673,10 @@ def rmse_by_wind_figure(a: Analysis, fou: float, out_dir) -> FigureFile | None:
     if not drawn:
         return None
     axes[0].set_ylabel("median RMSE of heading error (deg)")
-    fig.legend(*axes[0].get_legend_handles_labels() if axes[0].lines else
-               axes[1].get_legend_handles_labels(), title="course", loc="upper right",
-               bbox_to_anchor=(1.0 - 0.05 / 11.0, 1 - 0.4 / 4.2), fontsize=8, title_fontsize=8)
+    _figure_legend(fig, *axes[0].get_legend_handles_labels() if axes[0].lines else
+                   axes[1].get_legend_handles_labels(), title="course", loc="upper right",
+                   bbox_to_anchor=(1.0 - 0.05 / 11.0, 1 - 0.4 / 4.2), fontsize=8,
+                   title_fontsize=8)
     return _save(fig, out_dir, f"rmse_by_wind_fou{fmt_fou(fou)}",
                  f"RMSE per wind config at FOU {fmt_fou(fou)}",
                  f"Median RMSE per wind config for every course: T1 (left) and IT2 at FOU "
