@@ -422,7 +422,8 @@ def _save(fig, out_dir: Path, name: str, title: str, caption: str) -> FigureFile
         legend = None
     # stable ids (same data, same SVG); SVG text as <text> (not one path per glyph) and light
     # PNG compression: together an eighth of the report's drawing time, files 10% larger
-    with matplotlib.rc_context({"svg.hashsalt": "floats", "svg.fonttype": "none"}):
+    with matplotlib.rc_context({"svg.hashsalt": "floats", "svg.fonttype": "none"}), \
+            _ticks_once(fig):
         drawn = _write_png(fig, png, legend)
         if write_svg:
             _add_legend(fig, None if drawn else legend)
@@ -430,6 +431,52 @@ def _save(fig, out_dir: Path, name: str, title: str, caption: str) -> FigureFile
     if not write_svg:
         svg.unlink(missing_ok=True)
     return FigureFile(name, title, caption, png, svg if write_svg else None)
+
+
+class _ticks_once:  # noqa: N801 - a context manager
+    """While ``fig`` is drawn, each axis computes its ticks and their labels' boxes once per
+    view interval (and renderer and axes position): matplotlib's ``Axis.draw`` does it, then
+    again to place the axis label (``_get_tick_boxes_siblings``: the same ticks, the same
+    boxes), a tenth of a figure's drawing time. Nothing drawn changes (the second computation
+    sets every tick as the first did)."""
+
+    def __init__(self, fig):
+        # (not with a layout engine: it measures the ticks, then moves the axes)
+        self.axes = [a for ax in fig.axes for a in (ax.xaxis, ax.yaxis)] \
+            if fig.get_layout_engine() is None else []
+
+    def __enter__(self):
+        for axis in self.axes:
+            axis._update_ticks, axis._get_ticklabel_bboxes = _once(axis)
+        return self
+
+    def __exit__(self, *exc):
+        for axis in self.axes:
+            axis.__dict__.pop("_update_ticks", None)
+            axis.__dict__.pop("_get_ticklabel_bboxes", None)
+
+
+def _once(axis):
+    cls = type(axis)
+    ticks_memo: dict = {}
+    boxes_memo: dict = {}
+
+    def update_ticks():
+        key = tuple(axis.get_view_interval().tolist())
+        if key not in ticks_memo:
+            ticks_memo.clear()
+            ticks_memo[key] = cls._update_ticks(axis)
+        return ticks_memo[key]
+
+    def ticklabel_bboxes(ticks, renderer):
+        key = (tuple(axis.get_view_interval().tolist()), id(renderer),
+               axis.axes.get_position().bounds, tuple(id(t) for t in ticks))
+        if key not in boxes_memo:
+            boxes_memo.clear()
+            boxes_memo[key] = (ticks, cls._get_ticklabel_bboxes(axis, ticks, renderer))
+        return boxes_memo[key][1]
+
+    return update_ticks, ticklabel_bboxes
 
 
 # ---- PNGs from the Agg buffer, figure legends from kept pixels ---------------------------------
@@ -604,7 +651,8 @@ def rmse_diff_figure(a: Analysis, course: str, out_dir) -> FigureFile | None:
     m = b["course"] == course
     if not m.any():
         return None
-    fig, ax = _figure(6.4, 4.0, {"left": 0.75})
+    # the legend below the axes (a figure legend: drawn from kept pixels, frees the data)
+    fig, ax = _figure(6.4, 4.35, {"left": 0.75, "bottom": 0.9})
     pos = {w: i for i, w in enumerate(a.winds)}
     trs = sorted(set(b["type_reduction"][m].tolist()))
     shift = {tr: 0.18 * (j - (len(trs) - 1) / 2) for j, tr in enumerate(trs)}
@@ -637,7 +685,8 @@ def rmse_diff_figure(a: Analysis, course: str, out_dir) -> FigureFile | None:
     ax.set_ylabel("median RMSE, best IT2 − T1 (deg)")
     ax.set_title(f"{course}: best IT2 against T1", y=TITLE_Y)
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=8, loc="best")
+    _figure_legend(fig, *ax.get_legend_handles_labels(), fontsize=8, loc="lower center",
+                   ncols=3, bbox_to_anchor=((0.75 + 6.2) / 2 / 6.4, 0.05 / 4.35))
     caption = (f"Difference of median RMSE between the best IT2 FOU (labelled) and T1 per wind "
                f"config; below zero IT2 is better. Marker: {TEST_NAMES[a.config.test]}, one-"
                f"sided p < {a.config.alpha:g} (raw p).")
@@ -697,7 +746,9 @@ def course_figure(
         return None
     from matplotlib.patches import Ellipse
 
-    fig, axes = _figure(3.4 * len(panels) + 1.2, 6.0, {"left": 0.8, "top": 0.7, "wspace": 0.08},
+    # the legend right of the panels (a figure legend: drawn from kept pixels, frees the data)
+    width = 3.4 * len(panels) + 1.9
+    fig, axes = _figure(width, 6.0, {"left": 0.8, "top": 0.7, "right": 0.9, "wspace": 0.08},
                         grid=(1, len(panels)), sharex=True, sharey=True)
     axes = np.atleast_1d(axes)
     colours = _wind_colours(winds)
@@ -733,7 +784,9 @@ def course_figure(
             ax.annotate(f"WP{i}", (wx, wy), textcoords="offset points", xytext=(8, -3),
                         fontsize=7)
     axes[0].set_ylabel("y, north (m)")
-    axes[-1].legend(title="wind", fontsize=7, title_fontsize=7, loc="lower right")
+    _figure_legend(fig, *axes[-1].get_legend_handles_labels(), title="wind", fontsize=7,
+                   title_fontsize=7, loc="upper right",
+                   bbox_to_anchor=(1.0 - 0.05 / width, 1.0 - 0.7 / 6.0))
     fig.suptitle(f"{course}: trajectories (replicate 0)")
     return _save(fig, out_dir, f"course_{_slug(course)}", f"{course}: trajectories",
                  f"One trajectory per wind config (replicate 0: the same wind series for every "
