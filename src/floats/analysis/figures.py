@@ -554,6 +554,86 @@ def _legend_pixels(fig, legend):
     return kept[key]
 
 
+# Text is matplotlib's largest cost after the axes (every tick label, title and annotation of
+# every figure is laid out by FreeType and each glyph rendered). The Agg renderers of the kept
+# figures draw plain text through :func:`_text_drawer`, which keeps per process what does not
+# change between figures: a string's layout (by string, font and size) and each glyph's
+# bitmap (by glyph, size and its position within a pixel, in FreeType's 1/64 pixel: a glyph
+# one whole pixel further is the same bitmap one pixel further). The same calls and pixels as
+# matplotlib 3.11's ``RendererAgg.draw_text``; other versions, mathtext and text not drawn by
+# these renderers are left alone. ``CACHE_TEXT = False`` turns it off (the same bytes: tests).
+CACHE_TEXT = True
+_TEXT_CACHE_MAX = 200_000  # glyph bitmaps kept per process (small: ~100 bytes each)
+
+
+def _text_drawer(renderer):
+    """A ``draw_text`` for ``renderer`` (a ``RendererAgg``) that reuses layouts and glyph
+    bitmaps (:data:`CACHE_TEXT`), or None when this matplotlib's renderer is not the one it
+    reproduces."""
+    import math
+
+    import matplotlib
+    from matplotlib.backends import backend_agg
+
+    if not (matplotlib.__version__.startswith("3.11.")
+            and hasattr(backend_agg.RendererAgg, "_draw_text_glyphs_and_boxes")):
+        return None
+    original = renderer.draw_text
+    caches = getattr(_LOCAL, "text", None)
+    if caches is None:
+        caches = _LOCAL.text = ({}, {})
+    layouts, glyphs = caches
+    from matplotlib.ft2font import RenderMode
+
+    def draw_text(gc, x, y, s, prop, angle, ismath=False, mtext=None):
+        if ismath:
+            return original(gc, x, y, s, prop, angle, ismath=ismath, mtext=mtext)
+        flags = backend_agg.get_hinting_flag()
+        features = mtext.get_fontfeatures() if mtext is not None else None
+        language = mtext.get_language() if mtext is not None else None
+        dpi = renderer.dpi
+        size = prop.get_size_in_points()
+        key = (s, tuple(prop.get_family()), prop.get_style(), prop.get_variant(),
+               prop.get_weight(), prop.get_stretch(), size, prop.get_file(),
+               prop.get_math_fontfamily(), dpi, flags,
+               None if features is None else tuple(features), language)
+        items = layouts.get(key)
+        if items is None:
+            font = renderer._prepare_font(prop)
+            items = layouts[key] = [(i.ft_object, i.glyph_index, i.x, i.y) for i in
+                                    font._layout(s, flags=flags, features=features,
+                                                 language=language)]
+        cos, sin = math.cos(math.radians(angle)), math.sin(math.radians(angle))
+        matrix = None
+        height = renderer.height
+        aa = gc.get_antialiased()
+        draw = renderer._renderer.draw_text_image
+        for font, glyph, dx, dy in items:
+            px = round(0x40 * (x + dx * cos - dy * sin))
+            py = round(0x40 * (height - y + dx * sin + dy * cos))
+            gkey = (font, size, dpi, glyph, angle, px & 63, py & 63, aa, flags)
+            hit = glyphs.get(gkey)
+            if hit is None:
+                if matrix is None:
+                    matrix = (0x10000 * np.array([[cos, -sin], [sin, cos]])
+                              @ [[1, 0], [0, 1]]).round().astype(int)
+                font.set_size(size, dpi)
+                font._set_transform(matrix, [px, py])
+                bitmap = font._render_glyph(glyph, flags,
+                                            RenderMode.NORMAL if aa else RenderMode.MONO)
+                buffer = np.array(bitmap.buffer)
+                if not aa:
+                    buffer *= 0xff
+                if len(glyphs) >= _TEXT_CACHE_MAX:
+                    glyphs.clear()
+                hit = glyphs[gkey] = (buffer, bitmap.left - (px >> 6), bitmap.top - (py >> 6))
+            buffer, left, top = hit
+            draw(buffer, left + (px >> 6), int(height) - (top + (py >> 6)) + buffer.shape[0],
+                 0, gc)
+
+    return draw_text
+
+
 def _write_png(fig, png: Path, legend) -> bool:
     """``fig.savefig(png, dpi=DPI, metadata={"Software": None}, pil_kwargs={"compress_level":
     1})``, byte for byte, from the Agg buffer (a figure of fixed margins: no layout engine),
@@ -570,6 +650,13 @@ def _write_png(fig, png: Path, legend) -> bool:
     if drawn:
         _add_legend(fig, legend)
     with cbook._setattr_cm(fig, dpi=DPI), cbook._setattr_cm(canvas, _is_saving=True):
+        renderer = canvas.get_renderer()
+        if CACHE_TEXT and "draw_text" not in renderer.__dict__:
+            drawer = _text_drawer(renderer)
+            if drawer is not None:
+                renderer.draw_text = drawer
+        elif not CACHE_TEXT:
+            renderer.__dict__.pop("draw_text", None)
         canvas.draw()
         rgba = np.asarray(canvas.buffer_rgba())
         if kept is not None:
