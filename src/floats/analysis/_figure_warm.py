@@ -42,6 +42,12 @@ def _warm() -> None:
         with matplotlib.rc_context({"svg.hashsalt": "floats", "svg.fonttype": "none"}):
             fig.savefig(io.BytesIO(), format="png", dpi=110)
             fig.savefig(io.BytesIO(), format="svg")
+        import tempfile
+
+        from floats.analysis.figures import warm_figures
+
+        with tempfile.TemporaryDirectory(prefix="floats-warm-") as tmp:
+            warm_figures(tmp)  # a figure of each kind kept, legends and glyphs cached
     except Exception:  # noqa: BLE001 - warming is an optimisation only
         pass
     finally:

@@ -970,3 +970,59 @@ def _set_curves(var, x: np.ndarray):
     for term in var.terms:
         upper, lower = upper_lower(term.mf, x)
         yield str(term.label), np.asarray(lower, float), np.asarray(upper, float)
+
+
+# ---- warming a figure process ---------------------------------------------------------------
+
+
+class _Study:
+    """What the cell figures read of an :class:`~floats.analysis.cells.Analysis`."""
+
+    def __init__(self, cells, best, winds, fous, courses):
+        from types import SimpleNamespace
+
+        self.cells, self.best, self.winds, self.fous, self.courses = (cells, best, winds, fous,
+                                                                      courses)
+        self.config = SimpleNamespace(test="ranksum", alpha=0.0005)
+
+
+def warm_figures(out_dir) -> None:
+    """Draw one figure of every kind, of the study's shape (winds A-I, FOUs 0-25, the seven
+    courses, two course panels, two inputs at two FOUs) and made-up numbers, into ``out_dir``:
+    the process then keeps a figure of each kind with its ticks made, the legends of those
+    winds and courses as pixels, and the glyphs of digits and labels
+    (:mod:`floats.analysis._figure_warm` does this in the forkserver, from which every figure
+    worker is forked). What a later figure draws does not depend on it (tests)."""
+    rng = np.random.default_rng(0)
+    winds = list("ABCDEFGHI")
+    fous = (0.0, 5.0, 10.0, 15.0, 20.0, 25.0)
+    courses = ("single-0", "single-25", "single-50", "single-100", "double-25", "double-50",
+               "double-100")
+    rows = [(c, w, ctl, f) for c in courses for w in winds
+            for ctl, f in [("t1", 0.0)] + [("it2", f) for f in fous]]
+    cells = {"course": np.array([r[0] for r in rows]), "wind": np.array([r[1] for r in rows]),
+             "controller": np.array([r[2] for r in rows]),
+             "type_reduction": np.array(["km" if r[2] == "it2" else "" for r in rows]),
+             "fou": np.array([r[3] for r in rows]),
+             "median_rmse_deg": rng.uniform(2.0, 9.0, len(rows))}
+    n = len(courses) * len(winds)
+    best = {"course": np.repeat(courses, len(winds)), "wind": np.tile(winds, len(courses)),
+            "type_reduction": np.full(n, "km"), "best_fou": np.full(n, 20.0),
+            "diff_median_rmse_deg": rng.uniform(-1.5, 1.0, n),
+            "verdict": np.array(["better", "worse", "no change"] * (n // 3 + 1))[:n]}
+    study = _Study(cells, best, winds, fous, courses)
+    rmse_vs_fou_figure(study, courses[-1], out_dir)
+    rmse_diff_figure(study, courses[-1], out_dir)
+    rmse_by_wind_figure(study, 20.0, out_dir)
+    t = np.linspace(0.0, 1.0, 600)
+    track = {w: {"x_m": 100.0 * np.sin(np.pi * t) + i, "y_m": 750.0 * t} for i, w in
+             enumerate(winds)}
+    course_figure(courses[-1], {"waypoints": [(0.0, 250.0), (100.0, 500.0), (0.0, 750.0)]},
+                  {"T1": track, "IT2 FOU 20": track}, winds, out_dir)
+    x = {"e": np.linspace(-180.0, 180.0, 1201), "de": np.linspace(-60.0, 60.0, 1201)}
+    curves = [(label, [(name, v[0], v[-1], v,
+                        [(f"S{k}", np.clip(1 - np.abs(v / v[-1] * 2 - k + 2), 0, 1) * 0.8,
+                          np.clip(1 - np.abs(v / v[-1] * 2 - k + 2), 0, 1)) for k in range(5)])
+                       for name, v in x.items()])
+              for label in ("T1", "IT2 FOU 10", "IT2 FOU 20")]
+    draw_membership(curves, out_dir)
