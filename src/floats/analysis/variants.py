@@ -436,7 +436,9 @@ def _weaving_draw(arm_labels, winds, traces, reading, course, fou, design, out_d
     arms = [(label, None) for label in arm_labels]
     readings = [reading]
     colours = _wind_colours(winds)
-    fig = _new_figure(11.0, 6.2)
+    # fixed margins (constrained layout drew this figure twice as slowly)
+    fig = _new_figure(11.0, 6.2, left=0.75, right=0.2, bottom=0.55, top=0.3, wspace=0.16,
+                      hspace=0.22)
     # both tracks on one scale, both e(t) panels on one scale: the two arms read side by side
     axes = fig.subplots(2, 2, gridspec_kw={"height_ratios": [1.4, 1.0]}, sharey="row")
     axes[0, 0].sharex(axes[0, 1])
