@@ -424,13 +424,22 @@ def _save(fig, out_dir: Path, name: str, title: str, caption: str) -> FigureFile
     # PNG compression: together an eighth of the report's drawing time, files 10% larger
     with matplotlib.rc_context({"svg.hashsalt": "floats", "svg.fonttype": "none"}), \
             _ticks_once(fig):
-        drawn = _write_png(fig, png, legend)
+        if FAST_PNG:
+            drawn = _write_png(fig, png, legend)
+        else:  # matplotlib's own way (the reference of the tests)
+            _add_legend(fig, legend)
+            drawn = True
+            fig.savefig(png, dpi=DPI, metadata={"Software": None},
+                        pil_kwargs={"compress_level": 1})
         if write_svg:
             _add_legend(fig, None if drawn else legend)
             fig.savefig(svg, metadata={"Date": None, "Creator": None})
     if not write_svg:
         svg.unlink(missing_ok=True)
     return FigureFile(name, title, caption, png, svg if write_svg else None)
+
+
+TICKS_ONCE = True  # False: matplotlib computes every axis' ticks twice per draw, as it does
 
 
 class _ticks_once:  # noqa: N801 - a context manager
@@ -443,7 +452,7 @@ class _ticks_once:  # noqa: N801 - a context manager
     def __init__(self, fig):
         # (not with a layout engine: it measures the ticks, then moves the axes)
         self.axes = [a for ax in fig.axes for a in (ax.xaxis, ax.yaxis)] \
-            if fig.get_layout_engine() is None else []
+            if TICKS_ONCE and fig.get_layout_engine() is None else []
 
     def __enter__(self):
         for axis in self.axes:
@@ -490,6 +499,8 @@ def _once(axis):
 # (layout and text of every entry) was a third of the drawing time of these figures.
 # ``CACHE_LEGENDS = False`` draws every legend as an artist (the same bytes: tests).
 CACHE_LEGENDS = True
+# ``FAST_PNG = False``: PNGs by ``fig.savefig`` (no kept legends or text; the same bytes)
+FAST_PNG = True
 
 
 def _figure_legend(fig, handles, labels, **kwargs) -> None:
@@ -566,6 +577,17 @@ CACHE_TEXT = True
 _TEXT_CACHE_MAX = 200_000  # glyph bitmaps kept per process (small: ~100 bytes each)
 
 
+def _text_caches() -> tuple[dict, dict]:
+    """This process's (and thread's) text layouts and glyph bitmaps. A layout holds the
+    FreeType fonts it was made with, which cannot be used in a forked process (matplotlib
+    makes its fonts anew there): a process forked from one that kept layouts starts without
+    them (the bitmaps, arrays keyed by the font's file and names, stay)."""
+    kept = getattr(_LOCAL, "text", None)
+    if kept is None or kept[0] != os.getpid():
+        kept = _LOCAL.text = (os.getpid(), {}, kept[2] if kept is not None else {})
+    return kept[1], kept[2]
+
+
 def _text_drawer(renderer):
     """A ``draw_text`` for ``renderer`` (a ``RendererAgg``) that reuses layouts and glyph
     bitmaps (:data:`CACHE_TEXT`), or None when this matplotlib's renderer is not the one it
@@ -579,15 +601,12 @@ def _text_drawer(renderer):
             and hasattr(backend_agg.RendererAgg, "_draw_text_glyphs_and_boxes")):
         return None
     original = renderer.draw_text
-    caches = getattr(_LOCAL, "text", None)
-    if caches is None:
-        caches = _LOCAL.text = ({}, {})
-    layouts, glyphs = caches
     from matplotlib.ft2font import RenderMode
 
     def draw_text(gc, x, y, s, prop, angle, ismath=False, mtext=None):
         if ismath:
             return original(gc, x, y, s, prop, angle, ismath=ismath, mtext=mtext)
+        layouts, glyphs = _text_caches()
         flags = backend_agg.get_hinting_flag()
         features = mtext.get_fontfeatures() if mtext is not None else None
         language = mtext.get_language() if mtext is not None else None
@@ -611,7 +630,8 @@ def _text_drawer(renderer):
         for font, glyph, dx, dy in items:
             px = round(0x40 * (x + dx * cos - dy * sin))
             py = round(0x40 * (height - y + dx * sin + dy * cos))
-            gkey = (font, size, dpi, glyph, angle, px & 63, py & 63, aa, flags)
+            gkey = (font.fname, font.postscript_name, font.style_name, size, dpi, glyph,
+                    angle, px & 63, py & 63, aa, flags)
             hit = glyphs.get(gkey)
             if hit is None:
                 if matrix is None:

@@ -1,0 +1,70 @@
+"""The figures' speed-ups (kept figures, legends pasted from kept pixels, PNGs from the Agg
+buffer, each axis' ticks computed once per draw, kept text layouts and glyphs, the warm-up of
+a figure process) change no byte of what matplotlib draws without them, whatever was drawn
+before in the process."""
+
+from floats.analysis import figures
+
+from .synthetic import make_runs
+from .test_report_speed import _draw_all
+
+FLAGS = ("REUSE_FIGURES", "CACHE_LEGENDS", "FAST_PNG", "TICKS_ONCE", "CACHE_TEXT")
+
+
+def _fresh(monkeypatch, on: bool) -> None:
+    figures._kept().clear()
+    for name in ("legends", "text"):
+        if hasattr(figures._LOCAL, name):
+            delattr(figures._LOCAL, name)
+    for flag in FLAGS:
+        monkeypatch.setattr(figures, flag, on)
+
+
+def test_the_speed_ups_draw_matplotlibs_bytes_in_any_order(tmp_path, monkeypatch):
+    runs = {
+        "one": make_runs(seed=0, courses=("single-0", "double-50"), dnf_fraction=0.1, n_rep=6),
+        "other": make_runs(seed=3, courses=("single-50",), winds=("A", "I", "D", "E"),
+                           fous=(0.0, 10.0, 20.0), n_rep=6),
+        # the study's nine winds: the legends the warm-up keeps are pasted
+        "nine": make_runs(seed=5, courses=("single-0", "single-50"),
+                          winds=tuple("ABCDEFGHI"), fous=(0.0, 5.0, 25.0), n_rep=6),
+    }
+    _fresh(monkeypatch, False)  # matplotlib alone: new figures, savefig, every legend drawn
+    ref = {k: _draw_all(r, tmp_path / f"ref-{k}", svg=k == "one") for k, r in runs.items()}
+    assert not figures._kept() and all(len(v) >= 5 for v in ref.values())
+    _fresh(monkeypatch, True)
+    figures.warm_figures(tmp_path / "warm")
+    assert len(figures._kept()) == 5 and len(figures._LOCAL.legends) == 4
+    for i, order in enumerate((("nine", "one", "other"), ("other", "nine"))):
+        for k in order:
+            got = _draw_all(runs[k], tmp_path / f"{i}-{k}", svg=k == "one")
+            assert got.keys() == ref[k].keys()
+            assert [n for n in got if got[n] != ref[k][n]] == [], (i, k)
+    assert len(figures._LOCAL.legends) > 4 and figures._LOCAL.text[2]  # kept and reused
+
+
+def test_a_legend_whose_place_is_taken_is_drawn_as_an_artist(tmp_path, monkeypatch):
+    def draw(out, intrude):
+        fig, ax = figures._figure(5.0, 3.0, {"right": 1.2})
+        ax.plot([0, 1], [0, 1], color="C0", label="a")
+        ax.plot([0, 1], [1, 0], "o--", color="C1", label="b")
+        if intrude:  # where the legend goes
+            fig.text(0.985, 0.8, "XXXXXXXXXX", ha="right", fontsize=14)
+        figures._figure_legend(fig, *ax.get_legend_handles_labels(), title="t",
+                               loc="upper right", bbox_to_anchor=(0.99, 0.9))
+        return figures._save(fig, out, "f", "", "").png.read_bytes()
+
+    _fresh(monkeypatch, False)
+    ref = {k: draw(tmp_path / f"ref-{k}", k) for k in (False, True)}
+    assert ref[False] != ref[True]
+    _fresh(monkeypatch, True)
+    added = []
+    add = figures._add_legend
+    monkeypatch.setattr(figures, "_add_legend",
+                        lambda fig, legend: (added.append(legend is not None), add(fig, legend)))
+    assert draw(tmp_path / "a", False) == ref[False]  # the pixels kept, pasted
+    assert draw(tmp_path / "b", False) == ref[False]
+    assert not any(added[1:]) and len(figures._LOCAL.legends) == 1
+    assert draw(tmp_path / "c", True) == ref[True]  # the text is there: drawn after all
+    assert added[-1]
+    assert draw(tmp_path / "d", False) == ref[False]  # and nothing kept from it
