@@ -1,7 +1,9 @@
 """Imported by the figure pool's forkserver (preload): matplotlib and floats' figure code are
 loaded, and one small figure with text is drawn to PNG and SVG (font files, glyph caches,
-mathtext's parser), once; every figure worker forked from the forkserver then starts warm
-instead of paying that in each worker (about 0.45 s of CPU per worker). No numba: the figure
+mathtext's parser), once, then one figure of every kind of the study's shape
+(:func:`floats.analysis.figures.warm_figures`: the kept figures with their ticks, the legends'
+pixels, the glyphs); every figure worker forked from the forkserver then starts warm instead
+of paying that in each worker. No numba: the figure
 tasks need none (the report computes the membership curves in its main process, which has the
 fuzzy engine loaded). Best effort: any failure is ignored (workers then warm up on their first
 figure)."""

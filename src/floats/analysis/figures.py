@@ -16,7 +16,10 @@ returns in task order; a new figure is a new task. Figures use fixed margins in 
 layout engine: constrained layout doubled every figure's drawing time) so that each file is
 drawn once per format. Each format is a whole second drawing of the figure (matplotlib draws
 every artist again for each file), so SVG, a third of the drawing time, is written only when
-asked for (``FigureTask.svg``, ``FigurePool(svg=True)``, ``floats report --svg``).
+asked for (``FigureTask.svg``, ``FigurePool(svg=True)``, ``floats report --svg``). Each
+process keeps a figure per kind and reuses what does not change between figures: figure
+legends as pixels, text layouts and glyph bitmaps (matplotlib's bytes all the same; see
+:func:`_write_png` and :func:`warm_figures`).
 
 matplotlib is imported inside the functions (the analysis package imports without it).
 """
