@@ -11,9 +11,9 @@ analysed, nothing is drawn or written); then each repeat is a new process that i
 the figure pool's forkserver imports (``floats.analysis._figure_warm``: matplotlib, and with
 this code one figure of every kind drawn ahead) and draws every task, timing each with
 ``time.process_time``; old and new repeats interleave. Printed: per figure kind the count and
-the mean CPU milliseconds (best repeat), the total, and the PNGs whose bytes differ between
-old and new (by name; the store and its report are not touched: figures go to a temporary
-directory).
+the mean CPU milliseconds (best repeat), the total, and how many PNGs' pixels differ between
+old and new, per kind (decoded; the store and its report are not touched: figures go to a
+temporary directory).
 """
 
 from __future__ import annotations
@@ -87,6 +87,16 @@ def _kind(name: str) -> str:
     return name
 
 
+def _pixels(png: Path):
+    """A PNG's mode, size, resolution and pixels (two encoders write the same pixels in other
+    bytes)."""
+    import numpy as np
+    import PIL.Image
+
+    with PIL.Image.open(png) as im:
+        return im.mode, im.size, im.info.get("dpi"), np.asarray(im).tobytes()
+
+
 def _extract(ref: str, dest: Path) -> Path:
     dest.mkdir(parents=True)
     archive = subprocess.run(["git", "-C", str(ROOT), "archive", ref, "src"], check=True,
@@ -133,11 +143,11 @@ def main(argv=None) -> int:
             a, b = tmp / "old-figures", tmp / "new-figures"
             pngs = sorted(p.relative_to(a) for p in a.rglob("*.png"))
             differ = [str(p) for p in pngs
-                      if not (b / p).is_file() or (a / p).read_bytes() != (b / p).read_bytes()]
+                      if not (b / p).is_file() or _pixels(a / p) != _pixels(b / p)]
             by_kind: dict[str, int] = {}
             for p in differ:
                 by_kind[_kind(Path(p).name)] = by_kind.get(_kind(Path(p).name), 0) + 1
-            print(f"PNGs: {len(pngs) - len(differ)} of {len(pngs)} the same bytes; differ: "
+            print(f"PNGs: {len(pngs) - len(differ)} of {len(pngs)} the same pixels; differ: "
                   f"{', '.join(f'{k} {n}' for k, n in sorted(by_kind.items())) or 'none'}")
             old = min(sum(t for _, t in r) for r in runs["old"])
             new = min(sum(t for _, t in r) for r in runs["new"])

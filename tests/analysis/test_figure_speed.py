@@ -1,7 +1,12 @@
-"""The figures' speed-ups (kept figures, legends pasted from kept pixels, PNGs from the Agg
-buffer, each axis' ticks computed once per draw, kept text layouts and glyphs, the warm-up of
-a figure process) change no byte of what matplotlib draws without them, whatever was drawn
-before in the process."""
+"""The figures' speed-ups (kept figures, legends pasted from kept pixels, PNGs written from the
+Agg buffer, each axis' ticks computed once per draw, kept text layouts and glyphs, the warm-up
+of a figure process) change no pixel of what matplotlib draws without them (PNG: the same
+pixels and resolution; SVG: the same bytes), whatever was drawn before in the process."""
+
+import io
+
+import numpy as np
+import PIL.Image
 
 from floats.analysis import figures
 
@@ -9,6 +14,18 @@ from .synthetic import make_runs
 from .test_report_speed import _draw_all
 
 FLAGS = ("REUSE_FIGURES", "CACHE_LEGENDS", "FAST_PNG", "TICKS_ONCE", "CACHE_TEXT")
+
+
+def _picture(data: bytes, name: str):
+    """An SVG's bytes; a PNG's mode, resolution and pixels."""
+    if not name.endswith(".png"):
+        return data
+    im = PIL.Image.open(io.BytesIO(data))
+    return im.mode, im.size, im.info.get("dpi"), np.asarray(im).tobytes()
+
+
+def _pictures(files: dict) -> dict:
+    return {name: _picture(data, name) for name, data in files.items()}
 
 
 def _fresh(monkeypatch, on: bool) -> None:
@@ -30,17 +47,38 @@ def test_the_speed_ups_draw_matplotlibs_bytes_in_any_order(tmp_path, monkeypatch
                           winds=tuple("ABCDEFGHI"), fous=(0.0, 5.0, 25.0), n_rep=6),
     }
     _fresh(monkeypatch, False)  # matplotlib alone: new figures, savefig, every legend drawn
-    ref = {k: _draw_all(r, tmp_path / f"ref-{k}", svg=k == "one") for k, r in runs.items()}
+    ref = {k: _pictures(_draw_all(r, tmp_path / f"ref-{k}", svg=k == "one"))
+           for k, r in runs.items()}
     assert not figures._kept() and all(len(v) >= 5 for v in ref.values())
     _fresh(monkeypatch, True)
     figures.warm_figures(tmp_path / "warm")
     assert len(figures._kept()) == 5 and len(figures._LOCAL.legends) == 4
     for i, order in enumerate((("nine", "one", "other"), ("other", "nine"))):
         for k in order:
-            got = _draw_all(runs[k], tmp_path / f"{i}-{k}", svg=k == "one")
+            got = _pictures(_draw_all(runs[k], tmp_path / f"{i}-{k}", svg=k == "one"))
             assert got.keys() == ref[k].keys()
             assert [n for n in got if got[n] != ref[k][n]] == [], (i, k)
     assert len(figures._LOCAL.legends) > 4 and figures._LOCAL.text[2]  # kept and reused
+
+
+def test_the_png_writer_writes_the_buffer_and_its_resolution(tmp_path):
+    rng = np.random.default_rng(1)
+    rgba = rng.integers(0, 256, (37, 53, 4), dtype=np.uint8)
+    data = figures._png_bytes(rgba, figures.DPI)
+    im = PIL.Image.open(io.BytesIO(data))
+    im.load()  # checks every chunk's CRC and the zlib stream
+    assert im.mode == "RGBA" and im.size == (53, 37)
+    assert np.array_equal(np.asarray(im), rgba)
+    assert im.info["dpi"] == PIL.Image.open(_savefig_png(tmp_path)).info["dpi"]
+    assert figures._png_bytes(rgba, figures.DPI) == data  # deterministic
+
+
+def _savefig_png(tmp_path):
+    from matplotlib.figure import Figure
+
+    path = tmp_path / "ref.png"
+    Figure(figsize=(1, 1)).savefig(path, dpi=figures.DPI)
+    return path
 
 
 def test_a_legend_whose_place_is_taken_is_drawn_as_an_artist(tmp_path, monkeypatch):
@@ -52,7 +90,7 @@ def test_a_legend_whose_place_is_taken_is_drawn_as_an_artist(tmp_path, monkeypat
             fig.text(0.985, 0.8, "XXXXXXXXXX", ha="right", fontsize=14)
         figures._figure_legend(fig, *ax.get_legend_handles_labels(), title="t",
                                loc="upper right", bbox_to_anchor=(0.99, 0.9))
-        return figures._save(fig, out, "f", "", "").png.read_bytes()
+        return _picture(figures._save(fig, out, "f", "", "").png.read_bytes(), "f.png")
 
     _fresh(monkeypatch, False)
     ref = {k: draw(tmp_path / f"ref-{k}", k) for k in (False, True)}

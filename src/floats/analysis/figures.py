@@ -658,12 +658,9 @@ def _text_drawer(renderer):
 
 
 def _write_png(fig, png: Path, legend) -> bool:
-    """``fig.savefig(png, dpi=DPI, metadata={"Software": None}, pil_kwargs={"compress_level":
-    1})``, byte for byte, from the Agg buffer (a figure of fixed margins: no layout engine),
-    with ``legend`` (:func:`_figure_legend`) pasted from its kept pixels when the figure left
+    """``fig.savefig(png, dpi=DPI)``'s pixels, from the Agg buffer (:func:`_png_bytes`), with
+    ``legend`` (:func:`_figure_legend`) pasted from its kept pixels when the figure left
     their place empty, else drawn (then True: the legend is on the figure)."""
-    import PIL.Image
-    import PIL.PngImagePlugin
     from matplotlib import cbook
     from matplotlib.backends.backend_agg import FigureCanvasAgg
 
@@ -692,12 +689,33 @@ def _write_png(fig, png: Path, legend) -> bool:
                 drawn = True
                 canvas.draw()
                 rgba = np.asarray(canvas.buffer_rgba())
-        h, w = rgba.shape[:2]
-        image = PIL.Image.frombuffer("RGBA", (w, h), np.require(rgba, requirements="C"),
-                                     "raw", "RGBA", 0, 1)
-        image.save(png, format="png", compress_level=1, dpi=(DPI, DPI),
-                   pnginfo=PIL.PngImagePlugin.PngInfo())
+        Path(png).write_bytes(_png_bytes(rgba, DPI))
     return drawn
+
+
+def _png_bytes(rgba: np.ndarray, dpi: float) -> bytes:
+    """An RGBA image (rows top down) as a PNG: 8-bit RGBA, every row unfiltered, zlib level 1,
+    its resolution (``pHYs``, as Pillow writes it) and no text. The pixels ``savefig`` would
+    write, in a slightly larger file (about a sixth) written in a third of Pillow's time
+    (Pillow tries every row filter; the encoder was a quarter of a course plot's time)."""
+    import struct
+    import zlib
+
+    h, w = rgba.shape[:2]
+    raw = np.empty((h, 4 * w + 1), np.uint8)
+    raw[:, 0] = 0  # filter type None
+    raw[:, 1:] = np.asarray(rgba, np.uint8).reshape(h, 4 * w)
+
+    def chunk(kind: bytes, data: bytes) -> bytes:
+        return (struct.pack(">I", len(data)) + kind + data
+                + struct.pack(">I", zlib.crc32(kind + data) & 0xFFFFFFFF))
+
+    ppm = int(dpi / 0.0254 + 0.5)  # pixels per metre
+    return b"".join([b"\x89PNG\r\n\x1a\n",
+                     chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, 8, 6, 0, 0, 0)),
+                     chunk(b"pHYs", struct.pack(">IIB", ppm, ppm, 1)),
+                     chunk(b"IDAT", zlib.compress(raw.tobytes(), 1)),
+                     chunk(b"IEND", b"")])
 
 
 def _wind_colours(winds: Sequence[str]) -> dict[str, tuple]:
