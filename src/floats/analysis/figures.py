@@ -454,8 +454,11 @@ class _ticks_once:  # noqa: N801 - a context manager
 
     def __init__(self, fig):
         # (not with a layout engine: it measures the ticks, then moves the axes)
+        from matplotlib.axis import Axis
+
+        known = all(hasattr(Axis, m) for m in ("_update_ticks", "_get_ticklabel_bboxes"))
         self.axes = [a for ax in fig.axes for a in (ax.xaxis, ax.yaxis)] \
-            if TICKS_ONCE and fig.get_layout_engine() is None else []
+            if TICKS_ONCE and known and fig.get_layout_engine() is None else []
 
     def __enter__(self):
         for axis in self.axes:
