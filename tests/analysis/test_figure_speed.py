@@ -106,3 +106,28 @@ def test_a_legend_whose_place_is_taken_is_drawn_as_an_artist(tmp_path, monkeypat
     assert draw(tmp_path / "c", True) == ref[True]  # the text is there: drawn after all
     assert added[-1]
     assert draw(tmp_path / "d", False) == ref[False]  # and nothing kept from it
+
+
+def test_a_forked_figure_process_keeps_none_of_its_parents_fonts(tmp_path, monkeypatch):
+    """A FreeType font reads its file through a descriptor a fork shares: figure workers
+    forked from the warmed forkserver must make their own (mathtext's parses of the ``$\\#$``
+    markers and the kept text layouts hold fonts; matplotlib's own font cache is emptied by
+    matplotlib)."""
+    import os
+
+    from matplotlib.mathtext import MathTextParser
+
+    _fresh(monkeypatch, True)
+    figures.warm_figures(tmp_path)
+    assert MathTextParser._parse_cached.cache_info().currsize > 0
+    assert figures._text_caches()[0]
+    r, w = os.pipe()
+    pid = os.fork()
+    if pid == 0:  # pragma: no cover - the child
+        ok = (MathTextParser._parse_cached.cache_info().currsize == 0
+              and not figures._text_caches()[0] and figures._text_caches()[1])
+        os.write(w, b"1" if ok else b"0")
+        os._exit(0)
+    os.waitpid(pid, 0)
+    assert os.read(r, 1) == b"1"
+    assert figures._text_caches()[0]  # the parent keeps its own

@@ -594,6 +594,27 @@ def _text_caches() -> tuple[dict, dict]:
     return kept[1], kept[2]
 
 
+def _forget_fonts() -> None:
+    """In a forked process: drop what holds the parent's FreeType fonts, matplotlib's mathtext
+    parses (its ``$\\#$`` markers) and this module's text layouts. A font reads its file through
+    a descriptor the fork shares: two figure workers reading one font with it at once read
+    each other's offsets ("FT_Load_Glyph ... invalid outline"). matplotlib empties its own font
+    cache at a fork in the same way."""
+    import sys
+
+    kept = getattr(_LOCAL, "text", None)
+    if kept is not None:
+        kept[1].clear()
+    mathtext = sys.modules.get("matplotlib.mathtext")
+    cached = getattr(getattr(mathtext, "MathTextParser", None), "_parse_cached", None)
+    if cached is not None and hasattr(cached, "cache_clear"):
+        cached.cache_clear()
+
+
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(after_in_child=_forget_fonts)
+
+
 def _text_drawer(renderer):
     """A ``draw_text`` for ``renderer`` (a ``RendererAgg``) that reuses layouts and glyph
     bitmaps (:data:`CACHE_TEXT`), or None when this matplotlib's renderer is not the one it
