@@ -47,15 +47,19 @@ def test_the_speed_ups_draw_matplotlibs_bytes_in_any_order(tmp_path, monkeypatch
                           winds=tuple("ABCDEFGHI"), fous=(0.0, 5.0, 25.0), n_rep=6),
     }
     _fresh(monkeypatch, False)  # matplotlib alone: new figures, savefig, every legend drawn
-    ref = {k: _pictures(_draw_all(r, tmp_path / f"ref-{k}", svg=k == "one"))
+    def only(k):  # the membership figure (the same design in every set): once
+        return None if k == "one" else (lambda name: name != "membership_functions")
+
+    ref = {k: _pictures(_draw_all(r, tmp_path / f"ref-{k}", svg=k == "one", only=only(k)))
            for k, r in runs.items()}
-    assert not figures._kept() and all(len(v) >= 5 for v in ref.values())
+    assert not figures._kept() and all(len(v) >= 4 for v in ref.values())
     _fresh(monkeypatch, True)
     figures.warm_figures(tmp_path / "warm")
     assert len(figures._kept()) == 5 and len(figures._LOCAL.legends) == 4
     for i, order in enumerate((("nine", "one", "other"), ("nine",))):
         for k in order:
-            got = _pictures(_draw_all(runs[k], tmp_path / f"{i}-{k}", svg=k == "one"))
+            got = _pictures(_draw_all(runs[k], tmp_path / f"{i}-{k}", svg=k == "one",
+                                      only=only(k)))
             assert got.keys() == ref[k].keys()
             assert [n for n in got if got[n] != ref[k][n]] == [], (i, k)
     assert len(figures._LOCAL.legends) > 4 and figures._LOCAL.text[2]  # kept and reused
