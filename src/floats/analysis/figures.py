@@ -16,7 +16,10 @@ returns in task order; a new figure is a new task. Figures use fixed margins in 
 layout engine: constrained layout doubled every figure's drawing time) so that each file is
 drawn once per format. Each format is a whole second drawing of the figure (matplotlib draws
 every artist again for each file), so SVG, a third of the drawing time, is written only when
-asked for (``FigureTask.svg``, ``FigurePool(svg=True)``, ``floats report --svg``).
+asked for (``FigureTask.svg``, ``FigurePool(svg=True)``, ``floats report --svg``). Each
+process keeps a figure per kind and reuses what does not change between figures: figure
+legends as pixels, text layouts and glyph bitmaps (matplotlib's bytes all the same; see
+:func:`_write_png` and :func:`warm_figures`).
 
 matplotlib is imported inside the functions (the analysis package imports without it).
 """
@@ -407,7 +410,8 @@ def _clear_figure(fig) -> None:
 
 def _save(fig, out_dir: Path, name: str, title: str, caption: str) -> FigureFile:
     """Write ``name.png``, and ``name.svg`` when the task asks for it (else an SVG left by an
-    earlier report is removed: it would show older data)."""
+    earlier report is removed: it would show older data). A legend given to
+    :func:`_figure_legend` is drawn in the PNG from its kept pixels (:func:`_write_png`)."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     png = out_dir / f"{name}.png"
@@ -415,16 +419,327 @@ def _save(fig, out_dir: Path, name: str, title: str, caption: str) -> FigureFile
     write_svg = _WRITE_SVG.get()
     import matplotlib
 
+    legend = fig.__dict__.pop("_floats_legend", None)
+    if fig.get_layout_engine() is not None:  # a layout engine places the legend too
+        _add_legend(fig, legend)
+        legend = None
     # stable ids (same data, same SVG); SVG text as <text> (not one path per glyph) and light
     # PNG compression: together an eighth of the report's drawing time, files 10% larger
-    with matplotlib.rc_context({"svg.hashsalt": "floats", "svg.fonttype": "none"}):
-        fig.savefig(png, dpi=DPI, metadata={"Software": None},
-                    pil_kwargs={"compress_level": 1})
+    with matplotlib.rc_context({"svg.hashsalt": "floats", "svg.fonttype": "none"}), \
+            _ticks_once(fig):
+        if FAST_PNG:
+            drawn = _write_png(fig, png, legend)
+        else:  # matplotlib's own way (the reference of the tests)
+            _add_legend(fig, legend)
+            drawn = True
+            fig.savefig(png, dpi=DPI, metadata={"Software": None},
+                        pil_kwargs={"compress_level": 1})
         if write_svg:
+            _add_legend(fig, None if drawn else legend)
             fig.savefig(svg, metadata={"Date": None, "Creator": None})
     if not write_svg:
         svg.unlink(missing_ok=True)
     return FigureFile(name, title, caption, png, svg if write_svg else None)
+
+
+TICKS_ONCE = True  # False: matplotlib computes every axis' ticks twice per draw, as it does
+
+
+class _ticks_once:  # noqa: N801 - a context manager
+    """While ``fig`` is drawn, each axis computes its ticks and their labels' boxes once per
+    view interval (and renderer and axes position): matplotlib's ``Axis.draw`` does it, then
+    again to place the axis label (``_get_tick_boxes_siblings``: the same ticks, the same
+    boxes), a tenth of a figure's drawing time. Nothing drawn changes (the second computation
+    sets every tick as the first did)."""
+
+    def __init__(self, fig):
+        # (not with a layout engine: it measures the ticks, then moves the axes)
+        from matplotlib.axis import Axis
+
+        known = all(hasattr(Axis, m) for m in ("_update_ticks", "_get_ticklabel_bboxes"))
+        self.axes = [a for ax in fig.axes for a in (ax.xaxis, ax.yaxis)] \
+            if TICKS_ONCE and known and fig.get_layout_engine() is None else []
+
+    def __enter__(self):
+        for axis in self.axes:
+            axis._update_ticks, axis._get_ticklabel_bboxes = _once(axis)
+        return self
+
+    def __exit__(self, *exc):
+        for axis in self.axes:
+            axis.__dict__.pop("_update_ticks", None)
+            axis.__dict__.pop("_get_ticklabel_bboxes", None)
+
+
+def _once(axis):
+    cls = type(axis)
+    ticks_memo: dict = {}
+    boxes_memo: dict = {}
+
+    def update_ticks():
+        key = tuple(axis.get_view_interval().tolist())
+        if key not in ticks_memo:
+            ticks_memo.clear()
+            ticks_memo[key] = cls._update_ticks(axis)
+        return ticks_memo[key]
+
+    def ticklabel_bboxes(ticks, renderer):
+        key = (tuple(axis.get_view_interval().tolist()), id(renderer),
+               axis.axes.get_position().bounds, tuple(id(t) for t in ticks))
+        if key not in boxes_memo:
+            boxes_memo.clear()
+            boxes_memo[key] = (ticks, cls._get_ticklabel_bboxes(axis, ticks, renderer))
+        return boxes_memo[key][1]
+
+    return update_ticks, ticklabel_bboxes
+
+
+# ---- PNGs from the Agg buffer, figure legends from kept pixels ---------------------------------
+#
+# A figure legend outside the axes (on the figure's plain background) looks the same in every
+# figure of a kind that has the same entries: its place depends only on the figure's size and
+# its own. Its pixels are rendered once per process on an empty figure of the same size (the
+# figure's background and the legend, nothing else) and kept; each figure is then drawn without
+# the legend and the kept pixels are copied into its buffer, after checking that the figure
+# drew nothing there (else the legend is drawn as an artist after all). Drawing the legend
+# (layout and text of every entry) was a third of the drawing time of these figures.
+# ``CACHE_LEGENDS = False`` draws every legend as an artist (the same bytes: tests).
+CACHE_LEGENDS = True
+# ``FAST_PNG = False``: PNGs by ``fig.savefig`` (no kept legends or text; the same bytes)
+FAST_PNG = True
+
+
+def _figure_legend(fig, handles, labels, **kwargs) -> None:
+    """``fig.legend(handles, labels, **kwargs)``, deferred to :func:`_save`, which draws it
+    from kept pixels when it can."""
+    fig.__dict__["_floats_legend"] = (list(handles), list(labels), dict(kwargs))
+
+
+def _add_legend(fig, legend) -> None:
+    if legend is not None:
+        handles, labels, kwargs = legend
+        fig.legend(handles, labels, **kwargs)
+
+
+_LINE_PROPS = ("get_color", "get_linestyle", "get_linewidth", "get_marker", "get_markersize",
+               "get_markerfacecolor", "get_markeredgecolor", "get_markeredgewidth",
+               "get_fillstyle", "get_drawstyle", "get_alpha", "get_dash_capstyle",
+               "get_solid_capstyle", "get_dash_joinstyle", "get_solid_joinstyle",
+               "get_antialiased", "get_visible")
+
+
+def _legend_key(fig, legend):
+    """What a figure legend's pixels depend on, or None (a handle other than a line)."""
+    from matplotlib.lines import Line2D
+
+    handles, labels, kwargs = legend
+    if not all(type(h) is Line2D for h in handles):
+        return None
+    props = tuple((str(lab), tuple(repr(getattr(h, g)()) for g in _LINE_PROPS))
+                  for h, lab in zip(handles, labels))
+    return (tuple(fig.get_size_inches().tolist()), repr(fig.get_facecolor()), DPI, props,
+            repr(sorted(kwargs.items())))
+
+
+def _legend_pixels(fig, legend):
+    """``(rows, cols, pixels, background)`` of the legend drawn alone on an empty figure of
+    ``fig``'s size and colour, kept per process (None when it cannot be kept)."""
+    key = _legend_key(fig, legend)
+    if key is None:
+        return None
+    kept = getattr(_LOCAL, "legends", None)
+    if kept is None:
+        kept = _LOCAL.legends = {}
+    if key not in kept:
+        from matplotlib.backends.backend_agg import FigureCanvasAgg
+        from matplotlib.figure import Figure
+
+        blank = Figure(figsize=fig.get_size_inches(), dpi=DPI, facecolor=fig.get_facecolor())
+        canvas = FigureCanvasAgg(blank)
+        _add_legend(blank, legend)
+        canvas.draw()
+        rgba = np.asarray(canvas.buffer_rgba())
+        background = rgba[0, 0].copy()
+        touched = (rgba != background).any(axis=2)
+        rows, cols = np.flatnonzero(touched.any(axis=1)), np.flatnonzero(touched.any(axis=0))
+        if not rows.size or touched[0, 0]:
+            kept[key] = None
+        else:
+            rs = slice(max(rows[0] - 1, 0), rows[-1] + 2)
+            cs = slice(max(cols[0] - 1, 0), cols[-1] + 2)
+            kept[key] = (rs, cs, rgba[rs, cs].copy(), background)
+    return kept[key]
+
+
+# Text is matplotlib's largest cost after the axes (every tick label, title and annotation of
+# every figure is laid out by FreeType and each glyph rendered). The Agg renderers of the kept
+# figures draw plain text through :func:`_text_drawer`, which keeps per process what does not
+# change between figures: a string's layout (by string, font and size) and each glyph's
+# bitmap (by glyph, size and its position within a pixel, in FreeType's 1/64 pixel: a glyph
+# one whole pixel further is the same bitmap one pixel further). The same calls and pixels as
+# matplotlib 3.11's ``RendererAgg.draw_text``; other versions, mathtext and text not drawn by
+# these renderers are left alone. ``CACHE_TEXT = False`` turns it off (the same bytes: tests).
+CACHE_TEXT = True
+_TEXT_CACHE_MAX = 200_000  # glyph bitmaps kept per process (small: ~100 bytes each)
+
+
+def _text_caches() -> tuple[dict, dict]:
+    """This process's (and thread's) text layouts and glyph bitmaps. A layout holds the
+    FreeType fonts it was made with, which cannot be used in a forked process (matplotlib
+    makes its fonts anew there): a process forked from one that kept layouts starts without
+    them (the bitmaps, arrays keyed by the font's file and names, stay)."""
+    kept = getattr(_LOCAL, "text", None)
+    if kept is None or kept[0] != os.getpid():
+        kept = _LOCAL.text = (os.getpid(), {}, kept[2] if kept is not None else {})
+    return kept[1], kept[2]
+
+
+def _forget_fonts() -> None:
+    """In a forked process: drop what holds the parent's FreeType fonts, matplotlib's mathtext
+    parses (its ``$\\#$`` markers) and this module's text layouts. A font reads its file through
+    a descriptor the fork shares: two figure workers reading one font with it at once read
+    each other's offsets ("FT_Load_Glyph ... invalid outline"). matplotlib empties its own font
+    cache at a fork in the same way."""
+    import sys
+
+    kept = getattr(_LOCAL, "text", None)
+    if kept is not None:
+        kept[1].clear()
+    mathtext = sys.modules.get("matplotlib.mathtext")
+    cached = getattr(getattr(mathtext, "MathTextParser", None), "_parse_cached", None)
+    if cached is not None and hasattr(cached, "cache_clear"):
+        cached.cache_clear()
+
+
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(after_in_child=_forget_fonts)
+
+
+def _text_drawer(renderer):
+    """A ``draw_text`` for ``renderer`` (a ``RendererAgg``) that reuses layouts and glyph
+    bitmaps (:data:`CACHE_TEXT`), or None when this matplotlib's renderer is not the one it
+    reproduces."""
+    import math
+
+    import matplotlib
+    from matplotlib.backends import backend_agg
+
+    if not (matplotlib.__version__.startswith("3.11.")
+            and hasattr(backend_agg.RendererAgg, "_draw_text_glyphs_and_boxes")):
+        return None
+    original = renderer.draw_text
+    from matplotlib.ft2font import RenderMode
+
+    def draw_text(gc, x, y, s, prop, angle, ismath=False, mtext=None):
+        if ismath:
+            return original(gc, x, y, s, prop, angle, ismath=ismath, mtext=mtext)
+        layouts, glyphs = _text_caches()
+        flags = backend_agg.get_hinting_flag()
+        features = mtext.get_fontfeatures() if mtext is not None else None
+        language = mtext.get_language() if mtext is not None else None
+        dpi = renderer.dpi
+        size = prop.get_size_in_points()
+        key = (s, tuple(prop.get_family()), prop.get_style(), prop.get_variant(),
+               prop.get_weight(), prop.get_stretch(), size, prop.get_file(),
+               prop.get_math_fontfamily(), dpi, flags,
+               None if features is None else tuple(features), language)
+        items = layouts.get(key)
+        if items is None:
+            font = renderer._prepare_font(prop)
+            items = layouts[key] = [(i.ft_object, i.glyph_index, i.x, i.y) for i in
+                                    font._layout(s, flags=flags, features=features,
+                                                 language=language)]
+        cos, sin = math.cos(math.radians(angle)), math.sin(math.radians(angle))
+        matrix = None
+        height = renderer.height
+        aa = gc.get_antialiased()
+        draw = renderer._renderer.draw_text_image
+        for font, glyph, dx, dy in items:
+            px = round(0x40 * (x + dx * cos - dy * sin))
+            py = round(0x40 * (height - y + dx * sin + dy * cos))
+            gkey = (font.fname, font.postscript_name, font.style_name, size, dpi, glyph,
+                    angle, px & 63, py & 63, aa, flags)
+            hit = glyphs.get(gkey)
+            if hit is None:
+                if matrix is None:
+                    matrix = (0x10000 * np.array([[cos, -sin], [sin, cos]])
+                              @ [[1, 0], [0, 1]]).round().astype(int)
+                font.set_size(size, dpi)
+                font._set_transform(matrix, [px, py])
+                bitmap = font._render_glyph(glyph, flags,
+                                            RenderMode.NORMAL if aa else RenderMode.MONO)
+                buffer = np.array(bitmap.buffer)
+                if not aa:
+                    buffer *= 0xff
+                if len(glyphs) >= _TEXT_CACHE_MAX:
+                    glyphs.clear()
+                hit = glyphs[gkey] = (buffer, bitmap.left - (px >> 6), bitmap.top - (py >> 6))
+            buffer, left, top = hit
+            draw(buffer, left + (px >> 6), int(height) - (top + (py >> 6)) + buffer.shape[0],
+                 0, gc)
+
+    return draw_text
+
+
+def _write_png(fig, png: Path, legend) -> bool:
+    """``fig.savefig(png, dpi=DPI)``'s pixels, from the Agg buffer (:func:`_png_bytes`), with
+    ``legend`` (:func:`_figure_legend`) pasted from its kept pixels when the figure left
+    their place empty, else drawn (then True: the legend is on the figure)."""
+    from matplotlib import cbook
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    canvas = fig.canvas if isinstance(fig.canvas, FigureCanvasAgg) else FigureCanvasAgg(fig)
+    kept = _legend_pixels(fig, legend) if (CACHE_LEGENDS and legend is not None) else None
+    drawn = kept is None and legend is not None
+    if drawn:
+        _add_legend(fig, legend)
+    with cbook._setattr_cm(fig, dpi=DPI), cbook._setattr_cm(canvas, _is_saving=True):
+        renderer = canvas.get_renderer()
+        if CACHE_TEXT and "draw_text" not in renderer.__dict__:
+            drawer = _text_drawer(renderer)
+            if drawer is not None:
+                renderer.draw_text = drawer
+        elif not CACHE_TEXT:
+            renderer.__dict__.pop("draw_text", None)
+        canvas.draw()
+        rgba = np.asarray(canvas.buffer_rgba())
+        if kept is not None:
+            rs, cs, pixels, background = kept
+            if (rgba[rs, cs] == background).all():
+                rgba = rgba.copy()
+                rgba[rs, cs] = pixels
+            else:  # the figure drew where the legend goes: draw it as an artist
+                _add_legend(fig, legend)
+                drawn = True
+                canvas.draw()
+                rgba = np.asarray(canvas.buffer_rgba())
+        Path(png).write_bytes(_png_bytes(rgba, DPI))
+    return drawn
+
+
+def _png_bytes(rgba: np.ndarray, dpi: float) -> bytes:
+    """An RGBA image (rows top down) as a PNG: 8-bit RGBA, every row unfiltered, zlib level 1,
+    its resolution (``pHYs``, as Pillow writes it) and no text. The pixels ``savefig`` would
+    write, in a slightly larger file (about a sixth) written in a third of Pillow's time
+    (Pillow tries every row filter; the encoder was a quarter of a course plot's time)."""
+    import struct
+    import zlib
+
+    h, w = rgba.shape[:2]
+    raw = np.empty((h, 4 * w + 1), np.uint8)
+    raw[:, 0] = 0  # filter type None
+    raw[:, 1:] = np.asarray(rgba, np.uint8).reshape(h, 4 * w)
+
+    def chunk(kind: bytes, data: bytes) -> bytes:
+        return (struct.pack(">I", len(data)) + kind + data
+                + struct.pack(">I", zlib.crc32(kind + data) & 0xFFFFFFFF))
+
+    ppm = int(dpi / 0.0254 + 0.5)  # pixels per metre
+    return b"".join([b"\x89PNG\r\n\x1a\n",
+                     chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, 8, 6, 0, 0, 0)),
+                     chunk(b"pHYs", struct.pack(">IIB", ppm, ppm, 1)),
+                     chunk(b"IDAT", zlib.compress(raw.tobytes(), 1)),
+                     chunk(b"IEND", b"")])
 
 
 def _wind_colours(winds: Sequence[str]) -> dict[str, tuple]:
@@ -471,8 +786,9 @@ def rmse_vs_fou_figure(a: Analysis, course: str, out_dir) -> FigureFile | None:
     ax.set_xticks(list(a.fous))
     ax.set_title(f"{course}: RMSE against FOU size", y=TITLE_Y)
     ax.grid(alpha=0.3)
-    fig.legend(title="wind", loc="upper right", bbox_to_anchor=(1.0 - 0.05 / 7.0, 1 - 0.4 / 4.2),
-               fontsize=8, title_fontsize=8)
+    _figure_legend(fig, *ax.get_legend_handles_labels(), title="wind", loc="upper right",
+                   bbox_to_anchor=(1.0 - 0.05 / 7.0, 1 - 0.4 / 4.2), fontsize=8,
+                   title_fontsize=8)
     caption = ("Median RMSE over runs for IT2 at each FOU size, one line per wind config; the "
                "open squares at FOU 0 are T1 (which FOU 0 reproduces).")
     if len(trs) > 1:
@@ -487,7 +803,8 @@ def rmse_diff_figure(a: Analysis, course: str, out_dir) -> FigureFile | None:
     m = b["course"] == course
     if not m.any():
         return None
-    fig, ax = _figure(6.4, 4.0, {"left": 0.75})
+    # the legend below the axes (a figure legend: drawn from kept pixels, frees the data)
+    fig, ax = _figure(6.4, 4.35, {"left": 0.75, "bottom": 0.9})
     pos = {w: i for i, w in enumerate(a.winds)}
     trs = sorted(set(b["type_reduction"][m].tolist()))
     shift = {tr: 0.18 * (j - (len(trs) - 1) / 2) for j, tr in enumerate(trs)}
@@ -520,7 +837,8 @@ def rmse_diff_figure(a: Analysis, course: str, out_dir) -> FigureFile | None:
     ax.set_ylabel("median RMSE, best IT2 − T1 (deg)")
     ax.set_title(f"{course}: best IT2 against T1", y=TITLE_Y)
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=8, loc="best")
+    _figure_legend(fig, *ax.get_legend_handles_labels(), fontsize=8, loc="lower center",
+                   ncols=3, bbox_to_anchor=((0.75 + 6.2) / 2 / 6.4, 0.05 / 4.35))
     caption = (f"Difference of median RMSE between the best IT2 FOU (labelled) and T1 per wind "
                f"config; below zero IT2 is better. Marker: {TEST_NAMES[a.config.test]}, one-"
                f"sided p < {a.config.alpha:g} (raw p).")
@@ -556,9 +874,10 @@ def rmse_by_wind_figure(a: Analysis, fou: float, out_dir) -> FigureFile | None:
     if not drawn:
         return None
     axes[0].set_ylabel("median RMSE of heading error (deg)")
-    fig.legend(*axes[0].get_legend_handles_labels() if axes[0].lines else
-               axes[1].get_legend_handles_labels(), title="course", loc="upper right",
-               bbox_to_anchor=(1.0 - 0.05 / 11.0, 1 - 0.4 / 4.2), fontsize=8, title_fontsize=8)
+    _figure_legend(fig, *axes[0].get_legend_handles_labels() if axes[0].lines else
+                   axes[1].get_legend_handles_labels(), title="course", loc="upper right",
+                   bbox_to_anchor=(1.0 - 0.05 / 11.0, 1 - 0.4 / 4.2), fontsize=8,
+                   title_fontsize=8)
     return _save(fig, out_dir, f"rmse_by_wind_fou{fmt_fou(fou)}",
                  f"RMSE per wind config at FOU {fmt_fou(fou)}",
                  f"Median RMSE per wind config for every course: T1 (left) and IT2 at FOU "
@@ -579,7 +898,9 @@ def course_figure(
         return None
     from matplotlib.patches import Ellipse
 
-    fig, axes = _figure(3.4 * len(panels) + 1.2, 6.0, {"left": 0.8, "top": 0.7, "wspace": 0.08},
+    # the legend right of the panels (a figure legend: drawn from kept pixels, frees the data)
+    width = 3.4 * len(panels) + 1.9
+    fig, axes = _figure(width, 6.0, {"left": 0.8, "top": 0.7, "right": 0.9, "wspace": 0.08},
                         grid=(1, len(panels)), sharex=True, sharey=True)
     axes = np.atleast_1d(axes)
     colours = _wind_colours(winds)
@@ -615,7 +936,9 @@ def course_figure(
             ax.annotate(f"WP{i}", (wx, wy), textcoords="offset points", xytext=(8, -3),
                         fontsize=7)
     axes[0].set_ylabel("y, north (m)")
-    axes[-1].legend(title="wind", fontsize=7, title_fontsize=7, loc="lower right")
+    _figure_legend(fig, *axes[-1].get_legend_handles_labels(), title="wind", fontsize=7,
+                   title_fontsize=7, loc="upper right",
+                   bbox_to_anchor=(1.0 - 0.05 / width, 1.0 - 0.7 / 6.0))
     fig.suptitle(f"{course}: trajectories (replicate 0)")
     return _save(fig, out_dir, f"course_{_slug(course)}", f"{course}: trajectories",
                  f"One trajectory per wind config (replicate 0: the same wind series for every "
@@ -712,3 +1035,59 @@ def _set_curves(var, x: np.ndarray):
     for term in var.terms:
         upper, lower = upper_lower(term.mf, x)
         yield str(term.label), np.asarray(lower, float), np.asarray(upper, float)
+
+
+# ---- warming a figure process ---------------------------------------------------------------
+
+
+class _Study:
+    """What the cell figures read of an :class:`~floats.analysis.cells.Analysis`."""
+
+    def __init__(self, cells, best, winds, fous, courses):
+        from types import SimpleNamespace
+
+        self.cells, self.best, self.winds, self.fous, self.courses = (cells, best, winds, fous,
+                                                                      courses)
+        self.config = SimpleNamespace(test="ranksum", alpha=0.0005)
+
+
+def warm_figures(out_dir) -> None:
+    """Draw one figure of every kind, of the study's shape (winds A-I, FOUs 0-25, the seven
+    courses, two course panels, two inputs at two FOUs) and made-up numbers, into ``out_dir``:
+    the process then keeps a figure of each kind with its ticks made, the legends of those
+    winds and courses as pixels, and the glyphs of digits and labels
+    (:mod:`floats.analysis._figure_warm` does this in the forkserver, from which every figure
+    worker is forked). What a later figure draws does not depend on it (tests)."""
+    rng = np.random.default_rng(0)
+    winds = list("ABCDEFGHI")
+    fous = (0.0, 5.0, 10.0, 15.0, 20.0, 25.0)
+    courses = ("single-0", "single-25", "single-50", "single-100", "double-25", "double-50",
+               "double-100")
+    rows = [(c, w, ctl, f) for c in courses for w in winds
+            for ctl, f in [("t1", 0.0)] + [("it2", f) for f in fous]]
+    cells = {"course": np.array([r[0] for r in rows]), "wind": np.array([r[1] for r in rows]),
+             "controller": np.array([r[2] for r in rows]),
+             "type_reduction": np.array(["km" if r[2] == "it2" else "" for r in rows]),
+             "fou": np.array([r[3] for r in rows]),
+             "median_rmse_deg": rng.uniform(2.0, 9.0, len(rows))}
+    n = len(courses) * len(winds)
+    best = {"course": np.repeat(courses, len(winds)), "wind": np.tile(winds, len(courses)),
+            "type_reduction": np.full(n, "km"), "best_fou": np.full(n, 20.0),
+            "diff_median_rmse_deg": rng.uniform(-1.5, 1.0, n),
+            "verdict": np.array(["better", "worse", "no change"] * (n // 3 + 1))[:n]}
+    study = _Study(cells, best, winds, fous, courses)
+    rmse_vs_fou_figure(study, courses[-1], out_dir)
+    rmse_diff_figure(study, courses[-1], out_dir)
+    rmse_by_wind_figure(study, 20.0, out_dir)
+    t = np.linspace(0.0, 1.0, 600)
+    track = {w: {"x_m": 100.0 * np.sin(np.pi * t) + i, "y_m": 750.0 * t} for i, w in
+             enumerate(winds)}
+    course_figure(courses[-1], {"waypoints": [(0.0, 250.0), (100.0, 500.0), (0.0, 750.0)]},
+                  {"T1": track, "IT2 FOU 20": track}, winds, out_dir)
+    x = {"e": np.linspace(-180.0, 180.0, 1201), "de": np.linspace(-60.0, 60.0, 1201)}
+    curves = [(label, [(name, v[0], v[-1], v,
+                        [(f"S{k}", np.clip(1 - np.abs(v / v[-1] * 2 - k + 2), 0, 1) * 0.8,
+                          np.clip(1 - np.abs(v / v[-1] * 2 - k + 2), 0, 1)) for k in range(5)])
+                       for name, v in x.items()])
+              for label in ("T1", "IT2 FOU 10", "IT2 FOU 20")]
+    draw_membership(curves, out_dir)

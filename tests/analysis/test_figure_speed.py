@@ -1,0 +1,137 @@
+"""The figures' speed-ups (kept figures, legends pasted from kept pixels, PNGs written from the
+Agg buffer, each axis' ticks computed once per draw, kept text layouts and glyphs, the warm-up
+of a figure process) change no pixel of what matplotlib draws without them (PNG: the same
+pixels and resolution; SVG: the same bytes), whatever was drawn before in the process."""
+
+import io
+
+import numpy as np
+import PIL.Image
+
+from floats.analysis import figures
+
+from .synthetic import make_runs
+from .test_report_speed import _draw_all
+
+FLAGS = ("REUSE_FIGURES", "CACHE_LEGENDS", "FAST_PNG", "TICKS_ONCE", "CACHE_TEXT")
+
+
+def _picture(data: bytes, name: str):
+    """An SVG's bytes; a PNG's mode, resolution and pixels."""
+    if not name.endswith(".png"):
+        return data
+    im = PIL.Image.open(io.BytesIO(data))
+    return im.mode, im.size, im.info.get("dpi"), np.asarray(im).tobytes()
+
+
+def _pictures(files: dict) -> dict:
+    return {name: _picture(data, name) for name, data in files.items()}
+
+
+def _fresh(monkeypatch, on: bool) -> None:
+    figures._kept().clear()
+    for name in ("legends", "text"):
+        if hasattr(figures._LOCAL, name):
+            delattr(figures._LOCAL, name)
+    for flag in FLAGS:
+        monkeypatch.setattr(figures, flag, on)
+
+
+def test_the_speed_ups_draw_matplotlibs_bytes_in_any_order(tmp_path, monkeypatch):
+    runs = {
+        "one": make_runs(seed=0, courses=("single-0", "double-50"), dnf_fraction=0.1, n_rep=6),
+        "other": make_runs(seed=3, courses=("single-50",), winds=("A", "I", "D", "E"),
+                           fous=(0.0, 10.0, 20.0), n_rep=6),
+        # the study's nine winds: the legends the warm-up keeps are pasted
+        "nine": make_runs(seed=5, courses=("single-0", "single-50"),
+                          winds=tuple("ABCDEFGHI"), fous=(0.0, 5.0, 25.0), n_rep=6),
+    }
+    _fresh(monkeypatch, False)  # matplotlib alone: new figures, savefig, every legend drawn
+    def only(k):  # the membership figure (the same design in every set): once
+        return None if k == "one" else (lambda name: name != "membership_functions")
+
+    ref = {k: _pictures(_draw_all(r, tmp_path / f"ref-{k}", svg=k == "one", only=only(k)))
+           for k, r in runs.items()}
+    assert not figures._kept() and all(len(v) >= 4 for v in ref.values())
+    _fresh(monkeypatch, True)
+    figures.warm_figures(tmp_path / "warm")
+    assert len(figures._kept()) == 5 and len(figures._LOCAL.legends) == 4
+    for i, order in enumerate((("nine", "one", "other"), ("nine",))):
+        for k in order:
+            got = _pictures(_draw_all(runs[k], tmp_path / f"{i}-{k}", svg=k == "one",
+                                      only=only(k)))
+            assert got.keys() == ref[k].keys()
+            assert [n for n in got if got[n] != ref[k][n]] == [], (i, k)
+    assert len(figures._LOCAL.legends) > 4 and figures._LOCAL.text[2]  # kept and reused
+
+
+def test_the_png_writer_writes_the_buffer_and_its_resolution(tmp_path):
+    rng = np.random.default_rng(1)
+    rgba = rng.integers(0, 256, (37, 53, 4), dtype=np.uint8)
+    data = figures._png_bytes(rgba, figures.DPI)
+    im = PIL.Image.open(io.BytesIO(data))
+    im.load()  # checks every chunk's CRC and the zlib stream
+    assert im.mode == "RGBA" and im.size == (53, 37)
+    assert np.array_equal(np.asarray(im), rgba)
+    assert im.info["dpi"] == PIL.Image.open(_savefig_png(tmp_path)).info["dpi"]
+    assert figures._png_bytes(rgba, figures.DPI) == data  # deterministic
+
+
+def _savefig_png(tmp_path):
+    from matplotlib.figure import Figure
+
+    path = tmp_path / "ref.png"
+    Figure(figsize=(1, 1)).savefig(path, dpi=figures.DPI)
+    return path
+
+
+def test_a_legend_whose_place_is_taken_is_drawn_as_an_artist(tmp_path, monkeypatch):
+    def draw(out, intrude):
+        fig, ax = figures._figure(5.0, 3.0, {"right": 1.2})
+        ax.plot([0, 1], [0, 1], color="C0", label="a")
+        ax.plot([0, 1], [1, 0], "o--", color="C1", label="b")
+        if intrude:  # where the legend goes
+            fig.text(0.985, 0.8, "XXXXXXXXXX", ha="right", fontsize=14)
+        figures._figure_legend(fig, *ax.get_legend_handles_labels(), title="t",
+                               loc="upper right", bbox_to_anchor=(0.99, 0.9))
+        return _picture(figures._save(fig, out, "f", "", "").png.read_bytes(), "f.png")
+
+    _fresh(monkeypatch, False)
+    ref = {k: draw(tmp_path / f"ref-{k}", k) for k in (False, True)}
+    assert ref[False] != ref[True]
+    _fresh(monkeypatch, True)
+    added = []
+    add = figures._add_legend
+    monkeypatch.setattr(figures, "_add_legend",
+                        lambda fig, legend: (added.append(legend is not None), add(fig, legend)))
+    assert draw(tmp_path / "a", False) == ref[False]  # the pixels kept, pasted
+    assert draw(tmp_path / "b", False) == ref[False]
+    assert not any(added[1:]) and len(figures._LOCAL.legends) == 1
+    assert draw(tmp_path / "c", True) == ref[True]  # the text is there: drawn after all
+    assert added[-1]
+    assert draw(tmp_path / "d", False) == ref[False]  # and nothing kept from it
+
+
+def test_a_forked_figure_process_keeps_none_of_its_parents_fonts(tmp_path, monkeypatch):
+    """A FreeType font reads its file through a descriptor a fork shares: figure workers
+    forked from the warmed forkserver must make their own (mathtext's parses of the ``$\\#$``
+    markers and the kept text layouts hold fonts; matplotlib's own font cache is emptied by
+    matplotlib)."""
+    import os
+
+    from matplotlib.mathtext import MathTextParser
+
+    _fresh(monkeypatch, True)
+    figures.warm_figures(tmp_path)
+    assert MathTextParser._parse_cached.cache_info().currsize > 0
+    assert figures._text_caches()[0]
+    r, w = os.pipe()
+    pid = os.fork()
+    if pid == 0:  # pragma: no cover - the child
+        ok = (MathTextParser._parse_cached.cache_info().currsize == 0
+              and not figures._text_caches()[0] and figures._text_caches()[1])
+        os.write(w, b"1" if ok else b"0")
+        os._exit(0)
+    os.waitpid(pid, 0)
+    assert os.read(r, 1) == b"1"
+    assert figures._text_caches()[0]  # the parent keeps its own
