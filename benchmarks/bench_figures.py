@@ -27,6 +27,8 @@ import tempfile
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT / "benchmarks"))
+from bench_report import _env, _extract  # noqa: E402 - old code from git, PYTHONPATH to it
 
 _RECORD = r"""
 import os, pickle, sys
@@ -72,13 +74,6 @@ print(json.dumps(times))
 """
 
 
-def _env(src: Path | None) -> dict:
-    env = dict(os.environ)
-    if src is not None:
-        env["PYTHONPATH"] = str(src) + os.pathsep + env.get("PYTHONPATH", "")
-    return env
-
-
 def _kind(name: str) -> str:
     for kind in ("rmse_vs_fou", "rmse_diff", "rmse_by_wind", "course", "membership",
                  "trajectory", "heatmap"):
@@ -97,14 +92,6 @@ def _pixels(png: Path):
         return im.mode, im.size, im.info.get("dpi"), np.asarray(im).tobytes()
 
 
-def _extract(ref: str, dest: Path) -> Path:
-    dest.mkdir(parents=True)
-    archive = subprocess.run(["git", "-C", str(ROOT), "archive", ref, "src"], check=True,
-                             capture_output=True).stdout
-    subprocess.run(["tar", "-x", "-C", str(dest)], input=archive, check=True)
-    return dest / "src"
-
-
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--store", required=True, type=Path, help="experiment directory")
@@ -118,6 +105,7 @@ def main(argv=None) -> int:
         tmp = Path(tmp)
         codes = [("new", None)]
         if args.old:
+            (tmp / "old").mkdir()
             codes.insert(0, ("old", _extract(args.old, tmp / "old")))
         for label, src in codes:
             subprocess.run([sys.executable, "-c", _RECORD, str(store), str(tmp / f"{label}.tasks")],
