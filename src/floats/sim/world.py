@@ -412,14 +412,13 @@ class World:
         a = a.reshape(-1).astype(np.int64)
         if a.size <= 8:  # (a restart's few boats: Python's ints are quicker than numpy's calls)
             vals = a.tolist()
-            if min(vals) < 0 or max(vals) >= self.n:
-                raise FloatsError(f"index: boat indices must be in [0, {self.n}), got {index!r}")
-            if len(set(vals)) != len(vals):
-                raise FloatsError(f"index: boat indices must be distinct, got {index!r}")
-            return a
-        if a.min() < 0 or a.max() >= self.n:
+            lo, hi, distinct = min(vals), max(vals), len(set(vals)) == len(vals)
+        else:
+            lo, hi = a.min(), a.max()
+            distinct = (a[1:] > a[:-1]).all() or np.unique(a).size == a.size
+        if lo < 0 or hi >= self.n:
             raise FloatsError(f"index: boat indices must be in [0, {self.n}), got {index!r}")
-        if not (a[1:] > a[:-1]).all() and np.unique(a).size != a.size:
+        if not distinct:
             raise FloatsError(f"index: boat indices must be distinct, got {index!r}")
         return a
 
