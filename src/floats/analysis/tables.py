@@ -154,7 +154,7 @@ class Table:
             "\\midrule",
         ]
         rows = self._rows if rows is None else rows
-        cells = _latex_all([x for row in rows for x in row])  # one pass, not one per cell
+        cells = _escape_each([x for row in rows for x in row], latex_escape)
         k = len(self.columns)
         for i in range(len(rows)):
             lines.append(" & ".join(cells[i * k:(i + 1) * k]) + " \\\\")
@@ -167,7 +167,7 @@ class Table:
             ('<th class="t">' if text else "<th>") + html.escape(c.header) + "</th>"
             for c, text in zip(self.columns, text_cols))
         rows = self._rows
-        escaped = _escape_all([x for row in rows for x in row])  # one pass, not one per cell
+        escaped = _escape_each([x for row in rows for x in row], html.escape)
         opens = ['<td class="t">' if text else "<td>" for text in text_cols]
         verdict = [c.key == "verdict" for c in self.columns]
         body = []
@@ -194,13 +194,13 @@ class Table:
         )
 
 
-def _escape_all(texts: list[str]) -> list[str]:
-    """``[html.escape(t) for t in texts]``, escaping them joined by NUL (which escaping
-    leaves alone) in one call: a page's tables have some 60,000 cells."""
-    joined = "\0".join(texts)
+def _escape_each(texts: list[str], escape) -> list[str]:
+    """``[escape(t) for t in texts]`` in one call of ``escape`` on the texts joined by NUL
+    (which HTML and LaTeX escaping leave alone): a page's tables have some 60,000 cells."""
+    joined = "\0".join(map(str, texts))
     if joined.count("\0") != max(len(texts) - 1, 0):  # a cell holds a NUL itself
-        return [html.escape(t) for t in texts]
-    return html.escape(joined).split("\0") if texts else []
+        return [escape(t) for t in texts]
+    return escape(joined).split("\0") if texts else []
 
 
 def _html_class(key: str, text: str) -> str:
@@ -259,15 +259,6 @@ _LATEX_TABLE = str.maketrans(_LATEX)
 
 def latex_escape(text: str) -> str:
     return str(text).translate(_LATEX_TABLE)
-
-
-def _latex_all(texts: list[str]) -> list[str]:
-    """``[latex_escape(t) for t in texts]`` in one call (joined by NUL, which it leaves
-    alone)."""
-    joined = "\0".join(map(str, texts))
-    if joined.count("\0") != max(len(texts) - 1, 0):  # a cell holds a NUL itself
-        return [latex_escape(t) for t in texts]
-    return latex_escape(joined).split("\0") if texts else []
 
 
 def write_tables(tables: Sequence[Table], out_dir) -> list[Path]:
