@@ -214,6 +214,31 @@ def test_stop_closes_connections(fake_boat):
     s.close()
 
 
+def test_stop_refuses_new_connections_before_closing_any(fake_boat):
+    """A client that sees stop() close its connection and reconnects at once is refused, as
+    by an exited Tracksail (the listener had outlived the clients: the reconnect was queued
+    in its backlog and then reset; CI saw it in the Tracksail-only probe)."""
+    from floats.protocol.server import TracksailServer
+
+    srv = TracksailServer(fake_boat, "127.0.0.1", 0).start()
+    s = connect(srv)
+    assert ask(s, "get compass") == "5"
+    address, drop, seen = srv.address, srv._drop, []
+
+    def drop_and_reconnect(client):
+        try:
+            socket.create_connection(address, timeout=1).close()
+            seen.append("accepted")
+        except ConnectionRefusedError:
+            seen.append("refused")
+        drop(client)
+
+    srv._drop = drop_and_reconnect
+    srv.stop()
+    s.close()
+    assert seen == ["refused"]
+
+
 def test_port_in_use_is_a_floats_error(server, fake_boat):
     from floats.errors import FloatsError
     from floats.protocol.server import TracksailServer

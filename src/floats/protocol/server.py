@@ -452,6 +452,9 @@ class TracksailServer:
             pass
 
     def _close_all(self) -> None:
+        # the listener first: a client that sees its connection close and reconnects at once
+        # must be refused (as by an exited Tracksail), not queued in the backlog and then reset
+        self._close_listener()
         for client in list(self._clients.values()):
             self._drop(client)
         if self._reserve is not None:
