@@ -13,7 +13,8 @@ from floats.analysis import figures
 from .synthetic import make_runs
 from .test_report_speed import _draw_all
 
-FLAGS = ("REUSE_FIGURES", "CACHE_LEGENDS", "FAST_PNG", "TICKS_ONCE", "CACHE_TEXT")
+FLAGS = ("REUSE_FIGURES", "CACHE_LEGENDS", "FAST_PNG", "TICKS_ONCE", "CACHE_TEXT",
+         "CACHE_LAYOUTS")
 
 
 def _picture(data: bytes, name: str):
@@ -30,7 +31,7 @@ def _pictures(files: dict) -> dict:
 
 def _fresh(monkeypatch, on: bool) -> None:
     figures._kept().clear()
-    for name in ("legends", "text"):
+    for name in ("legends", "text", "layouts"):
         if hasattr(figures._LOCAL, name):
             delattr(figures._LOCAL, name)
     for flag in FLAGS:

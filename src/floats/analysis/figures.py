@@ -426,7 +426,7 @@ def _save(fig, out_dir: Path, name: str, title: str, caption: str) -> FigureFile
     # stable ids (same data, same SVG); SVG text as <text> (not one path per glyph) and light
     # PNG compression: together an eighth of the report's drawing time, files 10% larger
     with matplotlib.rc_context({"svg.hashsalt": "floats", "svg.fonttype": "none"}), \
-            _ticks_once(fig):
+            _ticks_once(fig), _layouts_kept():
         if FAST_PNG:
             drawn = _write_png(fig, png, legend)
         else:  # matplotlib's own way (the reference of the tests)
@@ -492,6 +492,81 @@ def _once(axis):
         return boxes_memo[key][1]
 
     return update_ticks, ticklabel_bboxes
+
+
+# A text's layout (``Text._get_layout``: its lines' metrics, box and offsets from its anchor,
+# in pixels, not depending on where the text is) is computed at every draw of every text, and
+# twice for a tick label (its box places the axis label): a tenth of the drawing time. While
+# :func:`_save` draws, the layouts are kept per process, by everything they are computed from
+# (string, font, size, rotation, alignments, line spacing, dpi, renderer type, hinting), and
+# a kept one is returned as a copy; wrapped, TeX and mathtext strings and texts whose transform
+# rotates them are laid out by matplotlib every time. ``CACHE_LAYOUTS = False`` turns it off
+# (the same bytes: tests).
+CACHE_LAYOUTS = True
+_LAYOUT_CACHE_MAX = 50_000
+
+
+class _layouts_kept:  # noqa: N801 - a context manager
+    """Text layouts kept while drawing (:data:`CACHE_LAYOUTS`), in this thread only."""
+
+    def __enter__(self):
+        self.before = getattr(_LOCAL, "layouts_on", None)
+        if CACHE_LAYOUTS and _install_layout_memo():
+            memo = getattr(_LOCAL, "layouts", None)
+            if memo is None or len(memo) >= _LAYOUT_CACHE_MAX:
+                memo = _LOCAL.layouts = {}
+            _LOCAL.layouts_on = memo
+        return self
+
+    def __exit__(self, *exc):
+        _LOCAL.layouts_on = self.before
+
+
+def _install_layout_memo() -> bool:
+    """Wrap ``matplotlib.text.Text._get_layout`` (once per process) with the memo of
+    :class:`_layouts_kept`; inert outside it. False if this matplotlib has no such method."""
+    from matplotlib.text import Text
+
+    original = getattr(Text, "_get_layout", None)
+    if original is None:
+        return False
+    if getattr(original, "_floats_memo", False):
+        return True
+
+    def _get_layout(self, renderer):
+        memo = getattr(_LOCAL, "layouts_on", None)
+        key = None if memo is None else _layout_key(self, renderer)
+        if key is None:
+            return original(self, renderer)
+        hit = memo.get(key)
+        if hit is None:
+            hit = memo[key] = original(self, renderer)
+        bbox, info, descent = hit
+        return bbox.frozen(), list(info), descent
+
+    _get_layout._floats_memo = True
+    _get_layout.__wrapped__ = original
+    Text._get_layout = _get_layout
+    return True
+
+
+def _layout_key(text, renderer):
+    """What ``text``'s layout is computed from, or None (laid out by matplotlib)."""
+    import matplotlib
+
+    s = text.get_text()
+    if (text.get_wrap() or text.get_usetex() or text.get_transform_rotates_text()
+            or (text.get_parse_math() and "$" in s)):
+        return None
+    prop = text.get_fontproperties()
+    rc = matplotlib.rcParams
+    return (s, type(renderer), getattr(renderer, "dpi", None),
+            text.get_figure(root=True).dpi, tuple(prop.get_family()), prop.get_style(),
+            prop.get_variant(), prop.get_weight(), prop.get_stretch(),
+            prop.get_size_in_points(), prop.get_file(), prop.get_math_fontfamily(),
+            text.get_rotation(), text.get_rotation_mode(), text.get_horizontalalignment(),
+            text.get_verticalalignment(), text._get_multialignment(), text._linespacing,
+            rc["text.hinting"], rc["text.kerning_factor"])
 
 
 # ---- PNGs from the Agg buffer, figure legends from kept pixels ---------------------------------
