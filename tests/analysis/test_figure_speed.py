@@ -14,7 +14,7 @@ from .synthetic import make_runs
 from .test_report_speed import _draw_all
 
 FLAGS = ("REUSE_FIGURES", "CACHE_LEGENDS", "FAST_PNG", "TICKS_ONCE", "CACHE_TEXT",
-         "CACHE_LAYOUTS")
+         "CACHE_LAYOUTS", "BATCH_TICKS")
 
 
 def _picture(data: bytes, name: str):

@@ -426,7 +426,7 @@ def _save(fig, out_dir: Path, name: str, title: str, caption: str) -> FigureFile
     # stable ids (same data, same SVG); SVG text as <text> (not one path per glyph) and light
     # PNG compression: together an eighth of the report's drawing time, files 10% larger
     with matplotlib.rc_context({"svg.hashsalt": "floats", "svg.fonttype": "none"}), \
-            _ticks_once(fig), _layouts_kept():
+            _ticks_once(fig), _layouts_kept(), _ticks_batched(fig):
         if FAST_PNG:
             drawn = _write_png(fig, png, legend)
         else:  # matplotlib's own way (the reference of the tests)
@@ -492,6 +492,150 @@ def _once(axis):
         return boxes_memo[key][1]
 
     return update_ticks, ticklabel_bboxes
+
+
+BATCH_TICKS = True  # False: every tick drawn by matplotlib's Tick.draw, as it does
+
+
+class _ticks_batched:  # noqa: N801 - a context manager
+    """While ``fig`` is drawn to PNG, each axis draws its ticks' parts by kind instead of tick
+    by tick (:func:`_batched_draw`): the visible gridlines as one line (NaN-separated: one
+    ``draw_path``), the tick marks as one line of markers per side (one ``draw_markers``),
+    then the labels, each by its own ``Text.draw``. matplotlib's ``Tick.draw`` draws five
+    artists per tick, each with its own graphics context, path and transform: with 1,516
+    ticks in the report's figures, half of the axes' drawing time. The pixels are the same
+    (tests: every figure kind against matplotlib's own drawing) as long as two ticks' parts
+    do not overlap (ticks closer than two pixels), as they do not in a readable axis; an
+    axis in a state this does not reproduce (another renderer, as for SVG, a transform that
+    is not affine, units, dashed grid lines, parts whose styles differ between ticks, more
+    than 40 ticks) is drawn by matplotlib."""
+
+    def __init__(self, fig):
+        self.axes = [a for ax in fig.axes for a in (ax.xaxis, ax.yaxis)] if BATCH_TICKS else []
+
+    def __enter__(self):
+        for axis in self.axes:
+            axis.draw = _batched_draw(axis)
+        return self
+
+    def __exit__(self, *exc):
+        for axis in self.axes:
+            axis.__dict__.pop("draw", None)
+
+
+_MAX_BATCHED_TICKS = 40  # a longer NaN-separated line would be simplified by Agg (128 points)
+
+
+def _line_style(line):
+    """What a tick part's drawing depends on besides its data, or None (not reproduced)."""
+    if (line._sketch is not None or line._path_effects or line._rasterized
+            or line._agg_filter is not None or line._markevery is not None
+            or line._drawstyle != "default"):
+        return None
+    return (line._color, line._alpha, line._linewidth, line._linestyle, line._dash_pattern,
+            line._gapcolor, line._marker.get_marker(), line._marker.get_fillstyle(),
+            line._markersize, line._markeredgewidth, line._markeredgecolor,
+            line._markerfacecolor, line._markerfacecoloralt, line._antialiased,
+            line._dashcapstyle, line._dashjoinstyle, line._solidcapstyle,
+            line._solidjoinstyle, line._snap, line._clipon, id(line.clipbox),
+            id(line._clippath), line._url, line._gid, id(line._transform), line._alpha)
+
+
+def _redraw(first, name: str, locs, along, renderer, gap: bool) -> bool:
+    """Draw ``first`` (a tick part of an axis ``name``, ``"x"`` or ``"y"``) with the data of
+    every tick at ``locs``: ``along`` is the part's data in the other coordinate (a grid
+    line's 0 and 1, a tick mark's 0 or 1; False, nothing drawn, when ``first``'s is not
+    that), ``gap`` separates the ticks' pieces by NaN."""
+    xo, yo = first._xorig, first._yorig
+    other = yo if name == "x" else xo
+    if len(other) != len(along) or any(float(a) != b for a, b in zip(other, along)):
+        return False
+    n = len(along) + gap
+    pos = np.repeat(np.asarray(locs, float), n)
+    cross = np.tile(np.r_[along, [np.nan]] if gap else np.asarray(along, float), len(locs))
+    if gap:
+        pos, cross = pos[:-1], cross[:-1]
+    try:
+        if name == "x":
+            first.set_data(pos, cross)
+        else:
+            first.set_data(cross, pos)
+        first.draw(renderer)
+    finally:
+        first.set_data(xo, yo)
+    return True
+
+
+def _batched_draw(axis):
+    """``axis.draw`` for :class:`_ticks_batched`: matplotlib's ``Axis.draw`` with the ticks
+    drawn by part."""
+    from matplotlib.backends.backend_agg import RendererAgg
+
+    cls_draw = type(axis).draw
+    ax = axis.axes
+
+    def draw(renderer):
+        if (type(renderer) is not RendererAgg or type(axis).draw is not cls_draw
+                or not axis.get_visible() or axis.get_rasterized()
+                or axis.get_agg_filter() is not None or ax.name != "rectilinear"
+                or ax.xaxis.get_converter() is not None
+                or ax.yaxis.get_converter() is not None):
+            return cls_draw(axis, renderer)
+        renderer.open_group("matplotlib.axis", gid=axis.get_gid())
+        ticks = axis._update_ticks()
+        tlb1, tlb2 = axis._get_ticklabel_bboxes(ticks, renderer)
+        _draw_ticks([t for t in ticks if t.get_visible()], axis.axis_name, renderer)
+        axis._update_label_position(renderer)
+        axis.label.draw(renderer)
+        axis._update_offset_text_position(tlb1, tlb2)
+        axis.offsetText.set_text(axis.major.formatter.get_offset())
+        axis.offsetText.draw(renderer)
+        renderer.close_group("matplotlib.axis")
+        axis.stale = False
+
+    return draw
+
+
+def _draw_ticks(ticks, name: str, renderer) -> None:
+    """The ticks' parts by kind (grid lines, tick marks on each side, labels on each side),
+    or tick by tick (``Tick.draw``) when a kind cannot be drawn as one."""
+    if not ticks:
+        return
+    if len(ticks) > _MAX_BATCHED_TICKS or name not in ("x", "y"):
+        for tick in ticks:
+            tick.draw(renderer)
+        return
+    locs = [t._loc for t in ticks]
+    plans = []
+    for part, along, gap in (("gridline", (0.0, 1.0), True), ("tick1line", (0.0,), False),
+                             ("tick2line", (1.0,), False)):
+        lines = [getattr(t, part) for t in ticks]
+        shown = [i for i, line in enumerate(lines) if line.get_visible()]
+        plans.append(([lines[i] for i in shown], [locs[i] for i in shown], along, gap))
+    for lines, at, along, gap in plans:
+        if lines and not _redraw_checked(lines, name, at, along, renderer, gap):
+            for line in lines:
+                line.draw(renderer)
+    for tick in ticks:
+        tick.label1.draw(renderer)
+    for tick in ticks:
+        tick.label2.draw(renderer)
+    for tick in ticks:
+        tick.stale = False
+
+
+def _redraw_checked(lines, name: str, locs, along, renderer, gap: bool) -> bool:
+    """:func:`_redraw` of ``lines[0]`` if every line of ``lines`` has its style."""
+    first = lines[0]
+    try:
+        style = _line_style(first)
+        if style is None or any(_line_style(line) != style for line in lines[1:]):
+            return False
+    except (TypeError, ValueError):  # e.g. colours as arrays
+        return False
+    if not first.get_transform().is_affine:
+        return False
+    return _redraw(first, name, locs, along, renderer, gap)
 
 
 # A text's layout (``Text._get_layout``: its lines' metrics, box and offsets from its anchor,
