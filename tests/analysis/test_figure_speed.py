@@ -136,3 +136,77 @@ def test_a_forked_figure_process_keeps_none_of_its_parents_fonts(tmp_path, monke
     os.waitpid(pid, 0)
     assert os.read(r, 1) == b"1"
     assert figures._text_caches()[0]  # the parent keeps its own
+
+
+def _axis_states(out, name):
+    """Figures of axis states beyond the report's (each drawn by ``figures._save``)."""
+    import datetime
+
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(7.0, 5.0), layout="constrained")
+    axes = fig.subplots(2, 3)
+    x = np.linspace(0.5, 9.5, 40)
+    axes[0, 0].imshow(np.arange(12.0).reshape(3, 4), aspect="auto", origin="lower")
+    axes[0, 0].set_xticks(range(4), ["a", "bb", "ccc", "d"])
+    fig.colorbar(axes[0, 0].images[0], ax=axes[0, 0], extend="both")
+    axes[0, 1].semilogy(x, np.exp(x))  # not affine: matplotlib draws it
+    axes[0, 1].grid(True, which="both", ls="--")
+    axes[0, 2].plot(x, np.sin(x))
+    axes[0, 2].minorticks_on()
+    axes[0, 2].tick_params(top=True, right=True, labeltop=True, labelright=True,
+                           which="both", direction="inout")
+    axes[0, 2].grid(True, which="both", alpha=0.4, lw=1.7)
+    axes[1, 0].plot(x, -x)
+    axes[1, 0].invert_xaxis()
+    axes[1, 0].tick_params(axis="x", labelrotation=35, colors="C3")
+    axes[1, 0].twinx().plot(x, x ** 2, color="C1")
+    days = [datetime.date(2026, 1, 1) + datetime.timedelta(days=int(d)) for d in range(10)]
+    axes[1, 1].plot(days, range(10))  # units: matplotlib draws it
+    axes[1, 2].plot(x, x)
+    axes[1, 2].set_xticks(np.linspace(0.5, 9.5, 60))  # too many to batch
+    axes[1, 2].xaxis.get_major_ticks()[3].gridline.set_color("red")
+    axes[1, 2].grid(True)
+    axes[1, 2].yaxis.get_major_ticks()[1].label1.set_bbox({"fc": "y"})
+    axes[1, 2].yaxis.get_major_ticks()[2].set_visible(False)
+    return _picture(figures._save(fig, out, name, "", "").png.read_bytes(), "f.png")
+
+
+def _trajectory(out):
+    from floats.analysis.variants import _weaving_draw
+
+    t = np.linspace(0.0, 120.0, 300)
+    traces = {(arm, w): ({"x_m": 30.0 * np.sin(t / 20.0) + i, "y_m": 4.0 * t, "time_s": t,
+                          "e_deg": 10.0 * np.sin(t / 7.0) * (i + 1)}, 2.0 + i)
+              for arm in ("T1", "IT2 FOU 20") for i, w in enumerate("ADI")}
+    f = _weaving_draw(("T1", "IT2 FOU 20"), list("ADI"), traces, "tracksail", "single-25",
+                      20.0, "weaving", out, np.array([[0.0, 250.0], [25.0, 500.0]]))
+    return _picture(f.png.read_bytes(), "f.png")
+
+
+def test_ticks_drawn_by_part_are_matplotlibs_pixels_on_any_axis(tmp_path, monkeypatch):
+    """The batched ticks (:data:`figures.BATCH_TICKS`) on axes the report does not draw
+    (colour bars, image ticks, log scales, minor ticks, ticks and labels on every side,
+    rotated and coloured labels, inverted and twin axes, dates, many ticks, ticks styled one
+    by one) and on the weaving trajectory figure: the pixels of matplotlib's Tick.draw."""
+    _fresh(monkeypatch, True)
+    monkeypatch.setattr(figures, "BATCH_TICKS", False)
+    ref = [_axis_states(tmp_path / "ref", "a"), _trajectory(tmp_path / "ref")]
+    monkeypatch.setattr(figures, "BATCH_TICKS", True)
+    assert [_axis_states(tmp_path / "new", "a"), _trajectory(tmp_path / "new")] == ref
+
+
+def test_the_report_figures_draw_no_tick_one_by_one(tmp_path, monkeypatch):
+    """Every axis of the report's figure kinds takes the batched path (a silent fall-back to
+    matplotlib's Tick.draw would lose the speed, not the pixels)."""
+    from matplotlib.axis import Tick
+
+    _fresh(monkeypatch, True)
+    calls = []
+    draw = Tick.draw
+    monkeypatch.setattr(Tick, "draw", lambda self, r: (calls.append(self), draw(self, r)))
+    runs = make_runs(seed=5, courses=("single-0", "single-50"), winds=tuple("ABCDEFGHI"),
+                     fous=(0.0, 5.0, 25.0), n_rep=6)
+    files = _draw_all(runs, tmp_path / "fig", svg=False)
+    _trajectory(tmp_path / "fig")
+    assert len(files) >= 5 and calls == []

@@ -616,12 +616,71 @@ def _draw_ticks(ticks, name: str, renderer) -> None:
         if lines and not _redraw_checked(lines, name, at, along, renderer, gap):
             for line in lines:
                 line.draw(renderer)
-    for tick in ticks:
-        tick.label1.draw(renderer)
-    for tick in ticks:
-        tick.label2.draw(renderer)
+    _draw_labels([t.label1 for t in ticks], renderer)
+    _draw_labels([t.label2 for t in ticks], renderer)
     for tick in ticks:
         tick.stale = False
+
+
+def _draw_labels(labels, renderer) -> None:
+    """``label.draw(renderer)`` for each of ``labels`` (an axis' tick labels, in order), in
+    ``Text.draw``'s steps for a plain text (its layout, its anchor through its transform, a
+    graphics context of its colour, alpha, clip and snapping, one ``draw_text`` per line),
+    with one graphics context for labels of one style; a label with a box, path effects,
+    TeX, wrapping, rasterizing, a filter or a position that is not finite is drawn by
+    ``Text.draw``."""
+    from matplotlib import colors
+    from matplotlib.text import Text
+
+    gc = style = None
+    canvash = renderer.get_canvas_width_height()[1]
+    flip = renderer.flipy()
+    try:
+        for label in labels:
+            if not label.get_visible() or label.get_text() == "":
+                label._renderer = renderer
+                continue
+            if (type(label) is not Text or label._bbox_patch or label.get_path_effects()
+                    or label.get_usetex() or label.get_wrap() or label.get_rasterized()
+                    or label.get_agg_filter() is not None or np.ma.is_masked(label._x)
+                    or np.ma.is_masked(label._y)):
+                label.draw(renderer)
+                continue
+            posx = float(label.convert_xunits(label._x))
+            posy = float(label.convert_yunits(label._y))
+            posx, posy = label.get_transform().transform((posx, posy))
+            if not (np.isfinite(posx) and np.isfinite(posy)):
+                label.draw(renderer)  # (matplotlib's warning, or nothing)
+                continue
+            label._renderer = renderer
+            _, info, _ = label._get_layout(renderer)
+            key = (colors.to_rgba(label.get_color()), label.get_alpha(), label._url,
+                   label._antialiased, label.get_snap(), label._clipon, id(label.clipbox),
+                   id(label._clippath))
+            if key != style:
+                if gc is not None:
+                    gc.restore()
+                gc = renderer.new_gc()
+                gc.set_foreground(key[0], isRGBA=True)
+                gc.set_alpha(label.get_alpha())
+                gc.set_url(label._url)
+                gc.set_antialiased(label._antialiased)
+                gc.set_snap(label.get_snap())
+                label._set_gc_clip(gc)
+                style = key
+            angle = label.get_rotation()
+            for line, _wad, (x, y) in info:
+                x = x + posx
+                y = y + posy
+                if flip:
+                    y = canvash - y
+                clean_line, ismath = label._preprocess_math(line)
+                renderer.draw_text(gc, x, y, clean_line, label._fontproperties, angle,
+                                   ismath=ismath, mtext=label if len(info) == 1 else None)
+            label.stale = False
+    finally:
+        if gc is not None:
+            gc.restore()
 
 
 def _redraw_checked(lines, name: str, locs, along, renderer, gap: bool) -> bool:
