@@ -18,8 +18,9 @@ drawn once per format. Each format is a whole second drawing of the figure (matp
 every artist again for each file), so SVG, a third of the drawing time, is written only when
 asked for (``FigureTask.svg``, ``FigurePool(svg=True)``, ``floats report --svg``). Each
 process keeps a figure per kind and reuses what does not change between figures: figure
-legends as pixels, text layouts and glyph bitmaps (matplotlib's bytes all the same; see
-:func:`_write_png` and :func:`warm_figures`).
+legends as pixels, text layouts and glyph bitmaps; each axis draws its ticks by part
+(:class:`_ticks_batched`); the PNG is compressed by ISA-L when installed (matplotlib's pixels
+all the same; see :func:`_write_png` and :func:`warm_figures`).
 
 matplotlib is imported inside the functions (the analysis package imports without it).
 """
