@@ -136,7 +136,7 @@ def _phases(store: Path) -> None:
 
     c = time.process_time
     times, t = {}, c()
-    import numpy  # noqa: F401
+    import numpy
 
     from floats.analysis import variants
     from floats.analysis.cells import AnalysisConfig, analyse
@@ -151,7 +151,8 @@ def _phases(store: Path) -> None:
         runs = st.read_runs(store)
         st.status(store)
     times["read"], t = c() - t, c()
-    import scipy.special  # noqa: F401 - the analysis' normal CDF
+    from floats.analysis import stats  # the analysis' normal CDF, as the analysis loads it
+    stats._ndtr(numpy.zeros(1))  # (old code: import scipy.special)
     times["scipy.special"], t = c() - t, c()
     defs = dict(spec.get("course_defs") or {})
     found = [analyse(variants.runs_of_variant(runs, v), AnalysisConfig(), course_defs=defs)

@@ -198,3 +198,30 @@ def test_describe():
     assert d["median"] == 3.0 and d["mean"] == 22.0
     assert d["iqr"] == pytest.approx(2.0)
     assert math.isnan(stats.describe([])["median"])
+
+
+def test_normal_cdf_is_scipys_ndtr_loaded_without_the_special_package():
+    # The analysis' normal CDF is scipy.special.ndtr itself (the same ufunc: the same floats),
+    # loaded without scipy.special's __init__ (a quarter second of array-API setup); a later
+    # ordinary import of scipy.special still works and hands out that same ufunc.
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, numpy as np\n"
+        "from floats.analysis import stats\n"
+        "f = stats._load_ndtr()\n"
+        "assert 'scipy.special' not in sys.modules, 'scipy.special imported'\n"
+        "x = np.linspace(-40, 40, 100001)\n"
+        "y = f(x)\n"
+        "import scipy.special\n"
+        "assert f is scipy.special.ndtr\n"
+        "assert np.array_equal(y, scipy.special.ndtr(x))\n"
+        "from scipy import stats as sst\n"
+        "assert sst.norm.cdf(0.5) == scipy.special.ndtr(0.5)\n"
+        "print('ok')\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "ok"

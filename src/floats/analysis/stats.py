@@ -300,10 +300,52 @@ def rank_sum_many(candidates, baselines) -> list[RankSumResult]:
 # rank-sum distribution and its permutation test) still call scipy.stats.
 
 
+_NDTR = []
+
+
 def _ndtr(x):
+    if not _NDTR:
+        _NDTR.append(_load_ndtr())
+    return _NDTR[0](x)
+
+
+def _load_ndtr():
+    """scipy's normal CDF ufunc, ``scipy.special.ndtr`` itself (the same object, so the same
+    floats). ``import scipy.special`` costs about 0.25 CPU-s, nearly all of it the package's
+    ``__init__`` setting up its array-API layer (it imports numpy.testing, numpy.f2py, ...),
+    which a ufunc called on numpy arrays never uses; the ufunc lives in the compiled module
+    ``scipy.special._ufuncs``, which imports in a few hundredths of a second. So, unless
+    ``scipy.special`` is already imported, that module is imported under a bare stand-in for
+    its package (removed at once: a later ``import scipy.special`` runs the real ``__init__``,
+    which picks the loaded module up); on any surprise (another scipy layout) the ordinary
+    import."""
+    import sys
+
+    if "scipy.special" not in sys.modules:
+        try:
+            import importlib.util
+            import types
+
+            import scipy
+
+            where = importlib.util.find_spec("scipy.special").submodule_search_locations
+            stand_in = types.ModuleType("scipy.special")
+            stand_in.__path__ = list(where)
+            sys.modules["scipy.special"] = stand_in
+            try:
+                from scipy.special._ufuncs import ndtr
+            finally:
+                if sys.modules.get("scipy.special") is stand_in:
+                    del sys.modules["scipy.special"]
+                if vars(scipy).get("special") is stand_in:  # (getattr would import it)
+                    del scipy.special
+            if isinstance(ndtr, np.ufunc) and ndtr.__name__ == "ndtr":
+                return ndtr
+        except Exception:  # noqa: BLE001 - not the layout expected: the ordinary import
+            pass
     from scipy.special import ndtr
 
-    return ndtr(x)
+    return ndtr
 
 
 def _ranks_and_ties(A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
