@@ -539,10 +539,19 @@ def _columns(rows: Sequence[tuple]) -> dict[str, np.ndarray]:
         elif kind == "bool":
             out[name] = np.array(list(map(bool, vals)), dtype=bool)
         else:
-            if None in vals:
-                vals = ["" if v is None else v for v in vals]
-            out[name] = np.array(list(map(str, vals)), dtype=str)
+            out[name] = _str_column(vals)
     return out
+
+
+def _str_column(vals: Sequence) -> np.ndarray:
+    """A str array of ``vals`` (None becomes ""); a column of few distinct values (a course,
+    a wind, a label per run) is converted once per value, then indexed."""
+    uniq = list(dict.fromkeys(vals))
+    if 8 * len(uniq) > len(vals):
+        return np.array(["" if v is None else str(v) for v in vals], dtype=str)
+    at = dict(zip(uniq, range(len(uniq))))
+    codes = np.fromiter(map(at.__getitem__, vals), np.int64, len(vals))
+    return np.array(["" if v is None else str(v) for v in uniq], dtype=str)[codes]
 
 
 # Columns read_runs derives from the stored spec (by controller label), after RUN_COLUMNS.
