@@ -247,3 +247,19 @@ def test_the_batched_cell_statistics_are_those_of_each_sample_alone():
     meds = C._median_many(samples)
     assert np.array([C._median(s) for s in samples]).tobytes() == meds.tobytes()
     assert np.isnan(meds[0]) and np.isnan(meds[6])
+
+
+def test_pairing_by_replicate_is_intersect1ds():
+    """_paired's shortcut (both arms hold the same increasing replicates) and its general path
+    give what np.intersect1d gives: the common replicates, sorted, first run of each."""
+    from floats.analysis import cells as C
+
+    cases = [([0, 1, 2, 3], [0, 1, 2, 3]), ([0, 1, 2], [0, 2]), ([3, 1, 2], [3, 1, 2]),
+             ([0, 0, 1], [0, 0, 1]), ([], []), ([5], [5]), ([2, 4], [1, 3])]
+    for rep_t, rep_i in cases:
+        reps = np.array(rep_t + rep_i, dtype=np.int64)
+        t1 = np.arange(len(rep_t))
+        it2 = np.arange(len(rep_t), len(reps))
+        pt, pi = C._paired({"replicate": reps}, t1, it2)
+        _, ia, ib = np.intersect1d(reps[t1], reps[it2], return_indices=True)
+        assert np.array_equal(pt, t1[ia]) and np.array_equal(pi, it2[ib]), (rep_t, rep_i)

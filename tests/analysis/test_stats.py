@@ -147,6 +147,27 @@ def test_average_ranks_are_scipys_rankdata_bit_for_bit(values):
         np.mean([(x < y) + 0.5 * (x == y) for x in v[::2]
                  for y in (v[1::2] if v.size > 1 else v)]))
 
+def test_a12_many_is_a12_of_each_pair_bit_for_bit():
+    # samples of several sizes (grouped by pair of sizes), with ties within and across them
+    rng = np.random.default_rng(11)
+    cands, bases = [], []
+    for n, m in [(30, 30), (30, 30), (1, 1), (5, 9), (9, 5), (30, 29), (2, 40)]:
+        for ties in (False, True):
+            x, y = rng.gamma(2.0, 3.0, n), rng.gamma(2.0, 3.0, m)
+            if ties:
+                x, y = np.round(x), np.round(y)
+            cands.append(x)
+            bases.append(y)
+    cands.append(np.full(30, 2.0))  # both constant, equal: 0.5
+    bases.append(np.full(30, 2.0))
+    got = stats.a12_many(cands, bases)
+    want = np.array([stats.a12(x, y) for x, y in zip(cands, bases)])
+    assert got.dtype == np.float64 and got.tobytes() == want.tobytes()
+    assert stats.a12_many([], []).size == 0
+    with pytest.raises(FloatsError, match="a12_many"):
+        stats.a12_many([np.ones(3)], [])
+
+
 @pytest.mark.parametrize(
     ("a", "label"),
     [(0.5, "negligible"), (0.55, "negligible"), (0.6, "small"), (0.3, "medium"),

@@ -166,9 +166,17 @@ def _natural_key(name: str):
     return [int(t) if t.isdigit() else t for t in re.split(r"(\d+)", name)]
 
 
+def _distinct_str(names) -> list[str]:
+    """The distinct ``str(name)`` of ``names``, in first-seen order (a str array's values
+    without a numpy scalar per run)."""
+    if isinstance(names, np.ndarray) and names.dtype.kind == "U":
+        return list(dict.fromkeys(names.ravel().tolist()))
+    return list(dict.fromkeys(str(n) for n in names))
+
+
 def order_courses(names) -> tuple[str, ...]:
     """Courses in the study's order (``floats.sim.STUDY_COURSES``) then the others by name."""
-    names = list(dict.fromkeys(str(n) for n in names))
+    names = _distinct_str(names)
     try:
         from floats.sim import STUDY_COURSES as study
     except Exception:  # the simulator is optional for the analysis
@@ -182,7 +190,7 @@ def order_courses(names) -> tuple[str, ...]:
 
 def order_winds(names) -> tuple[str, ...]:
     """Wind configurations in the study's order (A..I) then the others by name."""
-    names = list(dict.fromkeys(str(n) for n in names))
+    names = _distinct_str(names)
     try:
         from floats.sim import WIND_CONFIGS as study
     except Exception:
@@ -268,10 +276,10 @@ def analyse(runs, config: AnalysisConfig | None = None, *, course_defs=None,
     courses = order_courses(r["course"])
     winds = order_winds(r["wind"])
     is_it2 = r["controller"] == "it2"
-    fous = tuple(sorted({float(f) for f in r["fou"][is_it2]}))
-    trs = sorted({str(t) for t in r["type_reduction"][is_it2]})
+    fous = tuple(sorted(set(r["fou"][is_it2].tolist())))  # (check_runs: float64 and str)
+    trs = sorted(set(r["type_reduction"][is_it2].tolist()))
     show_tr = len(trs) > 1
-    if len(set(r["type_reduction"][r["controller"] == "t1"])) > 1:
+    if len(set(r["type_reduction"][r["controller"] == "t1"].tolist())) > 1:
         notes.append("T1 runs carry more than one type_reduction; T1 ignores it, so all T1 "
                      "runs of a (course, wind) are pooled as one arm.")
     # Group indices once: (course, wind, controller, fou, type_reduction) -> indices.
@@ -482,6 +490,9 @@ def _paired(r, t1_idx, it2_idx):
     replicate; a replicate present twice on one side keeps its first run)."""
     rep_t = r["replicate"][t1_idx]
     rep_i = r["replicate"][it2_idx]
+    if rep_t.size == rep_i.size and np.array_equal(rep_t, rep_i) and (
+            rep_t.size < 2 or bool((rep_t[1:] > rep_t[:-1]).all())):
+        return t1_idx, it2_idx  # the same increasing replicates: intersect1d's answer
     common, ia, ib = np.intersect1d(rep_t, rep_i, return_indices=True)
     return t1_idx[ia], it2_idx[ib]
 
@@ -507,6 +518,7 @@ def _comparisons(r, groups, usable, score, courses, winds, fous, trs, config):
                         continue
                     it2 = it2[usable[it2]]
                     rows.append(_compare_one(r, score, course, wind, fou, tr, t1, it2))
+    _batched(rows)
     _run_tests(rows)
     out = _columns(rows, [c for c in COMPARISON_COLUMNS
                           if not c.endswith(("_holm", "_bh"))
@@ -537,17 +549,13 @@ def _compare_one(r, score, course, wind, fou, tr, t1, it2) -> dict:
         "course": course, "wind": wind, "fou": float(fou), "type_reduction": tr,
         "n_t1": int(t1.size), "n_it2": int(it2.size),
         "dnf_t1": int((~r["finished"][t1]).sum()), "dnf_it2": int((~r["finished"][it2]).sum()),
-        "median_rmse_t1_deg": _median(r["rmse_deg"][t1]),
-        "median_rmse_it2_deg": _median(r["rmse_deg"][it2]),
+        # the medians and A12 of every comparison at once (_batched)
+        "_medians": (r["rmse_deg"][t1], r["rmse_deg"][it2]),
     }
-    row["diff_median_rmse_deg"] = row["median_rmse_it2_deg"] - row["median_rmse_t1_deg"]
     # the tests themselves run for every comparison at once (_run_tests): far fewer scipy calls
     row["_ranksum"] = (score[it2], score[t1]) if t1.size and it2.size else None
-    if t1.size and it2.size:
-        row["a12"] = stats.a12(score[it2], score[t1])
-    else:
+    if not (t1.size and it2.size):
         row["a12"] = nan
-    row["a12_magnitude"] = stats.a12_magnitude(row["a12"])
     # Both samples constant (e.g. wind A has no noise: every replicate is the same run).
     row["samples_constant"] = bool(
         t1.size > 1 and it2.size > 1 and np.ptp(score[t1]) == 0 and np.ptp(score[it2]) == 0)
@@ -555,6 +563,25 @@ def _compare_one(r, score, course, wind, fou, tr, t1, it2) -> dict:
     row["n_pairs"] = int(pt.size)
     row["_signedrank"] = (score[pi], score[pt]) if pt.size else None
     return row
+
+
+def _batched(rows: list[dict]) -> None:
+    """Fill in the medians (from ``_medians``, removed), their difference and A12 (from
+    ``_ranksum``'s samples) of every comparison row, one numpy call per sample size
+    (:func:`_median_many`, :func:`stats.a12_many`: the floats of :func:`_median` and
+    :func:`stats.a12` on each)."""
+    t1 = _median_many([row["_medians"][0] for row in rows])
+    it2 = _median_many([row["_medians"][1] for row in rows])
+    todo = [row for row in rows if row["_ranksum"] is not None]
+    a12 = stats.a12_many([row["_ranksum"][0] for row in todo],
+                         [row["_ranksum"][1] for row in todo]).tolist()
+    for row, a in zip(todo, a12):
+        row["a12"] = a
+    for row, m_t1, m_it2 in zip(rows, t1.tolist(), it2.tolist()):
+        del row["_medians"]
+        row["median_rmse_t1_deg"], row["median_rmse_it2_deg"] = m_t1, m_it2
+        row["diff_median_rmse_deg"] = m_it2 - m_t1
+        row["a12_magnitude"] = stats.a12_magnitude(row["a12"])
 
 
 def _run_tests(rows: list[dict], missing: float = 1.0) -> None:

@@ -53,6 +53,7 @@ __all__ = [
     "SignedRankResult",
     "a12",
     "a12_magnitude",
+    "a12_many",
     "average_ranks",
     "benjamini_hochberg",
     "describe",
@@ -289,6 +290,25 @@ def rank_sum_many(candidates, baselines) -> list[RankSumResult]:
                 p_worse=_clean_p(p_greater[j]), n_candidate=int(xs[i].size),
                 n_baseline=int(ys[i].size), identical=bool(same[j]))
     return out  # type: ignore[return-value]
+
+
+def a12_many(candidates, baselines) -> np.ndarray:
+    """``[a12(c, b) for c, b in zip(candidates, baselines)]`` as an array, the samples of one
+    pair of sizes ranked in one call (:func:`_ranks_and_ties`: the same ranks, whole or half
+    numbers, so the same sums and the same floats as :func:`a12`)."""
+    xs = _rows(candidates, "candidate")
+    ys = _rows(baselines, "baseline")
+    if len(xs) != len(ys):
+        raise FloatsError("a12_many: as many candidate as baseline samples")
+    out = np.empty(len(xs))
+    groups: dict[tuple[int, int], list[int]] = {}
+    for i, (x, y) in enumerate(zip(xs, ys)):
+        groups.setdefault((x.size, y.size), []).append(i)
+    for (n, m), idx in groups.items():
+        ranks = _ranks_and_ties(np.stack([np.concatenate([ys[i], xs[i]]) for i in idx]))[0]
+        r_baseline = ranks[:, :m].sum(axis=1)
+        out[idx] = (r_baseline - m * (m + 1) / 2.0) / (n * m)
+    return out
 
 
 # scipy.stats' own formulas for the cases the report meets (both samples larger than 8 for
