@@ -42,13 +42,28 @@ class Report:
 
 
 def progress_bar(total: int, progress: bool | None):
+    """A tqdm bar of ``total`` steps on stderr (``progress`` None: when stderr is a terminal),
+    shown once the report takes over a second; a bar that is not shown is a stand-in with
+    tqdm's ``update`` and ``close`` (tqdm is not imported: some 0.05 CPU-s)."""
     import sys
 
+    show = sys.stderr.isatty() if progress is None else bool(progress)
+    if not show:
+        return _NoBar()
     from tqdm import tqdm
 
-    show = sys.stderr.isatty() if progress is None else bool(progress)
-    return tqdm(total=total, desc="floats report", unit="file", delay=1.0, disable=not show,
-                file=sys.stderr, leave=False)
+    return tqdm(total=total, desc="floats report", unit="file", delay=1.0, file=sys.stderr,
+                leave=False)
+
+
+class _NoBar:
+    """The progress bar when none is shown."""
+
+    def update(self, n: int = 1) -> None:
+        pass
+
+    def close(self) -> None:
+        pass
 
 
 def membership_task(system, fig_dir) -> FigureTask:

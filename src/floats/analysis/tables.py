@@ -116,8 +116,9 @@ class Table:
     def _rows(self) -> tuple[tuple[str, ...], ...]:
         """The formatted cells, made once for the table files and the page (a table's data
         is not changed after it is made)."""
-        cols = [(c.fmt, self.data[c.key]) for c in self.columns]
-        return tuple(tuple(fmt(vals[i]) for fmt, vals in cols) for i in range(self.n_rows))
+        n = self.n_rows
+        cols = [tuple(map(c.fmt, _values(self.data[c.key], n))) for c in self.columns]
+        return tuple(zip(*cols)) if cols else tuple(() for _ in range(n))
 
     def to_csv(self) -> str:
         buf = io.StringIO()
@@ -192,6 +193,19 @@ class Table:
             f"<table><thead><tr>{head}</tr></thead><tbody>{''.join(body)}</tbody></table>"
             f"</figure>"
         )
+
+
+def _values(vals, n: int) -> list:
+    """The first ``n`` values of a column for its formatter: a numpy column of float64,
+    whole numbers, bools or text as Python values (``tolist``: the same numbers and text;
+    ``str`` of each is the numpy scalar's, and no scalar is made per cell), else as given.
+    Fewer than ``n`` values is an IndexError, as indexing them would be."""
+    if isinstance(vals, np.ndarray) and vals.ndim == 1 and (
+            vals.dtype == np.float64 or vals.dtype.kind in "iubU"):
+        vals = vals.tolist()
+    if len(vals) < n:
+        raise IndexError("a table column is shorter than the table")
+    return vals[:n] if len(vals) > n else vals
 
 
 def _escape_each(texts: list[str], escape) -> list[str]:
