@@ -610,10 +610,13 @@ SANITY_COLUMNS = (
 def _sanity(r, groups, usable, courses, winds, trs) -> dict[str, np.ndarray]:
     """T1 against IT2 FOU 0 in every (course, wind): identical, as the design promises?"""
     rows = []
+    t1_of: dict[tuple, list] = {}  # (course, wind) -> its T1 groups, in the groups' order
+    for k, v in groups.items():
+        if k[2] == "t1":
+            t1_of.setdefault((k[0], k[1]), []).append(v)
     for course in courses:
         for wind in winds:
-            t1_all = [v for k, v in groups.items()
-                      if k[0] == course and k[1] == wind and k[2] == "t1"]
+            t1_all = t1_of.get((course, wind))
             if not t1_all:
                 continue
             t1 = np.sort(np.concatenate(t1_all))

@@ -304,25 +304,31 @@ def _course_traces(runs, a: Analysis, course: str, reader: TraceReader,
     """``{panel label: {wind: trace}}`` for T1 and IT2 at the chosen FOU, lowest replicate.
     ``cols``: a dict kept between the calls for one ``runs`` (its converted columns)."""
     cols = {} if cols is None else cols
-    if not cols:
-        ctl = np.asarray(runs["controller"]).astype(str)
-        cols.update(ctl=ctl, crs=np.asarray(runs["course"]).astype(str),
-                    wnd=np.asarray(runs["wind"]).astype(str),
-                    fou=np.asarray(runs["fou"], dtype=float), rep=np.asarray(runs["replicate"]),
-                    keys=np.asarray(runs["key"]).astype(str),
-                    done=np.asarray(runs["status"]).astype(str) == "done")
-    ctl, crs, wnd, fou, rep, keys = (cols[k] for k in ("ctl", "crs", "wnd", "fou", "rep",
-                                                         "keys"))
-    panels = {"T1": ctl == "t1"}
+    if not cols:  # the done runs grouped by (controller, course, wind, FOU), once
+        from floats.analysis.cells import _group
+
+        done = np.flatnonzero(np.asarray(runs["status"]).astype(str) == "done")
+        groups = _group(*(np.asarray(runs[k]).astype(str)[done] for k in ("controller",
+                                                                        "course", "wind")),
+                        np.asarray(runs["fou"], dtype=float)[done]) if done.size else {}
+        t1: dict[tuple, list] = {}
+        for (c, crs_, w, _f), idx in groups.items():
+            if c == "t1":  # T1 whatever its FOU
+                t1.setdefault((crs_, w), []).append(done[idx])
+        cols.update(groups={k: done[v] for k, v in groups.items()},
+                    t1={k: np.sort(np.concatenate(v)) for k, v in t1.items()},
+                    rep=np.asarray(runs["replicate"]), keys=np.asarray(runs["key"]).astype(str))
+    rep, keys, groups = cols["rep"], cols["keys"], cols["groups"]
+    panels = {"T1": lambda wind: cols["t1"].get((course, wind))}
     if a.chosen_fou is not None:
-        panels[arm_label("it2", a.chosen_fou)] = (ctl == "it2") & (fou == a.chosen_fou)
-    here = (crs == course) & cols["done"]
+        panels[arm_label("it2", a.chosen_fou)] = lambda wind: groups.get(
+            ("it2", course, wind, float(a.chosen_fou)))
     out: dict[str, dict] = {}
     for label, arm in panels.items():
         by_wind = {}
         for wind in a.winds:
-            idx = np.flatnonzero(arm & here & (wnd == wind))
-            if idx.size == 0:
+            idx = arm(wind)  # the arm's done runs here, in run order
+            if idx is None or idx.size == 0:
                 continue
             for i in idx[np.argsort(rep[idx], kind="stable")][:1]:
                 tr = reader(str(keys[i]))

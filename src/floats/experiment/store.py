@@ -516,7 +516,8 @@ def read_spec(exp_dir: str | Path) -> dict:
 # (``_RUN_FIELDS``), the stored checksum, whether the key is planned, then the plan's columns.
 _PLAN_FIELDS = ("controller", "fou", "type_reduction", "course", "wind", "replicate", "label",
                 "system")
-_READ_SQL = ("SELECT " + ", ".join(f"r.{c}" for c in _RUN_FIELDS) + ", {sha}, p.key, "
+_READ_SQL = ("SELECT " + ", ".join(f"r.{c}" for c in _RUN_FIELDS) + ", {sha}, "
+             "p.key IS NOT NULL OR NULL, "  # 1 or None (not the key: one str fewer per row)
              + ", ".join(f"p.{c}" for c in _PLAN_FIELDS) + " FROM runs r {join}"
              "LEFT JOIN plan p ON p.key = r.key ORDER BY p.idx")
 # where each of RUN_COLUMNS is in a row of _READ_SQL
