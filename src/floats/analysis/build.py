@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import html
 import io
+import os
 import re
 import struct
 import zipfile
@@ -110,33 +111,57 @@ def prune_report(report_dir) -> list[Path]:
     ``index.html`` links (e.g. ``rmse_fou10_*`` after a report with ``--fou 5``, or the page of
     a variant no longer in the store). A report directory holds one report. Hidden files and
     folders are left alone. Returns the removed paths."""
-    import re
-
     root = Path(report_dir).resolve()
     index = root / "index.html"
     if not index.is_file():
         return []
-    keep, todo = {index}, [index]
+    resolve = _Resolver()
+    keep, todo = {str(index)}, [index]
     while todo:  # the pages, from the index through their links
         page = todo.pop()
-        for m in re.finditer(r'(?:href|src)="([^"#?:]+)"', page.read_text(encoding="utf-8")):
-            target = (page.parent / html.unescape(m.group(1))).resolve()
+        for m in _LINK.finditer(page.read_text(encoding="utf-8")):
+            target = resolve(os.path.join(page.parent, html.unescape(m.group(1))))
             if target in keep:
                 continue
             keep.add(target)
-            if target.suffix == ".html" and target.is_file() and root in target.parents:
-                todo.append(target)
+            t = Path(target)
+            if t.suffix == ".html" and t.is_file() and root in t.parents:
+                todo.append(t)
     removed = []
     for path in sorted(root.rglob("*"), reverse=True):  # files first, then their folders
         rel = path.relative_to(root).parts
         if any(part.startswith(".") for part in rel):
             continue
-        if path.is_file() and path.suffix in REPORT_SUFFIXES and path.resolve() not in keep:
+        if path.is_file() and path.suffix in REPORT_SUFFIXES and resolve(str(path)) not in keep:
             path.unlink()
             removed.append(path)
         elif path.is_dir() and not path.is_symlink() and not any(path.iterdir()):
             path.rmdir()
     return removed
+
+
+_LINK = re.compile(r'(?:href|src)="([^"#?:]+)"')
+
+
+class _Resolver:
+    """``str(Path(p).resolve())`` of many paths, each folder resolved once: the real path of
+    ``dir/name`` is the real path of ``dir`` joined with ``name``, then followed if that is
+    a link (os.path.realpath, which Path.resolve is, resolves left to right): one lstat per
+    path instead of one per component of it."""
+
+    def __init__(self):
+        self._dirs: dict[str, str] = {}
+
+    def __call__(self, path: str) -> str:
+        head, name = os.path.split(os.path.join(os.getcwd(), path) if not os.path.isabs(path)
+                                   else path)
+        if not name or name in (".", ".."):
+            return os.path.realpath(path)
+        real = self._dirs.get(head)
+        if real is None:
+            real = self._dirs[head] = os.path.realpath(head)
+        full = os.path.join(real, name)
+        return os.path.realpath(full) if os.path.islink(full) else full
 
 
 class TrackReader:
