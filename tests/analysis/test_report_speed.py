@@ -249,3 +249,24 @@ def test_trace_reader_arrays_are_numpys_and_damage_is_refused_as_numpy_refuses_i
         with pytest.raises(Exception) as numpys:
             np.load(io.BytesIO(damaged))["y_m"]
         assert type(mine.value) is type(numpys.value)
+
+
+def test_prune_resolver_is_path_resolve(tmp_path):
+    """prune_report resolves each folder once: the same real paths as Path.resolve, through
+    links to files and folders, '..' and missing files."""
+    import os
+    from pathlib import Path
+
+    from floats.analysis.build import _Resolver
+
+    (tmp_path / "a" / "b").mkdir(parents=True)
+    (tmp_path / "a" / "b" / "f.csv").write_text("x")
+    (tmp_path / "real").mkdir()
+    (tmp_path / "real" / "g.png").write_text("y")
+    os.symlink(tmp_path / "real", tmp_path / "a" / "dirlink")
+    os.symlink(tmp_path / "a" / "b" / "f.csv", tmp_path / "a" / "filelink.csv")
+    resolve = _Resolver()
+    for rel in ("a/b/f.csv", "a/b/../b/f.csv", "a/dirlink/g.png", "a/filelink.csv",
+                "a/missing.html", "a/dirlink/../b/f.csv", "a/b/..", "a/b/", "a/./b/f.csv"):
+        for p in (str(tmp_path / rel), os.path.relpath(tmp_path / rel)):
+            assert resolve(p) == str(Path(p).resolve()), rel
