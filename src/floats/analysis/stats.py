@@ -53,6 +53,7 @@ __all__ = [
     "SignedRankResult",
     "a12",
     "a12_magnitude",
+    "a12_many",
     "average_ranks",
     "benjamini_hochberg",
     "describe",
@@ -291,6 +292,25 @@ def rank_sum_many(candidates, baselines) -> list[RankSumResult]:
     return out  # type: ignore[return-value]
 
 
+def a12_many(candidates, baselines) -> np.ndarray:
+    """``[a12(c, b) for c, b in zip(candidates, baselines)]`` as an array, the samples of one
+    pair of sizes ranked in one call (:func:`_ranks_and_ties`: the same ranks, whole or half
+    numbers, so the same sums and the same floats as :func:`a12`)."""
+    xs = _rows(candidates, "candidate")
+    ys = _rows(baselines, "baseline")
+    if len(xs) != len(ys):
+        raise FloatsError("a12_many: as many candidate as baseline samples")
+    out = np.empty(len(xs))
+    groups: dict[tuple[int, int], list[int]] = {}
+    for i, (x, y) in enumerate(zip(xs, ys)):
+        groups.setdefault((x.size, y.size), []).append(i)
+    for (n, m), idx in groups.items():
+        ranks = _ranks_and_ties(np.stack([np.concatenate([ys[i], xs[i]]) for i in idx]))[0]
+        r_baseline = ranks[:, :m].sum(axis=1)
+        out[idx] = (r_baseline - m * (m + 1) / 2.0) / (n * m)
+    return out
+
+
 # scipy.stats' own formulas for the cases the report meets (both samples larger than 8 for
 # the rank-sum test; the signed-rank test's exact null distribution and its normal
 # approximation), written out in numpy: the same operations on the same numbers, so the same
@@ -300,10 +320,52 @@ def rank_sum_many(candidates, baselines) -> list[RankSumResult]:
 # rank-sum distribution and its permutation test) still call scipy.stats.
 
 
+_NDTR = []
+
+
 def _ndtr(x):
+    if not _NDTR:
+        _NDTR.append(_load_ndtr())
+    return _NDTR[0](x)
+
+
+def _load_ndtr():
+    """scipy's normal CDF ufunc, ``scipy.special.ndtr`` itself (the same object, so the same
+    floats). ``import scipy.special`` costs about 0.25 CPU-s, nearly all of it the package's
+    ``__init__`` setting up its array-API layer (it imports numpy.testing, numpy.f2py, ...),
+    which a ufunc called on numpy arrays never uses; the ufunc lives in the compiled module
+    ``scipy.special._ufuncs``, which imports in a few hundredths of a second. So, unless
+    ``scipy.special`` is already imported, that module is imported under a bare stand-in for
+    its package (removed at once: a later ``import scipy.special`` runs the real ``__init__``,
+    which picks the loaded module up); on any surprise (another scipy layout) the ordinary
+    import."""
+    import sys
+
+    if "scipy.special" not in sys.modules:
+        try:
+            import importlib.util
+            import types
+
+            import scipy
+
+            where = importlib.util.find_spec("scipy.special").submodule_search_locations
+            stand_in = types.ModuleType("scipy.special")
+            stand_in.__path__ = list(where)
+            sys.modules["scipy.special"] = stand_in
+            try:
+                from scipy.special._ufuncs import ndtr
+            finally:
+                if sys.modules.get("scipy.special") is stand_in:
+                    del sys.modules["scipy.special"]
+                if vars(scipy).get("special") is stand_in:  # (getattr would import it)
+                    del scipy.special
+            if isinstance(ndtr, np.ufunc) and ndtr.__name__ == "ndtr":
+                return ndtr
+        except Exception:  # noqa: BLE001 - not the layout expected: the ordinary import
+            pass
     from scipy.special import ndtr
 
-    return ndtr(x)
+    return ndtr
 
 
 def _ranks_and_ties(A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
