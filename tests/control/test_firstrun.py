@@ -3,9 +3,10 @@ and `floats run`'s forkserver call) in a fresh numba cache, for the engine (as `
 control`; the simulator's kernels a helper compiles by sailing a run): it says it compiles,
 splits the engine's kernels over two processes without compiling any of them twice (that
 works only while floats.fuzzy._precompile compiles them with exactly the argument types infer
-calls them with; this process compiles none of the helper's: the type-reduction kernels and
-the pieces' seg_end), compiles only the study's variant of the engine, leaves everything in
-the cache (a second process compiles nothing and says nothing, and infers the same bits)."""
+calls them with; this process compiles none of the helper's: the type-reduction kernels),
+compiles only the study's variant of the engine (trapezoid sets: no other shape's kernel),
+leaves everything in the cache (a second process compiles nothing and says nothing, and
+infers the same bits)."""
 
 from __future__ import annotations
 
@@ -42,7 +43,7 @@ print(json.dumps({"first": first, "said": said, "compiled": sorted(before), "var
                   "needs": _firstrun.needs_compiling(["t1"], None)}))
 """
 
-HELPERS = {"reduce_interval", "centroid", "_sums", "_exact", "seg_end", "_switched"}
+HELPERS = {"reduce_interval", "centroid", "_sums", "_exact"}
 
 
 def _run(cache):
@@ -58,9 +59,10 @@ def test_a_first_run_compiles_on_two_processes_once(tmp_path):
     assert first["first"] is True
     assert first["said"] == ["compiling kernels (first run only)…"]
     compiled = set(first["compiled"])
-    assert {"infer", "mf_value", "trap_moved", "max_centroid", "set_pieces",
-            "piece_sums"} <= compiled
+    assert {"infer", "trap_moved", "max_centroid", "set_pieces", "piece_sums",
+            "seg_end"} <= compiled
     assert "mf_values" not in compiled  # (the output grid's triangles: numpy)
+    assert "mf_value" not in compiled  # (other shapes than trapezoids: the general variant)
     assert not compiled & {"advance", "sense", "pre_engine", "post_engine"}  # no simulator
     assert not compiled & HELPERS, compiled & HELPERS  # the helper's, loaded from the cache
     # the general type-reductions are not compiled (the study needs only the exact one)

@@ -97,7 +97,7 @@ def test_kernels_cached_tells_the_engines_variants_apart(monkeypatch):
     from floats.fuzzy import _kernels, _membership
     from floats.sim import _common, tracksail
 
-    for disp in (tracksail.advance, _common.sense, _membership.mf_value, _kernels.infer_slices):
+    for disp in (tracksail.advance, _common.sense, _membership.trap_moved, _kernels.infer_slices):
         monkeypatch.setattr(disp._cache._cache_file, "_load_index", lambda: {"key": "file"})
 
     def infer_index(*variants):

@@ -9,20 +9,23 @@ having read only the cache indexes. Otherwise it calls ``say(COMPILING)`` and co
 on two processes when the engine's kernels are missing, and returns True; the run then loads
 every kernel from the cache. It compiles only what the run needs: the simulator's kernels of
 its boat model (and the fused control step's, for a fuzzy controller), and for a fuzzy
-controller the engine's ``infer`` variant of the centroid form with exact type-reduction
-(another type-reduction, centre of sets and general type-2 compile when the run first uses
-them, in the run's process).
+controller the engine's ``infer`` variant of the centroid form with exact type-reduction and
+trapezoid input sets (another type-reduction, centre of sets, other set shapes and general
+type-2 compile when the run first uses them, in the run's process).
 
 The split: a helper process (``python -m floats.control._firstrun MODEL``) compiles the
-type-reduction kernels and the pieces' ``seg_end`` (``floats.fuzzy._precompile``), says so on
-its stdout, then the simulator's kernels and the fused control step's; this process meanwhile
-compiles the membership kernels (from ``infer``'s argument types: the compiled system makes
-its output grid with numpy), the type-1 centroid of the aggregated set and the pieces' other
+type-reduction kernels (``floats.fuzzy._precompile``), says so on its stdout, then the
+simulator's kernels and the fused control step's; this process meanwhile compiles the
+trapezoids' membership kernel (from ``infer``'s argument types: the compiled system makes
+its output grid with numpy), the type-1 centroid of the aggregated set and the pieces'
 kernels, then, once the helper's are cached, the engine's ``infer`` (which only loads the
-kernels it calls). Measured per phase
-(CPU seconds, load ~7): this process 0.65 import + 3.25 membership + 2.27 pieces + 5.24 infer,
-the helper 0.47 + 4.36 type-reduction and seg_end + 5.53 simulator: the critical path is
-this process's 11.4 of the 21.8 in all. Each kernel compiles in one process only
+kernels it calls). Measured per kernel (wall seconds at load ~3, one process alone,
+``benchmarks/profile_compile.py``): this process ~1.5 import + 0.5 membership + 1.3 type-1
+centroid + 4.9 pieces (seg_end 2.6 of them) + 4.5 infer; the helper ~0.7 import + 3.1
+type-reduction + 9.8 simulator and control step. Before, the helper also compiled seg_end
+and this process every shape's membership kernel (mf_value, 2.5 s, and infer's own
+compilation grew with it): the helper was the critical path. Each kernel compiles in one
+process only
 (tests/control/test_firstrun.py). A failed helper costs nothing but time: what it did not
 cache compiles here when the run first calls it. Results do not depend on which process
 compiled a kernel.
@@ -70,7 +73,7 @@ def _engine_cached() -> bool:
     try:
         from floats.fuzzy import _kernels, _membership
 
-        if not _indexed(_membership.mf_value):
+        if not _indexed(_membership.trap_moved):
             return False
         idx = _kernels.infer._cache._cache_file._load_index()
         # an entry's key starts with the signature; infer's 5th argument is `general`
@@ -110,7 +113,6 @@ def _helper(model: str | None, engine: bool, fuzzy: bool) -> None:
         from floats.fuzzy import _precompile
 
         _precompile.compile_type_reduction()
-        _precompile.compile_pieces(sets=False)
         print("engine", flush=True)
     if model is None:
         return
@@ -162,7 +164,7 @@ def compile_first(kinds: Iterable[str], model: str | None = "tracksail",
             system = default_rudder_system()
             _precompile.compile_membership()
             _precompile.compile_t1_centroid()
-            _precompile.compile_pieces(ends=False)
+            _precompile.compile_pieces()
             if helper is not None:
                 helper.stdout.readline()  # the helper's engine kernels are cached ('' if it
                 helper.stdout.close()  # failed: infer then compiles them here)

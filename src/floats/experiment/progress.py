@@ -60,7 +60,7 @@ def kernels_cached(general: bool = False, slices: bool = False) -> bool | None:
             load = getattr(getattr(cache, "_cache_file", None), "_load_index", None)
             return None if load is None else load()
 
-        for disp in (tracksail.advance, _common.sense, _membership.mf_value) + (
+        for disp in (tracksail.advance, _common.sense, _membership.trap_moved) + (
                 (_kernels.infer_slices,) if slices else ()):
             idx = index(disp)
             if idx is None:

@@ -59,6 +59,10 @@ class CompiledSystem:
         k = len(out_labels)
         self.cons_t2 = system.output.is_type2
         self._t1_centroid = self.is_t1 and not self.cons_t2  # (any alg: the T1 centroid)
+        # every input set a trapezoid (triangle, shoulder), plain or moved: the only sets the
+        # study variant (general None) compiles; any other set takes the general variant
+        self._traps = bool(np.all((self.code_u == 0) & (self.mod_u <= 2)) and (
+            self.is_t1 or np.all((self.code_l == 0) & (self.mod_l <= 2))))
         self.cgrid = np.empty((k, system.n_points))
         self.cgrid_l = np.empty((k, system.n_points)) if self.cons_t2 else np.empty((0, 0))
         self.slo = np.zeros(k, dtype=np.int64)
@@ -187,10 +191,10 @@ class CompiledSystem:
         if arrays is None:
             arrays = self._arrays[form] = self._system_arrays(form)
         # general None: the kernel compiled for the centroid form's exact type-reduction alone
-        # (so that a first run compiles only that), which every type-1 system's centroid takes
-        # too
+        # and trapezoid input sets (so that a first run compiles only that), which every
+        # type-1 system's centroid takes too
         general = (None if form == _CENTROID and (alg == _EXACT or self._t1_centroid)
-                   else _GENERAL)
+                   and self._traps else _GENERAL)
         call = self._calls[type_reduction] = (_kernels.infer, form, alg, general, arrays)
         return call
 
@@ -219,7 +223,7 @@ class CompiledSystem:
         # (so that a first run compiles only that), which every type-1 system's centroid takes
         # too; written out here, because a method call costs a one-row call ~80 ns
         general = (None if form == _CENTROID and (alg == _EXACT or self._t1_centroid)
-                   else _GENERAL)
+                   and self._traps else _GENERAL)
         _kernels.infer(x, form, alg, no_fire, general, y, yl, yr, *arrays)
 
     def _pieces(self):

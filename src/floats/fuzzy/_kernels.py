@@ -165,6 +165,8 @@ def infer(
             if sets[1, m] == 0 and sets[2, m] <= 2:
                 uv = trap_moved(sets[2, m], par_u[m, 0], par_u[m, 1], par_u[m, 2], par_u[m, 3],
                                  par_u[m, 4], par_u[m, 5], v)
+            elif general is None:  # (never: the study variant is for trapezoid sets only)
+                uv = np.nan
             else:
                 uv = mf_value(sets[1, m], sets[2, m], par_u, m, plx, ply, v)
             mu_u[m] = uv
@@ -172,6 +174,8 @@ def infer(
                 if sets[3, m] == 0 and sets[4, m] <= 2:
                     lv = trap_moved(sets[4, m], par_l[m, 0], par_l[m, 1], par_l[m, 2],
                                      par_l[m, 3], par_l[m, 4], par_l[m, 5], v)
+                elif general is None:
+                    lv = np.nan
                 else:
                     lv = mf_value(sets[3, m], sets[4, m], par_l, m, plx, ply, v)
                 mu_l[m] = lv if lv < uv else uv

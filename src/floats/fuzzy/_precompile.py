@@ -68,17 +68,19 @@ def compile_pieces(sets: bool = True, ends: bool = True):
     return seg_end(x, cg, iw, pw, nu, nl, lo, hi, 0.0, 7.0, np.bool_(False))
 
 
-def compile_membership() -> None:
+def compile_membership(general: bool = False) -> None:
     """Compile (or load from numba's cache) the membership kernels with the argument types
     :func:`infer` calls them with (from the types, without running them: the compiled system
     makes its output grid of triangles and trapezoids with numpy, so nothing else compiles
-    them first)."""
+    them first): the trapezoids' (all the study variant calls) and, with ``general``, every
+    other shape's (the general variant's)."""
     from numba import types
 
     f64 = types.float64
     vec = types.Array(f64, 1, "C")
-    mf_value.compile((types.int64, types.int64, types.Array(f64, 2, "C"), types.int64, vec,
-                      vec, f64))
+    if general:
+        mf_value.compile((types.int64, types.int64, types.Array(f64, 2, "C"), types.int64,
+                          vec, vec, f64))
     trap_moved.compile((types.int64,) + (f64,) * 7)
 
 

@@ -115,7 +115,7 @@ class ZSliceSystem:
                 *shared[4:8], *(_stack([a[i] for a in per_slice]) for i in (8, 9, 10, 11)))
         # (the exact centroid's kernel only when every slice takes it, whatever its type)
         general = (None if form == _codes.FORM_CENTROID and alg == _codes.ALG_EXACT
-                   else _codes.GENERAL)
+                   and all(c._traps for c in self.parts) else _codes.GENERAL)
         _kernels.infer_slices(x, form, alg, general, *st, ys, yls, yrs)
         return ys, yls, yrs
 
