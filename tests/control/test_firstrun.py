@@ -3,7 +3,8 @@ and `floats run`'s forkserver call) in a fresh numba cache, for the engine (as `
 control`; the simulator's kernels a helper compiles by sailing a run): it says it compiles,
 splits the engine's kernels over two processes without compiling any of them twice (that
 works only while floats.fuzzy._precompile compiles them with exactly the argument types infer
-calls them with; this process compiles none of the helper's: the type-reduction kernels),
+calls them with; this process compiles none of the helper's: the type-reduction kernels and
+the type-1 centroid),
 compiles only the study's variant of the engine (trapezoid sets: no other shape's kernel),
 leaves everything in the cache (a second process compiles nothing and says nothing, and
 infers the same bits)."""
@@ -43,7 +44,7 @@ print(json.dumps({"first": first, "said": said, "compiled": sorted(before), "var
                   "needs": _firstrun.needs_compiling(["t1"], None)}))
 """
 
-HELPERS = {"reduce_interval", "centroid", "_sums", "_exact"}
+HELPERS = {"reduce_interval", "centroid", "_sums", "_exact", "max_centroid", "_max_at"}
 
 
 def _run(cache):
@@ -59,8 +60,7 @@ def test_a_first_run_compiles_on_two_processes_once(tmp_path):
     assert first["first"] is True
     assert first["said"] == ["compiling kernels (first run only)…"]
     compiled = set(first["compiled"])
-    assert {"infer", "trap_moved", "max_centroid", "set_pieces", "piece_sums",
-            "seg_end"} <= compiled
+    assert {"infer", "trap_moved", "set_pieces", "piece_sums", "seg_end"} <= compiled
     assert "mf_values" not in compiled  # (the output grid's triangles: numpy)
     assert "mf_value" not in compiled  # (other shapes than trapezoids: the general variant)
     assert not compiled & {"advance", "sense", "pre_engine", "post_engine"}  # no simulator

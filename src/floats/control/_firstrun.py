@@ -14,18 +14,18 @@ trapezoid input sets (another type-reduction, centre of sets, other set shapes a
 type-2 compile when the run first uses them, in the run's process).
 
 The split: a helper process (``python -m floats.control._firstrun MODEL``) compiles the
-type-reduction kernels (``floats.fuzzy._precompile``), says so on its stdout, then the
-simulator's kernels and the fused control step's; this process meanwhile compiles the
-trapezoids' membership kernel (from ``infer``'s argument types: the compiled system makes
-its output grid with numpy), the type-1 centroid of the aggregated set and the pieces'
-kernels, then, once the helper's are cached, the engine's ``infer`` (which only loads the
-kernels it calls). Measured per kernel (wall seconds at load ~3, one process alone,
-``benchmarks/profile_compile.py``): this process ~1.5 import + 0.5 membership + 1.3 type-1
-centroid + 4.9 pieces (seg_end 2.6 of them) + 4.5 infer; the helper ~0.7 import + 3.1
-type-reduction + 9.8 simulator and control step. Before, the helper also compiled seg_end
-and this process every shape's membership kernel (mf_value, 2.5 s, and infer's own
-compilation grew with it): the helper was the critical path. Each kernel compiles in one
-process only
+type-reduction kernels and the type-1 centroid of the aggregated set
+(``floats.fuzzy._precompile``), says so on its stdout, then the simulator's kernels and the
+fused control step's; this process meanwhile compiles the trapezoids' membership kernel (from
+``infer``'s argument types: the compiled system makes its output grid with numpy) and the
+pieces' kernels, then, once the helper's are cached, the engine's ``infer`` (which only loads
+the kernels it calls). Measured per kernel (wall seconds at load ~3, one process alone,
+``benchmarks/profile_compile.py``): this process ~1.5 import + 0.5 membership + 4.9 pieces
+(seg_end 2.6 of them) + 4.5 infer; the helper ~0.7 import + 3.1 type-reduction + 1.3 type-1
+centroid + 9.8 simulator and control step; in CPU seconds of a whole first run (load ~3.5)
+this process ~10.2-11.8, the helper ~9.1-9.8. Before, the helper compiled seg_end and this
+process every shape's membership kernel (mf_value, 2.5 s, and infer's own compilation grew
+with it). Each kernel compiles in one process only
 (tests/control/test_firstrun.py). A failed helper costs nothing but time: what it did not
 cache compiles here when the run first calls it. Results do not depend on which process
 compiled a kernel.
@@ -113,6 +113,7 @@ def _helper(model: str | None, engine: bool, fuzzy: bool) -> None:
         from floats.fuzzy import _precompile
 
         _precompile.compile_type_reduction()
+        _precompile.compile_t1_centroid()
         print("engine", flush=True)
     if model is None:
         return
@@ -163,7 +164,6 @@ def compile_first(kinds: Iterable[str], model: str | None = "tracksail",
 
             system = default_rudder_system()
             _precompile.compile_membership()
-            _precompile.compile_t1_centroid()
             _precompile.compile_pieces()
             if helper is not None:
                 helper.stdout.readline()  # the helper's engine kernels are cached ('' if it

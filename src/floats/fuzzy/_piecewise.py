@@ -219,7 +219,7 @@ def piece_sums(pre, iw, pw, r, n):
         pw[o + 3, j] = s1
 
 
-@njit(cache=True, error_model="numpy", no_cpython_wrapper=True)
+@njit(cache=True, error_model="numpy", no_cpython_wrapper=True, inline="always")
 def _switched(pre, iw, pw, nu, nl, s, ju, jl, right, sl0, sl1):
     """(piece of u, piece of l, D, N) at switch point s: points i < s on the upper set and the
     rest on the lower (yl), or i >= s on the upper (``right``, yr); the pieces are walked to
