@@ -3,6 +3,7 @@ dispatcher the compiled overload is called directly, for every kind of input arr
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
@@ -72,3 +73,41 @@ def test_one_row_fast_path_takes_only_the_kernels_kind_of_row():
     for bad in (np.zeros(3), np.zeros(1), np.zeros(0)):
         with pytest.raises(FloatsError, match=r"x: expected shape \(n, 2\)"):
             t1.evaluate(bad)
+
+
+def _gaussian_inputs(system):
+    """``system`` with every input set a Gaussian of the triangle's centre and half-width / 2."""
+    from dataclasses import replace
+
+    from floats.fuzzy import Gaussian, Term
+
+    def gauss(t):
+        a, b, c = (t.mf.a, t.mf.b, t.mf.c) if hasattr(t.mf, "c") else (None, None, None)
+        if a is None or not (math.isfinite(a) and math.isfinite(c)):
+            return t
+        return Term(t.label, Gaussian(b, max((c - a) / 4.0, 1.0)))
+
+    return replace(system, inputs=tuple(replace(v, terms=tuple(gauss(t) for t in v.terms))
+                                        for v in system.inputs))
+
+
+def test_the_study_variant_is_for_trapezoid_sets_only():
+    """The centroid's exact variant (general None) compiles only the trapezoid sets' membership
+    (a first run compiles no other shape's kernel); a system with other shapes takes the
+    general variant, and a trapezoid system gives the same bits in either variant."""
+    it2 = fou_shift(load_system(REF), 10.0)
+    x = _rows()
+    study = it2.evaluate(x, "exact")
+    c = it2.compiled()
+    assert c._traps and c._calls["exact"][3] is None
+    c._traps = False  # the same system through the general variant
+    c._calls.clear()
+    general = it2.evaluate(x, "exact")
+    assert c._calls["exact"][3] is not None
+    for a, b in zip(study, general):
+        assert a.tobytes() == b.tobytes()
+    gauss = _gaussian_inputs(load_system(REF))
+    assert any(t.mf.__class__.__name__ == "Gaussian" for v in gauss.inputs for t in v.terms)
+    y = gauss.evaluate(x, "exact")
+    assert not gauss.compiled()._traps and gauss.compiled()._calls["exact"][3] is not None
+    assert np.isfinite(y.y).all()
