@@ -151,3 +151,26 @@ def test_the_gym_envs_compile_their_boats_kernels_when_made_and_say_so(monkeypat
         warnings.simplefilter("error")
         SailingEnv()
         SailingVectorEnv(2)
+
+
+def test_a_design_of_other_shapes_does_not_call_the_study_variant(tmp_path):
+    """A design file with Gaussian input sets takes the engine's general variant (the study
+    variant compiles only triangles, trapezoids and shoulders), so a first run does not
+    compile the study variant for it."""
+    from dataclasses import replace
+
+    from floats.control import ControllerSpec
+    from floats.control._firstrun import uses_study_variant
+    from floats.control.episode import fuzzy_system_for
+    from floats.fuzzy import Gaussian, Term, save_system
+
+    base = fuzzy_system_for(ControllerSpec("t1"))
+    first = base.inputs[0]
+    t0 = first.terms[len(first.terms) // 2]
+    gauss = replace(base, inputs=(replace(first, terms=tuple(
+        Term(t.label, Gaussian(0.0, 10.0)) if t is t0 else t for t in first.terms)),
+        *base.inputs[1:]))
+    path = save_system(gauss, tmp_path / "gauss.toml")
+    assert uses_study_variant(ControllerSpec("t1"))
+    assert uses_study_variant(ControllerSpec("t1", design=str(path))) is False
+    assert uses_study_variant(ControllerSpec("it2", fou=10.0, design=str(path))) is False

@@ -85,13 +85,27 @@ def _engine_cached() -> bool:
 def uses_study_variant(spec) -> bool:
     """Whether a run of the ControllerSpec ``spec`` calls the engine's study variant (a T1 or
     IT2 controller, centroid form, exact type-reduction for IT2; any type-reduction is exact
-    for a type-1 centroid) rather than its general one or general type-2's kernel."""
+    for a type-1 centroid; every input set a triangle, trapezoid or shoulder, as in the
+    shipped designs) rather than its general one or general type-2's kernel."""
     if spec.kind not in ("t1", "it2"):
         return False
     from floats.fuzzy import parse_type_reduction
 
     form, alg = parse_type_reduction(spec.type_reduction)
-    return form == "centroid" and (spec.kind == "t1" or alg == "exact")
+    if not (form == "centroid" and (spec.kind == "t1" or alg == "exact")):
+        return False
+    try:  # (a design file may have other shapes: those take the general variant)
+        from floats.control.episode import fuzzy_system_for
+        from floats.fuzzy.sets import encode_term
+
+        for var in fuzzy_system_for(spec).inputs:
+            for term in var.terms:
+                (cu, mu, _), (cl, ml, _) = encode_term(term.mf, [])
+                if not (cu == 0 and mu <= 2 and cl == 0 and ml <= 2):
+                    return False
+    except Exception:  # noqa: BLE001 - a bad design is the run's to report: assume the study's
+        return True
+    return True
 
 
 def needs_compiling(kinds: Iterable[str], model: str | None = "tracksail",
