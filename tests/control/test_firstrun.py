@@ -4,8 +4,10 @@ control`; the simulator's kernels a helper compiles by sailing a run): it says i
 splits the engine's kernels over two processes without compiling any of them twice (that
 works only while floats.fuzzy._precompile compiles them with exactly the argument types infer
 calls them with; this process compiles none of the helper's: the type-reduction kernels and
-the pieces' seg_end), compiles only the study's variant of the engine, leaves everything in
-the cache (a second process compiles nothing and says nothing, and infers the same bits)."""
+the type-1 centroid),
+compiles only the study's variant of the engine (trapezoid sets: no other shape's kernel),
+leaves everything in the cache (a second process compiles nothing and says nothing, and
+infers the same bits)."""
 
 from __future__ import annotations
 
@@ -42,7 +44,7 @@ print(json.dumps({"first": first, "said": said, "compiled": sorted(before), "var
                   "needs": _firstrun.needs_compiling(["t1"], None)}))
 """
 
-HELPERS = {"reduce_interval", "centroid", "_sums", "_exact", "seg_end", "_switched"}
+HELPERS = {"reduce_interval", "centroid", "_sums", "_exact", "max_centroid", "_max_at"}
 
 
 def _run(cache):
@@ -58,9 +60,9 @@ def test_a_first_run_compiles_on_two_processes_once(tmp_path):
     assert first["first"] is True
     assert first["said"] == ["compiling kernels (first run only)…"]
     compiled = set(first["compiled"])
-    assert {"infer", "mf_value", "trap_moved", "max_centroid", "set_pieces",
-            "piece_sums"} <= compiled
+    assert {"infer", "trap_moved", "set_pieces", "piece_sums", "seg_end"} <= compiled
     assert "mf_values" not in compiled  # (the output grid's triangles: numpy)
+    assert "mf_value" not in compiled  # (other shapes than trapezoids: the general variant)
     assert not compiled & {"advance", "sense", "pre_engine", "post_engine"}  # no simulator
     assert not compiled & HELPERS, compiled & HELPERS  # the helper's, loaded from the cache
     # the general type-reductions are not compiled (the study needs only the exact one)
@@ -149,3 +151,26 @@ def test_the_gym_envs_compile_their_boats_kernels_when_made_and_say_so(monkeypat
         warnings.simplefilter("error")
         SailingEnv()
         SailingVectorEnv(2)
+
+
+def test_a_design_of_other_shapes_does_not_call_the_study_variant(tmp_path):
+    """A design file with Gaussian input sets takes the engine's general variant (the study
+    variant compiles only triangles, trapezoids and shoulders), so a first run does not
+    compile the study variant for it."""
+    from dataclasses import replace
+
+    from floats.control import ControllerSpec
+    from floats.control._firstrun import uses_study_variant
+    from floats.control.episode import fuzzy_system_for
+    from floats.fuzzy import Gaussian, Term, save_system
+
+    base = fuzzy_system_for(ControllerSpec("t1"))
+    first = base.inputs[0]
+    t0 = first.terms[len(first.terms) // 2]
+    gauss = replace(base, inputs=(replace(first, terms=tuple(
+        Term(t.label, Gaussian(0.0, 10.0)) if t is t0 else t for t in first.terms)),
+        *base.inputs[1:]))
+    path = save_system(gauss, tmp_path / "gauss.toml")
+    assert uses_study_variant(ControllerSpec("t1"))
+    assert uses_study_variant(ControllerSpec("t1", design=str(path))) is False
+    assert uses_study_variant(ControllerSpec("it2", fou=10.0, design=str(path))) is False

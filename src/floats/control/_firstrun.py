@@ -9,20 +9,23 @@ having read only the cache indexes. Otherwise it calls ``say(COMPILING)`` and co
 on two processes when the engine's kernels are missing, and returns True; the run then loads
 every kernel from the cache. It compiles only what the run needs: the simulator's kernels of
 its boat model (and the fused control step's, for a fuzzy controller), and for a fuzzy
-controller the engine's ``infer`` variant of the centroid form with exact type-reduction
-(another type-reduction, centre of sets and general type-2 compile when the run first uses
-them, in the run's process).
+controller the engine's ``infer`` variant of the centroid form with exact type-reduction and
+trapezoid input sets (another type-reduction, centre of sets, other set shapes and general
+type-2 compile when the run first uses them, in the run's process).
 
 The split: a helper process (``python -m floats.control._firstrun MODEL``) compiles the
-type-reduction kernels and the pieces' ``seg_end`` (``floats.fuzzy._precompile``), says so on
-its stdout, then the simulator's kernels and the fused control step's; this process meanwhile
-compiles the membership kernels (from ``infer``'s argument types: the compiled system makes
-its output grid with numpy), the type-1 centroid of the aggregated set and the pieces' other
-kernels, then, once the helper's are cached, the engine's ``infer`` (which only loads the
-kernels it calls). Measured per phase
-(CPU seconds, load ~7): this process 0.65 import + 3.25 membership + 2.27 pieces + 5.24 infer,
-the helper 0.47 + 4.36 type-reduction and seg_end + 5.53 simulator: the critical path is
-this process's 11.4 of the 21.8 in all. Each kernel compiles in one process only
+type-reduction kernels and the type-1 centroid of the aggregated set
+(``floats.fuzzy._precompile``), says so on its stdout, then the simulator's kernels and the
+fused control step's; this process meanwhile compiles the trapezoids' membership kernel (from
+``infer``'s argument types: the compiled system makes its output grid with numpy) and the
+pieces' kernels, then, once the helper's are cached, the engine's ``infer`` (which only loads
+the kernels it calls). Measured per kernel (wall seconds at load ~3, one process alone,
+``benchmarks/profile_compile.py``): this process ~1.5 import + 0.5 membership + 4.9 pieces
+(seg_end 2.6 of them) + 4.5 infer; the helper ~0.7 import + 3.1 type-reduction + 1.3 type-1
+centroid + 9.8 simulator and control step; in CPU seconds of a whole first run (load ~3.5)
+this process ~10.2-11.8, the helper ~9.1-9.8. Before, the helper compiled seg_end and this
+process every shape's membership kernel (mf_value, 2.5 s, and infer's own compilation grew
+with it). Each kernel compiles in one process only
 (tests/control/test_firstrun.py). A failed helper costs nothing but time: what it did not
 cache compiles here when the run first calls it. Results do not depend on which process
 compiled a kernel.
@@ -70,7 +73,7 @@ def _engine_cached() -> bool:
     try:
         from floats.fuzzy import _kernels, _membership
 
-        if not _indexed(_membership.mf_value):
+        if not _indexed(_membership.trap_moved):
             return False
         idx = _kernels.infer._cache._cache_file._load_index()
         # an entry's key starts with the signature; infer's 5th argument is `general`
@@ -82,13 +85,27 @@ def _engine_cached() -> bool:
 def uses_study_variant(spec) -> bool:
     """Whether a run of the ControllerSpec ``spec`` calls the engine's study variant (a T1 or
     IT2 controller, centroid form, exact type-reduction for IT2; any type-reduction is exact
-    for a type-1 centroid) rather than its general one or general type-2's kernel."""
+    for a type-1 centroid; every input set a triangle, trapezoid or shoulder, as in the
+    shipped designs) rather than its general one or general type-2's kernel."""
     if spec.kind not in ("t1", "it2"):
         return False
     from floats.fuzzy import parse_type_reduction
 
     form, alg = parse_type_reduction(spec.type_reduction)
-    return form == "centroid" and (spec.kind == "t1" or alg == "exact")
+    if not (form == "centroid" and (spec.kind == "t1" or alg == "exact")):
+        return False
+    try:  # (a design file may have other shapes: those take the general variant)
+        from floats.control.episode import fuzzy_system_for
+        from floats.fuzzy.sets import encode_term
+
+        for var in fuzzy_system_for(spec).inputs:
+            for term in var.terms:
+                (cu, mu, _), (cl, ml, _) = encode_term(term.mf, [])
+                if not (cu == 0 and mu <= 2 and cl == 0 and ml <= 2):
+                    return False
+    except Exception:  # noqa: BLE001 - a bad design is the run's to report: assume the study's
+        return True
+    return True
 
 
 def needs_compiling(kinds: Iterable[str], model: str | None = "tracksail",
@@ -110,7 +127,7 @@ def _helper(model: str | None, engine: bool, fuzzy: bool) -> None:
         from floats.fuzzy import _precompile
 
         _precompile.compile_type_reduction()
-        _precompile.compile_pieces(sets=False)
+        _precompile.compile_t1_centroid()
         print("engine", flush=True)
     if model is None:
         return
@@ -161,8 +178,7 @@ def compile_first(kinds: Iterable[str], model: str | None = "tracksail",
 
             system = default_rudder_system()
             _precompile.compile_membership()
-            _precompile.compile_t1_centroid()
-            _precompile.compile_pieces(ends=False)
+            _precompile.compile_pieces()
             if helper is not None:
                 helper.stdout.readline()  # the helper's engine kernels are cached ('' if it
                 helper.stdout.close()  # failed: infer then compiles them here)
