@@ -205,52 +205,6 @@ def test_store_trace_reader_inflates_only_what_is_read(tmp_path):
             got["time_s"]
 
 
-def test_trace_reader_arrays_are_numpys_and_damage_is_refused_as_numpy_refuses_it(tmp_path):
-    """The course figures' arrays are read straight from the blob (1-D float64 members):
-    the same arrays numpy.load gives (values, dtype, writeable); other members go through
-    numpy.load; a member whose bytes no longer match its CRC-32 is not read by the fast path
-    and fails as numpy.load fails on it."""
-    import io
-
-    from floats.analysis.build import TrackReader, _npy_member
-    from floats.experiment.traces import encode_trace
-
-    trace = {"x_m": np.linspace(-3.0, 7.0, 101), "y_m": np.arange(101.0) ** 0.5,
-             "waypoint_index": np.arange(101) % 3, "empty": np.zeros(0)}
-    blob = encode_trace(trace)
-    i = blob.index(b"y_m.npy") + len(b"y_m.npy") + 40  # inside y_m's deflated data
-    damaged = blob[:i] + bytes([blob[i] ^ 0x10]) + blob[i + 1:]
-    db = tmp_path / "floats.sqlite"
-    con = sqlite3.connect(db)
-    con.execute("CREATE TABLE meta(name TEXT PRIMARY KEY, value TEXT)")
-    con.execute("INSERT INTO meta VALUES ('schema_version', '1')")
-    con.execute("CREATE TABLE traces(key TEXT PRIMARY KEY, npz BLOB)")
-    con.executemany("INSERT INTO traces VALUES (?, ?)", [("k", blob), ("bad", damaged)])
-    con.commit()
-    con.close()
-    ref = np.load(io.BytesIO(blob))
-    import zipfile
-
-    z = zipfile.ZipFile(io.BytesIO(blob))
-    assert _npy_member(blob, z.getinfo("x_m.npy")) is not None
-    assert _npy_member(blob, z.getinfo("waypoint_index.npy")) is None  # not float64: numpy
-    assert _npy_member(damaged, zipfile.ZipFile(io.BytesIO(damaged)).getinfo("y_m.npy")) is None
-    with TrackReader(tmp_path) as read:
-        got = read("k")
-        assert list(got) == ref.files
-        for k in ref.files:
-            a, b = got[k], ref[k]
-            assert a.dtype == b.dtype and a.shape == b.shape and a.tobytes() == b.tobytes()
-            assert a.flags.writeable and a.flags.c_contiguous
-        bad = read("bad")
-        assert np.array_equal(bad["x_m"], trace["x_m"])  # an intact member still reads
-        with pytest.raises(Exception) as mine:
-            bad["y_m"]
-        with pytest.raises(Exception) as numpys:
-            np.load(io.BytesIO(damaged))["y_m"]
-        assert type(mine.value) is type(numpys.value)
-
-
 def test_prune_resolver_is_path_resolve(tmp_path):
     """prune_report resolves each folder once: the same real paths as Path.resolve, through
     links to files and folders, '..' and missing files."""

@@ -12,12 +12,8 @@ so that they do not import each other.
 from __future__ import annotations
 
 import html
-import io
 import os
 import re
-import struct
-import zipfile
-import zlib
 from collections.abc import Callable, Mapping
 from pathlib import Path
 
@@ -184,6 +180,8 @@ class TrackReader:
             self._reader = self._con = None
 
     def __call__(self, key: str):
+        import io
+
         from floats.experiment import store
 
         if self._con is None:
@@ -192,97 +190,33 @@ class TrackReader:
         row = self._con.execute("SELECT npz FROM traces WHERE key = ?", (str(key),)).fetchone()
         if row is None:
             return None
-        blob = row[0]
         try:
-            if isinstance(blob, bytes) and blob[:4] in _ZIP_STARTS:  # what np.load opens
-                return _LazyTrace(blob, zipfile.ZipFile(io.BytesIO(blob)))
-            return _LazyTrace(blob, np.load(io.BytesIO(blob), allow_pickle=False))
+            return _LazyTrace(np.load(io.BytesIO(row[0]), allow_pickle=False))
         except Exception:  # noqa: BLE001 - let the store name the damage
             return store.read_trace(self.exp_dir, key)
 
 
-_ZIP_STARTS = (b"PK\x03\x04", b"PK\x05\x06")  # np.load reads these as npz archives
-# The .npy header floats's trace codec (and numpy.save) writes for a 1-D float64 array.
-_NPY_F8 = re.compile(rb"\{'descr': '<f8', 'fortran_order': False, 'shape': \((\d+),\), \} *\n")
-
-
-def _npy_member(blob: bytes, info: zipfile.ZipInfo) -> np.ndarray | None:
-    """The 1-D float64 array of a trace's member as ``numpy.load`` gives it (the same values,
-    a new writeable array), read straight from the blob: its local header, the inflated bytes
-    checked against the recorded size and CRC-32 (as zipfile checks them) and the array
-    header; None for anything else (another dtype or layout, an odd or damaged member),
-    which ``numpy.load`` then reads (or refuses) as before. A course figure reads two arrays
-    of each of ~400 traces: numpy's member reading was ~0.1 CPU-s of the report."""
-    at = info.header_offset
-    head = blob[at:at + 30]
-    if len(head) != 30 or head[:4] != b"PK\x03\x04":
-        return None
-    flags, method = struct.unpack("<HH", head[6:10])
-    n, e = struct.unpack("<HH", head[26:30])
-    if ((flags | info.flag_bits) & 0x61 or method != info.compress_type
-            or blob[at + 30:at + 30 + n] != info.orig_filename.encode(
-                "utf-8" if info.flag_bits & 0x800 else "cp437")):
-        return None
-    start = at + 30 + n + e
-    data = blob[start:start + info.compress_size]
-    if info.compress_type == zipfile.ZIP_DEFLATED:
-        try:
-            raw = zlib.decompress(data, -15)
-        except zlib.error:
-            return None
-    elif info.compress_type == zipfile.ZIP_STORED:
-        raw = data
-    else:
-        return None
-    if (len(raw) != info.file_size or zlib.crc32(raw) != info.CRC
-            or raw[:8] != b"\x93NUMPY\x01\x00"):
-        return None
-    size = 10 + struct.unpack("<H", raw[8:10])[0]
-    m = _NPY_F8.fullmatch(raw, 10, size)
-    if m is None or len(raw) != size + 8 * int(m.group(1)):
-        return None
-    return np.frombuffer(raw, dtype="<f8", offset=size).copy()
-
-
 class _LazyTrace(Mapping):
     """A kept trace whose arrays are inflated when first read (a figure needing ``x_m`` and
-    ``y_m`` never pays for the other ten). ``archive``: the blob's ``zipfile.ZipFile`` (its
-    float64 members are read by :func:`_npy_member`, every other one by ``numpy.load``) or
-    what ``numpy.load`` opened it as."""
+    ``y_m`` never pays for the other ten)."""
 
-    def __init__(self, blob: bytes, archive):
-        self._blob = blob
-        self._zip = archive if isinstance(archive, zipfile.ZipFile) else None
-        self._npz = None if self._zip is not None else archive
-        if self._zip is not None:  # the names numpy's NpzFile gives the members
-            names = self._zip.namelist()
-            self._names = set(names)
-            self._files = [n[:-4] if n.endswith(".npy") else n for n in names]
-        else:
-            self._files = self._npz.files
+    def __init__(self, npz):
+        self._npz = npz
         self._arrays: dict = {}
 
     def __getitem__(self, key):
         if key not in self._arrays:
-            arr = None
-            if (self._zip is not None and isinstance(key, str) and key not in self._names
-                    and key + ".npy" in self._names):  # the member NpzFile would read
-                arr = _npy_member(self._blob, self._zip.getinfo(key + ".npy"))
-            if arr is None:
-                if self._npz is None:
-                    self._npz = np.load(io.BytesIO(self._blob), allow_pickle=False)
-                arr = self._npz[key]  # KeyError if the trace has no such array
-            self._arrays[key] = arr
+            self._arrays[key] = self._npz[key]  # KeyError if the trace has no such array
         return self._arrays[key]
 
     def __contains__(self, key) -> bool:
-        return key in self._files
+        return key in self._npz.files
 
     def __iter__(self):
-        return iter(self._files)
+        return iter(self._npz.files)
 
     def __len__(self) -> int:
-        return len(self._files)
+        return len(self._npz.files)
 
 
 def reproduce(out_dir="floats-paper", *, preset: str = "paper", executor: str = "local",
