@@ -1,7 +1,8 @@
 """The figures' speed-ups (kept figures, legends pasted from kept pixels, PNGs written from the
 Agg buffer, each axis' ticks computed once per draw and drawn by part, kept text layouts and
-glyphs, the warm-up of a figure process) change no pixel of what matplotlib draws without them (PNG: the same
-pixels and resolution; SVG: the same bytes), whatever was drawn before in the process."""
+glyphs, the warm-up of a figure process) change no pixel of what matplotlib draws without them
+(PNG: the same pixels and resolution; SVG: the same bytes), whatever was drawn before in the
+process."""
 
 import io
 
