@@ -225,3 +225,22 @@ def test_the_report_figures_draw_no_tick_one_by_one(tmp_path, monkeypatch):
     files = _draw_all(runs, tmp_path / "fig", svg=False)
     _trajectory(tmp_path / "fig")
     assert len(files) >= 5 and calls == []
+
+
+def test_a_matplotlib_without_the_internals_draws_every_tick_itself(tmp_path, monkeypatch):
+    """The batched ticks read matplotlib internals: the installed matplotlib has them all (so
+    the tests above draw by part); one that lacks any (another version's) draws every axis
+    itself, the same pixels, no error."""
+    from matplotlib.axis import Tick
+
+    _fresh(monkeypatch, True)
+    monkeypatch.setattr(figures, "_BATCHABLE", [])
+    assert figures._batchable()
+    ref = _trajectory(tmp_path / "ref")
+    monkeypatch.setattr(figures, "_BATCHABLE", [])
+    monkeypatch.setattr(figures, "_LINE_ATTRS", figures._LINE_ATTRS + ("_not_in_any",))
+    calls = []
+    draw = Tick.draw
+    monkeypatch.setattr(Tick, "draw", lambda self, r: (calls.append(self), draw(self, r)))
+    assert _trajectory(tmp_path / "new") == ref
+    assert not figures._batchable() and calls

@@ -512,7 +512,8 @@ class _ticks_batched:  # noqa: N801 - a context manager
     than 40 ticks) is drawn by matplotlib."""
 
     def __init__(self, fig):
-        self.axes = [a for ax in fig.axes for a in (ax.xaxis, ax.yaxis)] if BATCH_TICKS else []
+        self.axes = ([a for ax in fig.axes for a in (ax.xaxis, ax.yaxis)]
+                     if BATCH_TICKS and _batchable() else [])
 
     def __enter__(self):
         for axis in self.axes:
@@ -522,6 +523,43 @@ class _ticks_batched:  # noqa: N801 - a context manager
     def __exit__(self, *exc):
         for axis in self.axes:
             axis.__dict__.pop("draw", None)
+
+
+_BATCHABLE: list[bool] = []
+# the matplotlib internals the batched drawing reads (matplotlib 3.11, which the tests draw
+# with, has them all; an older one may not: its axes are drawn by matplotlib)
+_LINE_ATTRS = ("_sketch", "_path_effects", "_rasterized", "_agg_filter", "_markevery",
+               "_drawstyle", "_color", "_alpha", "_linewidth", "_linestyle", "_dash_pattern",
+               "_gapcolor", "_marker", "_markersize", "_markeredgewidth", "_markeredgecolor",
+               "_markerfacecolor", "_markerfacecoloralt", "_antialiased", "_dashcapstyle",
+               "_dashjoinstyle", "_solidcapstyle", "_solidjoinstyle", "_snap", "_clipon",
+               "clipbox", "_clippath", "_url", "_gid", "_transform", "_xorig", "_yorig")
+_TEXT_ATTRS = ("_bbox_patch", "_x", "_y", "_url", "_antialiased", "_clipon", "clipbox",
+               "_clippath", "_fontproperties", "_preprocess_math", "_get_layout",
+               "_set_gc_clip")
+_AXIS_ATTRS = ("_update_ticks", "_get_ticklabel_bboxes", "_update_label_position",
+               "_update_offset_text_position", "get_converter")
+
+
+def _batchable() -> bool:
+    """Whether this matplotlib has every internal :func:`_batched_draw` reads (checked once
+    per process): with another version's internals, every axis is drawn by matplotlib."""
+    if not _BATCHABLE:
+        from matplotlib.axis import Axis, Tick
+        from matplotlib.lines import Line2D
+        from matplotlib.text import Text
+
+        try:
+            line, text = Line2D([0], [0]), Text(0, 0, "0")
+            tick = Tick.__init__.__code__.co_names
+            ok = (all(hasattr(line, a) for a in _LINE_ATTRS)
+                  and all(hasattr(text, a) for a in _TEXT_ATTRS)
+                  and all(hasattr(Axis, a) for a in _AXIS_ATTRS)
+                  and hasattr(line._marker, "get_marker") and "_loc" in tick)
+        except Exception:  # noqa: BLE001 - any surprise: matplotlib draws
+            ok = False
+        _BATCHABLE.append(ok)
+    return _BATCHABLE[0]
 
 
 _MAX_BATCHED_TICKS = 40  # a longer NaN-separated line would be simplified by Agg (128 points)
