@@ -777,7 +777,10 @@ def _install_layout_memo() -> bool:
 
     def _get_layout(self, renderer):
         memo = getattr(_LOCAL, "layouts_on", None)
-        key = None if memo is None else _layout_key(self, renderer)
+        try:
+            key = None if memo is None else _layout_key(self, renderer)
+        except (AttributeError, TypeError):  # another matplotlib's internals: not kept
+            key = None
         if key is None:
             return original(self, renderer)
         hit = memo.get(key)
