@@ -170,3 +170,47 @@ def test_a_cached_report_names_its_files_as_asked(smoke, monkeypatch, drawn):
     assert again.index.resolve() == first.index.resolve()
     assert all(f.png.resolve().is_file() for f in again.figures)
     assert all(p.resolve().is_file() for p in again.table_files)
+
+
+def test_a_run_stored_before_the_runs_are_read_leaves_no_saved_report(tmp_path, smoke,
+                                                                        monkeypatch):
+    """The key is of the store as it was when the report began: when a commit changes the
+    store before its runs are read (the report may show another store than the key's), the
+    report is not saved under that key, and the next report writes it again; unchanged, it
+    is saved. The figure processes of a report with nothing saved start before the key."""
+    import shutil
+
+    from floats.experiment import store
+
+    started = []
+    real_start = cache.CachedFigurePool.start
+    monkeypatch.setattr(cache.CachedFigurePool, "start",
+                        lambda self: started.append(len(keys)) or real_start(self))
+    keys = []
+    real_key = cache.report_key
+    monkeypatch.setattr(cache, "report_key", lambda *a, **k: keys.append(1) or real_key(*a, **k))
+    real = store._read_runs
+    for changed in (True, False):
+        exp = tmp_path / f"exp-{changed}"
+        shutil.copytree(smoke, exp)
+        shutil.rmtree(exp / "report", ignore_errors=True)
+
+        def commit_then_read(d, exp=exp, changed=changed):
+            if changed:
+                with sqlite3.connect(exp / "floats.sqlite") as con:  # a run sailed again
+                    con.execute("UPDATE runs SET wall_time_s = wall_time_s + 1 "
+                                "WHERE rowid = 1")
+                    row = con.execute(f"SELECT {', '.join(store._RUN_FIELDS)} FROM runs "
+                                      "WHERE rowid = 1").fetchone()
+                    con.execute("UPDATE checks SET sha = ? WHERE key = ?",
+                                (store._row_sha(row), row[0]))
+            return real(d)
+
+        monkeypatch.setattr(store, "_read_runs", commit_then_read)
+        keys.clear()
+        started.clear()
+        build_report(exp, workers=1)
+        monkeypatch.setattr(store, "_read_runs", real)
+        assert started == [0]  # before the key
+        assert len(keys) == 2  # once as the report began, once its runs read
+        assert cache.saved_report_exists(exp / "report") is not changed

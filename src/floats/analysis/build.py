@@ -46,27 +46,36 @@ def build_report(exp_dir, *, fou: float | None = None, alpha: float = 0.0005,
     config = AnalysisConfig(alpha=alpha, test=test, fou=fou, dnf=dnf)
     from floats.analysis import cache  # an unchanged store's report is not written again
 
-    options = cache.report_options(fou=fou, alpha=alpha, test=test, dnf=dnf, figures=figures,
-                                   svg=svg)
-    key = cache.report_key(exp_dir, options)
-    cached = cache.load_report(exp_dir / "report", key)
-    if cached is not None:
-        if notify is not None:
-            notify(f"the report is up to date ({cache.cached_figures(exp_dir / 'report')} "
-                   "figures)")
-        return cached
-    spec = store.read_spec(exp_dir)
-    if notify is not None:
-        notify(f"writing the report ({cache.expected_figures(spec) if figures else 0} "
-               "figures)…")
-    # the figure processes start first: their matplotlib import overlaps reading the runs
-    pool = cache.CachedFigurePool(exp_dir / "report", workers, svg=svg).start() if figures \
-        else None
+    # the figure processes start first, their matplotlib import and warm-up overlapping the
+    # key, the spec and the runs' read: at once when no saved report could be returned
+    pool = None
+    if (figures and not cache.saved_report_exists(exp_dir / "report")
+            and store.store_path(exp_dir).is_file()):  # (no store: its error at once)
+        pool = cache.CachedFigurePool(exp_dir / "report", workers, svg=svg).start()
     try:
+        options = cache.report_options(fou=fou, alpha=alpha, test=test, dnf=dnf,
+                                       figures=figures, svg=svg)
+        key = cache.report_key(exp_dir, options)
+        cached = cache.load_report(exp_dir / "report", key)
+        if cached is not None:
+            if notify is not None:
+                notify(f"the report is up to date ({cache.cached_figures(exp_dir / 'report')} "
+                       "figures)")
+            return cached
+        spec = store.read_spec(exp_dir)
+        if notify is not None:
+            notify(f"writing the report ({cache.expected_figures(spec) if figures else 0} "
+                   "figures)…")
+        if figures and pool is None:
+            pool = cache.CachedFigurePool(exp_dir / "report", workers, svg=svg).start()
         # (the runs, and the planned count: every stored run is planned, or the read fails)
         runs, n_planned = store._read_runs(exp_dir)
         if runs["key"].size == 0:
             raise FloatsError(f"experiment: {str(exp_dir)!r} has no finished runs yet")
+        # the report is saved under the key only if no run came before the runs were read
+        # (the store's key again, now: while the figure processes warm up, not after them)
+        if key is not None and key != cache.report_key(exp_dir, options):
+            key = None
     except BaseException:
         if pool is not None:
             pool.close(cancel=True)
@@ -92,7 +101,7 @@ def build_report(exp_dir, *, fou: float | None = None, alpha: float = 0.0005,
                                extra_notes=tuple(extra), figures=figures, progress=progress,
                                workers=workers, pool=pool)
     prune_report(exp_dir / "report")
-    if key is not None and key == cache.report_key(exp_dir, options):  # no run came meanwhile
+    if key is not None:
         cache.save_report(exp_dir / "report", key, rep,
                           figures=pool.n_figures if pool is not None else 0)
     return rep

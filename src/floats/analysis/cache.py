@@ -142,6 +142,13 @@ def report_key(exp_dir, options: Mapping) -> str | None:
     return hashlib.sha256(f"{fp}\0{opts}\0{code_fingerprint()}".encode()).hexdigest()
 
 
+def saved_report_exists(out_dir) -> bool:
+    """Whether ``out_dir`` holds a saved report that :func:`load_report` could return (caching
+    on and its record there): when not, the report is written whatever its key, so its figure
+    processes can start before the key is computed."""
+    return enabled() and (Path(out_dir) / CACHE_DIR / "report.json").is_file()
+
+
 # ---- file states ------------------------------------------------------------------------
 
 
