@@ -49,8 +49,9 @@ def build_report(exp_dir, *, fou: float | None = None, alpha: float = 0.0005,
     # the figure processes start first, their matplotlib import and warm-up overlapping the
     # key, the spec and the runs' read: at once when no saved report could be returned
     pool = None
+    db = store.store_path(exp_dir)
     if (figures and not cache.saved_report_exists(exp_dir / "report")
-            and store.store_path(exp_dir).is_file()):  # (no store: its error at once)
+            and db.is_file() and not db.is_symlink()):  # (else the store's error at once)
         pool = cache.CachedFigurePool(exp_dir / "report", workers, svg=svg).start()
     try:
         options = cache.report_options(fou=fou, alpha=alpha, test=test, dnf=dnf,

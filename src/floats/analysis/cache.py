@@ -444,6 +444,8 @@ class CachedFigurePool(FigurePool):
         with self._lock:  # only what is still on disk as recorded
             keep = {k: e for k, e in self._entries.items()
                     if isinstance(e, dict) and _current(e)}
+        if not keep and not self._file.exists():  # nothing drawn, nothing recorded: no file
+            return  # (a report that failed first creates no report directory)
         try:
             _write_atomic(self._file, json.dumps({"figures": keep}, sort_keys=True).encode())
         except OSError:  # best effort
