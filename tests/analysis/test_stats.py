@@ -246,3 +246,41 @@ def test_normal_cdf_is_scipys_ndtr_loaded_without_the_special_package():
                          timeout=120)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == "ok"
+
+
+RACE = """
+import sys, threading, time
+import scipy
+from floats.analysis import stats
+go, bad = threading.Event(), []
+def other():  # imports scipy.special over and over while the CDF is loaded
+    go.wait()
+    t = time.perf_counter()
+    while time.perf_counter() - t < 0.2:
+        import scipy.special as s
+        if not hasattr(s, "ndtr"):
+            bad.append("the stand-in")
+            break
+th = threading.Thread(target=other)
+th.start()
+sys.setswitchinterval(1e-5)  # switch threads often: inside the loading, too
+go.set()
+f = stats._load_ndtr()
+th.join()
+import scipy.special
+assert f is scipy.special.ndtr and not bad, bad
+print("ok")
+"""
+
+
+def test_a_thread_importing_scipy_special_meanwhile_gets_the_real_package():
+    # While the CDF is loaded under a stand-in for scipy.special, another thread's import of
+    # scipy.special waits and gets the real package, never the stand-in (without the lock
+    # the stand-in holds, this failed in 5 runs of 5).
+    import subprocess
+    import sys
+
+    for _ in range(3):
+        out = subprocess.run([sys.executable, "-c", RACE], capture_output=True, text=True,
+                             timeout=120)
+        assert out.returncode == 0 and out.stdout.strip() == "ok", out.stderr

@@ -338,27 +338,40 @@ def _load_ndtr():
     ``scipy.special`` is already imported, that module is imported under a bare stand-in for
     its package (removed at once: a later ``import scipy.special`` runs the real ``__init__``,
     which picks the loaded module up); on any surprise (another scipy layout) the ordinary
-    import."""
+    import. Another thread importing ``scipy.special`` meanwhile must not get the stand-in:
+    it is marked as a package being imported (``__spec__._initializing``), which sends such
+    an import to the package's module lock, and that lock is held here until the stand-in is
+    gone, so that import waits and then imports the real package (importlib's deadlock
+    detection covers module locks)."""
     import sys
 
     if "scipy.special" not in sys.modules:
         try:
+            import importlib._bootstrap
+            import importlib.machinery
             import importlib.util
             import types
 
             import scipy
 
-            where = importlib.util.find_spec("scipy.special").submodule_search_locations
+            real = importlib.util.find_spec("scipy.special")
+            spec = importlib.machinery.ModuleSpec("scipy.special", None, is_package=True)
+            spec.submodule_search_locations = list(real.submodule_search_locations)
+            spec._initializing = True
             stand_in = types.ModuleType("scipy.special")
-            stand_in.__path__ = list(where)
-            sys.modules["scipy.special"] = stand_in
-            try:
-                from scipy.special._ufuncs import ndtr
-            finally:
-                if sys.modules.get("scipy.special") is stand_in:
-                    del sys.modules["scipy.special"]
-                if vars(scipy).get("special") is stand_in:  # (getattr would import it)
-                    del scipy.special
+            stand_in.__path__ = list(real.submodule_search_locations)
+            stand_in.__spec__ = spec
+            with importlib._bootstrap._ModuleLockManager("scipy.special"):
+                if "scipy.special" in sys.modules:  # another thread imported it just now
+                    raise ImportError("scipy.special is imported")
+                sys.modules["scipy.special"] = stand_in
+                try:
+                    from scipy.special._ufuncs import ndtr
+                finally:
+                    if sys.modules.get("scipy.special") is stand_in:
+                        del sys.modules["scipy.special"]
+                    if vars(scipy).get("special") is stand_in:  # (getattr would import it)
+                        del scipy.special
             if isinstance(ndtr, np.ufunc) and ndtr.__name__ == "ndtr":
                 return ndtr
         except Exception:  # noqa: BLE001 - not the layout expected: the ordinary import
