@@ -29,9 +29,28 @@ def test_figures_in_worker_processes_are_the_in_process_files(tmp_path):
     assert a.keys() == b.keys() and len(a) == 2 * len(one.figures) > 10
     assert [f.name for f in one.figures] == [f.name for f in two.figures]
     for name in a:
-        assert a[name] == b[name], name
+        assert a[name] == b[name], _which_differ(name, a[name], b[name])
     assert (tmp_path / "one" / "index.html").read_text() == \
         (tmp_path / "two" / "index.html").read_text().replace("/two/", "/one/")
+
+
+def _which_differ(name: str, x: bytes, y: bytes) -> str:
+    """What differs between two files of one figure: for a PNG, its pixels (where) or only
+    its compressed bytes."""
+    if not name.endswith(".png"):
+        return name
+    import io
+
+    import PIL.Image
+
+    px, py = (np.asarray(PIL.Image.open(io.BytesIO(d))) for d in (x, y))
+    if px.shape != py.shape:
+        return f"{name}: sizes {px.shape} and {py.shape}"
+    rows, cols = np.nonzero((px != py).any(axis=-1))
+    if rows.size == 0:
+        return f"{name}: the same pixels, other bytes"
+    return (f"{name}: {rows.size} pixels differ in rows {rows.min()}-{rows.max()}, "
+            f"columns {cols.min()}-{cols.max()} of {px.shape}")
 
 
 def test_figure_tasks_are_picklable_and_in_page_order(tmp_path):
