@@ -67,30 +67,16 @@ def test_the_speed_ups_draw_matplotlibs_bytes_in_any_order(tmp_path, monkeypatch
     assert len(figures._LOCAL.legends) > 4 and figures._LOCAL.text[2]  # kept and reused
 
 
-def test_the_png_writer_writes_the_buffer_and_its_resolution(tmp_path, monkeypatch):
-    import zlib
-
+def test_the_png_writer_writes_the_buffer_and_its_resolution(tmp_path):
     rng = np.random.default_rng(1)
     rgba = rng.integers(0, 256, (37, 53, 4), dtype=np.uint8)
-    rgba[:20] = 255  # runs, as in a figure's background
-    streams = []
-    for fast in (False, True):  # zlib, and ISA-L when installed (the fast-png extra)
-        monkeypatch.setattr(figures, "FAST_DEFLATE", fast)
-        data = figures._png_bytes(rgba, figures.DPI)
-        im = PIL.Image.open(io.BytesIO(data))
-        im.load()  # checks every chunk's CRC and the zlib stream
-        assert im.mode == "RGBA" and im.size == (53, 37)
-        assert np.array_equal(np.asarray(im), rgba)
-        assert im.info["dpi"] == PIL.Image.open(_savefig_png(tmp_path)).info["dpi"]
-        assert figures._png_bytes(rgba, figures.DPI) == data  # deterministic
-        streams.append(figures._deflate(b"\x00" * 1000 + bytes(range(256)) * 4))
-    assert zlib.decompress(streams[0]) == zlib.decompress(streams[1])
-    assert streams[0] == zlib.compress(b"\x00" * 1000 + bytes(range(256)) * 4, 1)
-    try:
-        import isal  # noqa: F401
-    except ImportError:
-        return
-    assert streams[1] != streams[0]  # ISA-L's own stream
+    data = figures._png_bytes(rgba, figures.DPI)
+    im = PIL.Image.open(io.BytesIO(data))
+    im.load()  # checks every chunk's CRC and the zlib stream
+    assert im.mode == "RGBA" and im.size == (53, 37)
+    assert np.array_equal(np.asarray(im), rgba)
+    assert im.info["dpi"] == PIL.Image.open(_savefig_png(tmp_path)).info["dpi"]
+    assert figures._png_bytes(rgba, figures.DPI) == data  # deterministic
 
 
 def _savefig_png(tmp_path):

@@ -19,8 +19,8 @@ every artist again for each file), so SVG, a third of the drawing time, is writt
 asked for (``FigureTask.svg``, ``FigurePool(svg=True)``, ``floats report --svg``). Each
 process keeps a figure per kind and reuses what does not change between figures: figure
 legends as pixels, text layouts and glyph bitmaps; each axis draws its ticks by part
-(:class:`_ticks_batched`); the PNG is compressed by ISA-L when installed (matplotlib's pixels
-all the same; see :func:`_write_png` and :func:`warm_figures`).
+(:class:`_ticks_batched`) (matplotlib's pixels all the same; see :func:`_write_png` and
+:func:`warm_figures`).
 
 matplotlib is imported inside the functions (the analysis package imports without it).
 """
@@ -1037,33 +1037,11 @@ def _write_png(fig, png: Path, legend) -> bool:
     return drawn
 
 
-# The PNG's zlib stream: by ISA-L (the ``isal`` package, the ``fast-png`` extra) when it is
-# installed, six times as fast as zlib's level 1 on these figures and a tenth smaller (the same
-# pixels: any zlib stream decodes to the same rows); else by zlib. ``FAST_DEFLATE = False``:
-# zlib always.
-FAST_DEFLATE = True
-
-
-def _deflate(data) -> bytes:
-    """``data`` (bytes-like) as one zlib stream, fast."""
-    import zlib
-
-    if FAST_DEFLATE:
-        try:
-            from isal import isal_zlib
-        except ImportError:
-            pass
-        else:
-            return isal_zlib.compress(data, 1)
-    return zlib.compress(data, 1)
-
-
 def _png_bytes(rgba: np.ndarray, dpi: float) -> bytes:
-    """An RGBA image (rows top down) as a PNG: 8-bit RGBA, every row unfiltered, one fast zlib
-    stream (:func:`_deflate`), its resolution (``pHYs``, as Pillow writes it) and no text.
-    The pixels ``savefig`` would write, in a file of about the same size written in a tenth
-    of Pillow's time (Pillow tries every row filter; the encoder was a quarter of a course
-    plot's time)."""
+    """An RGBA image (rows top down) as a PNG: 8-bit RGBA, every row unfiltered, zlib level 1,
+    its resolution (``pHYs``, as Pillow writes it) and no text. The pixels ``savefig`` would
+    write, in a slightly larger file (about a sixth) written in a third of Pillow's time
+    (Pillow tries every row filter; the encoder was a quarter of a course plot's time)."""
     import struct
     import zlib
 
@@ -1080,7 +1058,7 @@ def _png_bytes(rgba: np.ndarray, dpi: float) -> bytes:
     return b"".join([b"\x89PNG\r\n\x1a\n",
                      chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, 8, 6, 0, 0, 0)),
                      chunk(b"pHYs", struct.pack(">IIB", ppm, ppm, 1)),
-                     chunk(b"IDAT", _deflate(raw)),
+                     chunk(b"IDAT", zlib.compress(raw, 1)),  # (the buffer itself: no copy)
                      chunk(b"IEND", b"")])
 
 
