@@ -230,3 +230,25 @@ def test_a_matplotlib_without_the_internals_draws_every_tick_itself(tmp_path, mo
     monkeypatch.setattr(Tick, "draw", lambda self, r: (calls.append(self), draw(self, r)))
     assert _trajectory(tmp_path / "new") == ref
     assert not figures._batchable() and calls
+
+
+def test_a_waypoint_circles_limits_set_directly_are_add_patchs():
+    """The course plot adds its waypoint circles as artists and their bounding boxes to the
+    data limits itself (add_patch computes the same box from the circle's Bézier curves, at
+    an eighth of a course plot's time): the same data limits, so the same autoscaled axes."""
+    from matplotlib.figure import Figure
+    from matplotlib.patches import Ellipse
+
+    rng = np.random.default_rng(3)
+    for radius in (15.0, 2.5, 0.1, 7.3):
+        wps = rng.uniform(-900.0, 900.0, (5, 2))
+        fig = Figure()
+        ref, new = fig.add_subplot(121), fig.add_subplot(122)
+        for wx, wy in wps:
+            ref.add_patch(Ellipse((wx, wy), 2 * radius, 2 * radius, fill=False))
+            new.add_artist(Ellipse((wx, wy), 2 * radius, 2 * radius, fill=False))
+            new.update_datalim([(wx - radius, wy - radius), (wx + radius, wy + radius)])
+        assert ref.dataLim.bounds == new.dataLim.bounds, radius
+        ref.autoscale_view()
+        new.autoscale_view()
+        assert ref.get_xlim() == new.get_xlim() and ref.get_ylim() == new.get_ylim()

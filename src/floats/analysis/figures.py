@@ -1250,9 +1250,12 @@ def course_figure(
     for ax in axes:
         ax.set_xlim(lo - pad, hi + pad)
         for i, (wx, wy) in enumerate(wps):
-            # a circle in metres (an ellipse on screen when the axes are stretched)
-            ax.add_patch(Ellipse((wx, wy), 2 * radius, 2 * radius, fill=False, color="k",
-                                 lw=1.0))
+            # a circle in metres (an ellipse on screen when the axes are stretched); its data
+            # limits are its bounding box, set directly (add_patch computes them from the
+            # circle's Bézier curves: the same box, an eighth of a course plot's time)
+            ax.add_artist(Ellipse((wx, wy), 2 * radius, 2 * radius, fill=False, color="k",
+                                  lw=1.0))
+            ax.update_datalim([(wx - radius, wy - radius), (wx + radius, wy + radius)])
             ax.annotate(f"WP{i}", (wx, wy), textcoords="offset points", xytext=(8, -3),
                         fontsize=7)
     axes[0].set_ylabel("y, north (m)")
