@@ -163,6 +163,28 @@ def test_no_fire_and_nan_rows():
     assert r.y[3] == sl.y[0, 0]
 
 
+def test_k1_one_row_no_fire_and_nan_are_the_it2_answers():
+    # K = 1 answers through the IT2 slice system itself (its one-row path too): the same
+    # floats as the IT2 system for a 1-D row, a row firing nothing and a NaN row
+    x = Variable("x", (0, 10), (Term("a", ZSlices.from_fou(Triangle(0, 1, 2), 0.5, 1)),))
+    y = Variable("y", (0, 1), (Term("o", Triangle(0, 0.5, 1)),))
+    from floats.fuzzy import Rule
+
+    g = FuzzySystem((x,), y, (Rule({"x": "a"}, "o"),), no_fire=0.1)
+    it2 = FuzzySystem((Variable("x", (0, 10), (Term("a", ShiftedSet(Triangle(0, 1, 2), 0.5)),)),),
+                      y, (Rule({"x": "a"}, "o"),), no_fire=0.1)
+    for alg in ALL:
+        for row in ([1.3], [9.0], [np.nan]):
+            for _ in range(2):  # the first call and the resolved kernel's
+                a = it2.evaluate(np.array(row), alg)
+                b = g.evaluate(np.array(row), alg)
+                for f in ("y", "yl", "yr"):
+                    assert np.array_equal(getattr(a, f), getattr(b, f), equal_nan=True), alg
+    r = g.evaluate(np.array([9.0]))
+    assert r.y[0] == r.yl[0] == r.yr[0] == 0.1
+    assert np.isnan(g.evaluate(np.array([np.nan])).y[0])
+
+
 def _gt2_file_system():
     from floats.fuzzy import Rule
 

@@ -126,6 +126,11 @@ class ZSliceSystem:
         return SliceResult(self.z, ys, yls, yrs)
 
     def evaluate(self, x, type_reduction=None) -> Inference:
+        if self.n_slices == 1:
+            # K = 1: the slice's own IT2 inference (its one-row path included), which the
+            # recombination would return unchanged (z = 1: y * 1 / 1 is y; no rule fired or a
+            # NaN input give the IT2 system's no_fire and NaN, as here)
+            return self.parts[0].evaluate(x, type_reduction)
         x = self._rows(x)
         ys, yls, yrs = self._slices(x, type_reduction)
         n = x.shape[0]
