@@ -4,7 +4,13 @@ import numpy as np
 import pytest
 from scipy import stats as sst
 
-from floats.analysis.cells import DNF_PENALTY_DEG, AnalysisConfig, analyse, course_has_turns
+from floats.analysis.cells import (
+    DNF_PENALTY_DEG,
+    AnalysisConfig,
+    analyse,
+    check_fou_planned,
+    course_has_turns,
+)
 from floats.errors import FloatsError
 
 from .synthetic import make_runs
@@ -263,3 +269,15 @@ def test_pairing_by_replicate_is_intersect1ds():
         pt, pi = C._paired({"replicate": reps}, t1, it2)
         _, ia, ib = np.intersect1d(reps[t1], reps[it2], return_indices=True)
         assert np.array_equal(pt, t1[ia]) and np.array_equal(pi, it2[ib]), (rep_t, rep_i)
+
+
+def test_a_fou_the_spec_does_not_plan_fails_before_any_run_is_read():
+    spec = {"controllers": [{"kind": "t1", "fou": 0.0}, {"kind": "it2", "fou": 5.0},
+                            {"kind": "it2", "fou": 10.0}]}
+    with pytest.raises(FloatsError, match=r"^fou: no IT2 runs with FOU 7 \(run: 5, 10\)$"):
+        check_fou_planned(spec, 7.0)
+    check_fou_planned(spec, 10)  # planned: analyse checks the stored runs
+    check_fou_planned(spec, 0.0)  # (a FOU the spec has, on T1 only: analyse's to say)
+    per_input = {"controllers": [{"kind": "it2", "fou": {"e": 5.0, "de": 2.0}}]}
+    check_fou_planned(per_input, 7.0)  # per-input FOUs: left to analyse
+    check_fou_planned({}, 7.0)

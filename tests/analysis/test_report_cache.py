@@ -146,6 +146,23 @@ def test_reproduce_on_a_complete_store_says_so_at_once(smoke, capsys):
     assert cache.all_stored(smoke, load_preset("paper", check=False)) is None  # another grid
 
 
+def test_report_says_what_it_does_at_once(smoke, capsys, monkeypatch):
+    """``floats report`` names its work on stderr before doing it (piped too), ``--quiet``
+    does not; stdout is the report's path either way."""
+    monkeypatch.setenv("FLOATS_REPORT_WORKERS", "1")
+    assert main(["report", "--fou", "10", str(smoke)]) == 0  # other options: written again
+    captured = capsys.readouterr()
+    assert captured.err.strip() == "floats report: writing the report (8 figures)…"
+    assert captured.out.strip() == f"report: {smoke / 'report' / 'index.html'}"
+    assert main(["report", "--fou", "10", str(smoke)]) == 0
+    assert capsys.readouterr().err.strip() == ("floats report: the report is up to date "
+                                               "(8 figures)")
+    assert main(["report", "--quiet", str(smoke)]) == 0
+    captured = capsys.readouterr()
+    assert captured.err == ""
+    assert captured.out.strip() == f"report: {smoke / 'report' / 'index.html'}"
+
+
 def test_build_report_says_what_it_does(smoke):
     """The Python side of reproduce's first line (docs/report.md, Library API)."""
     lines = []

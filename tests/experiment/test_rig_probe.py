@@ -54,10 +54,16 @@ def _cli(capsys, *argv) -> tuple[int, str, str]:
 
 
 def _one_line(err: str, prog: str) -> str:
+    """The one error line of ``err`` (``floats PROG: error: ...``, no traceback), after at
+    most the command's notice of what it had started (``floats report: writing the report
+    (k figures)…``, said before the store is read)."""
     lines = err.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith(f"floats {prog}: error: "), err
+    notices = [ln for ln in lines[:-1] if ln.startswith(f"floats {prog}: ")
+               and ln.endswith("…") and ": error: " not in ln]
+    assert len(notices) == len(lines) - 1 <= 1, err
+    assert lines[-1].startswith(f"floats {prog}: error: "), err
     assert "Traceback" not in err
-    return lines[0]
+    return lines[-1]
 
 
 # -- 5: a closed stdout is a broken pipe ---------------------------------------------------

@@ -64,6 +64,10 @@ def build_report(exp_dir, *, fou: float | None = None, alpha: float = 0.0005,
                        "figures)")
             return cached
         spec = store.read_spec(exp_dir)
+        if fou is not None:  # a FOU the grid has not: that line alone, before any notice
+            from floats.analysis.cells import check_fou_planned
+
+            check_fou_planned(spec, fou)
         if notify is not None:
             notify(f"writing the report ({cache.expected_figures(spec) if figures else 0} "
                    "figures)…")

@@ -32,7 +32,7 @@ from __future__ import annotations
 
 import math
 import re
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -241,6 +241,24 @@ def arm_label(controller: str, fou: float, type_reduction: str = "",
 def _fmt_fou(fou: float) -> str:
     f = float(fou)
     return str(int(f)) if f == int(f) else f"{f:g}"
+
+
+def check_fou_planned(spec: Mapping, fou: float) -> None:
+    """Before any run is read: the error :func:`analyse` gives for a chosen ``fou`` that no
+    controller of the experiment's canonical ``spec`` has (so that a report fails at once,
+    with nothing but that line). Only where every controller's FOU is one number; a FOU that
+    is planned but has no stored run yet is still :func:`analyse`'s to find."""
+    planned, it2 = set(), set()
+    for c in spec.get("controllers") or ():
+        f = c.get("fou", 0.0)
+        if isinstance(f, Mapping) or isinstance(f, bool) or not isinstance(f, (int, float)):
+            return
+        planned.add(float(f))
+        if c.get("kind") == "it2":
+            it2.add(float(f))
+    if planned and float(fou) not in planned:
+        raise FloatsError(f"fou: no IT2 runs with FOU {_fmt_fou(fou)} "
+                          f"(run: {', '.join(_fmt_fou(f) for f in sorted(it2)) or 'none'})")
 
 
 # ------------------------------------------------------------------------------------------

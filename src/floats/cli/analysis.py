@@ -21,8 +21,12 @@ def _analysis_options(p) -> None:
 def _analysis_cmd_report(args) -> int:
     from floats.analysis.build import build_report
 
+    def notify(line: str) -> None:  # what it does, at once (on a terminal and piped)
+        print(f"floats report: {line}", file=sys.stderr, flush=True)
+
     rep = build_report(args.dir, fou=args.fou, alpha=args.alpha, test=args.test, dnf=args.dnf,
-                       svg=args.svg)
+                       svg=args.svg, progress=False if args.quiet else None,
+                       notify=None if args.quiet else notify)
     print(f"report: {rep.index}")
     return 0
 
@@ -58,6 +62,8 @@ def _analysis_cmd_reproduce(args) -> int:
 def register(sub) -> None:
     p = sub.add_parser("report", help="statistics, tables, figures and the HTML report of DIR")
     p.add_argument("dir", metavar="DIR", help="experiment directory (from `floats run`)")
+    p.add_argument("--quiet", action="store_true",
+                   help="no progress output (only the report's path)")
     _analysis_options(p)
     p.set_defaults(func=_analysis_cmd_report)
 
