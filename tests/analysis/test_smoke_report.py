@@ -98,6 +98,8 @@ def test_report_options_through_the_cli(smoke, capsys):
         (["report", "{smoke}", "--fou", "7"], "fou: no IT2 runs with FOU 7"),
         (["reproduce", "--preset", "nope", "--out", "{missing}"], "nope"),
         (["reproduce", "--out", "{missing}", "--alpha", "0"], "alpha"),
+        (["reproduce", "--preset", "smoke", "--out", "{missing}", "--fou", "7"],
+         "fou: no IT2 runs with FOU 7"),
     ],
 )
 def test_cli_bad_input_is_one_line_exit_2(smoke, tmp_path, capsys, argv, message):

@@ -251,8 +251,16 @@ def reproduce(out_dir="floats-paper", *, preset: str = "paper", executor: str = 
     from floats.experiment.spec import load_preset
 
     AnalysisConfig(alpha=alpha, test=test, fou=fou, dnf=dnf)  # bad options fail before sailing
+    grid = load_preset(preset, check=False)
+    if fou is not None:  # a FOU the preset's grid has not: before sailing, too
+        import json
+
+        from floats.analysis.cells import check_fou_planned
+        from floats.experiment.seeding import canonical_json
+
+        check_fou_planned(json.loads(canonical_json(grid.canonical())), fou)
     say = notify or (lambda line: None)
-    n = cache.all_stored(out_dir, load_preset(preset, check=False))
+    n = cache.all_stored(out_dir, grid)
     if n is not None:  # nothing to sail: say so at once; an unchanged store's report is kept
         rep = build_report(out_dir, fou=fou, alpha=alpha, test=test, dnf=dnf, svg=svg,
                            progress=False if notify is None else None,
