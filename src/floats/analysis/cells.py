@@ -251,14 +251,19 @@ def check_fou_planned(spec: Mapping, fou: float) -> None:
     planned, it2 = set(), set()
     for c in spec.get("controllers") or ():
         f = c.get("fou", 0.0)
-        if isinstance(f, Mapping) or isinstance(f, bool) or not isinstance(f, (int, float)):
+        if isinstance(f, bool) or not isinstance(f, (int, float)):  # (per-input FOUs)
             return
         planned.add(float(f))
         if c.get("kind") == "it2":
             it2.add(float(f))
     if planned and float(fou) not in planned:
-        raise FloatsError(f"fou: no IT2 runs with FOU {_fmt_fou(fou)} "
-                          f"(run: {', '.join(_fmt_fou(f) for f in sorted(it2)) or 'none'})")
+        raise _no_fou(fou, sorted(it2))
+
+
+def _no_fou(fou: float, fous) -> FloatsError:
+    """The error of a chosen ``fou`` that is not among the IT2 ``fous`` (sorted)."""
+    return FloatsError(f"fou: no IT2 runs with FOU {_fmt_fou(fou)} "
+                       f"(run: {', '.join(_fmt_fou(f) for f in fous) or 'none'})")
 
 
 # ------------------------------------------------------------------------------------------
@@ -318,10 +323,7 @@ def analyse(runs, config: AnalysisConfig | None = None, *, course_defs=None,
     best = _best(comparisons, courses, winds, trs)
     chosen = _choose_fou(config, fous, best, turn_courses)
     if config.fou is not None and float(config.fou) not in fous:
-        raise FloatsError(
-            f"fou: no IT2 runs with FOU {_fmt_fou(config.fou)} "
-            f"(run: {', '.join(_fmt_fou(f) for f in fous) or 'none'})"
-        )
+        raise _no_fou(config.fou, fous)
     counts = _counts(comparisons, turn_courses, config.alpha)
     const = comparisons["samples_constant"]
     if const.any():

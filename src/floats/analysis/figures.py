@@ -577,7 +577,7 @@ def _line_style(line):
             line._markerfacecolor, line._markerfacecoloralt, line._antialiased,
             line._dashcapstyle, line._dashjoinstyle, line._solidcapstyle,
             line._solidjoinstyle, line._snap, line._clipon, id(line.clipbox),
-            id(line._clippath), line._url, line._gid, id(line._transform), line._alpha)
+            id(line._clippath), line._url, line._gid, id(line._transform))
 
 
 def _redraw(first, name: str, locs, along, renderer, gap: bool) -> bool:

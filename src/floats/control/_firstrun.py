@@ -96,12 +96,13 @@ def uses_study_variant(spec) -> bool:
         return False
     try:  # (a design file may have other shapes: those take the general variant)
         from floats.control.episode import fuzzy_system_for
+        from floats.fuzzy._codes import is_trapezoid
         from floats.fuzzy.sets import encode_term
 
         for var in fuzzy_system_for(spec).inputs:
             for term in var.terms:
                 (cu, mu, _), (cl, ml, _) = encode_term(term.mf, [])
-                if not (cu == 0 and mu <= 2 and cl == 0 and ml <= 2):
+                if not (is_trapezoid(cu, mu) and is_trapezoid(cl, ml)):
                     return False
     except Exception:  # noqa: BLE001 - a bad design is the run's to report: assume the study's
         return True

@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 __all__ = ["ALG_EXACT", "ALG_KM", "ALG_EKM", "ALG_EIASC", "ALG_NT", "ALG_WM", "ALG_BMM",
-           "FORM_CENTROID", "FORM_COS", "GENERAL", "TINY"]
+           "FORM_CENTROID", "FORM_COS", "GENERAL", "TINY", "is_trapezoid"]
 
 
 ALG_EXACT, ALG_KM, ALG_EKM, ALG_EIASC, ALG_NT, ALG_WM, ALG_BMM = range(7)
@@ -23,3 +23,10 @@ FORM_CENTROID, FORM_COS = 0, 1
 # and every type-1 system need, so that a first run compiles about half of the engine
 GENERAL = np.int64(1)
 TINY = 2.2250738585072014e-308  # smallest normal float64
+
+
+def is_trapezoid(code, mod):
+    """Whether a set's shape code and modifier (``floats.fuzzy.sets.encode_term``; ints or
+    arrays of them) are a triangle, trapezoid or shoulder, plain or moved: the sets the study
+    variant (``general`` None) evaluates (``_kernels.infer`` tests the same codes)."""
+    return (code == 0) & (mod <= 2)

@@ -61,8 +61,8 @@ class CompiledSystem:
         self._t1_centroid = self.is_t1 and not self.cons_t2  # (any alg: the T1 centroid)
         # every input set a trapezoid (triangle, shoulder), plain or moved: the only sets the
         # study variant (general None) compiles; any other set takes the general variant
-        self._traps = bool(np.all((self.code_u == 0) & (self.mod_u <= 2)) and (
-            self.is_t1 or np.all((self.code_l == 0) & (self.mod_l <= 2))))
+        self._traps = bool(np.all(_codes.is_trapezoid(self.code_u, self.mod_u)) and (
+            self.is_t1 or np.all(_codes.is_trapezoid(self.code_l, self.mod_l))))
         self.cgrid = np.empty((k, system.n_points))
         self.cgrid_l = np.empty((k, system.n_points)) if self.cons_t2 else np.empty((0, 0))
         self.slo = np.zeros(k, dtype=np.int64)
