@@ -57,7 +57,7 @@ def test_the_speed_ups_draw_matplotlibs_bytes_in_any_order(tmp_path, monkeypatch
     assert not figures._kept() and all(len(v) >= 4 for v in ref.values())
     _fresh(monkeypatch, True)
     figures.warm_figures(tmp_path / "warm")
-    assert len(figures._kept()) == 5 and len(figures._LOCAL.legends) == 4
+    assert len(figures._kept()) == 4 and len(figures._LOCAL.legends) == 4  # not membership
     for i, order in enumerate((("nine", "one", "other"), ("nine",))):
         for k in order:
             got = _pictures(_draw_all(runs[k], tmp_path / f"{i}-{k}", svg=k == "one",

@@ -1,9 +1,12 @@
 """Imported by the figure pool's forkserver (preload): matplotlib and floats' figure code are
 loaded, and one small figure with text is drawn to PNG and SVG (font files, glyph caches,
-mathtext's parser), once, then one figure of every kind of the study's shape
-(:func:`floats.analysis.figures.warm_figures`: the kept figures with their ticks, the legends'
-pixels, the glyphs); every figure worker forked from the forkserver then starts warm instead
-of paying that in each worker. No numba: the figure
+mathtext's parser), once, then one figure of every kind of a variant's cells and courses, of
+the study's shape (:func:`floats.analysis.figures.warm_figures`: the kept figures with their
+ticks, the legends' pixels, the glyphs); every figure worker forked from the forkserver then
+starts warm instead of paying that in each worker. Then the garbage collector freezes what
+is there (``gc.freeze``): the workers' collections never walk the forkserver's objects, nor
+copy the pages they share with it; the workers also collect less often
+(``figures._worker_init``). No numba: the figure
 tasks need none (the report computes the membership curves in its main process, which has the
 fuzzy engine loaded). Best effort: any failure is ignored (workers then warm up on their first
 figure)."""
@@ -55,6 +58,10 @@ def _warm() -> None:
     finally:
         if old is not None:
             signal.signal(signal.SIGINT, old)
+    import gc
+
+    gc.collect()
+    gc.freeze()  # what the workers inherit is never traversed (nor its pages copied) by gc
 
 
 _warm()

@@ -111,6 +111,9 @@ def _worker_init() -> None:
     import matplotlib.backends.backend_agg  # noqa: F401 - loaded before the first task
     import matplotlib.backends.backend_svg  # noqa: F401
     import matplotlib.figure  # noqa: F401
+    import gc
+
+    gc.set_threshold(20_000, 20, 20)
 
 
 def _run_task(task: FigureTask) -> FigureFile | None:
@@ -1375,12 +1378,15 @@ class _Study:
 
 
 def warm_figures(out_dir) -> None:
-    """Draw one figure of every kind, of the study's shape (winds A-I, FOUs 0-25, the seven
-    courses, two course panels, two inputs at two FOUs) and made-up numbers, into ``out_dir``:
-    the process then keeps a figure of each kind with its ticks made, the legends of those
-    winds and courses as pixels, and the glyphs of digits and labels
+    """Draw one figure of every kind of a variant's cells and courses, of the study's shape
+    (winds A-I, FOUs 0-25, the seven courses, two course panels) and made-up numbers, into
+    ``out_dir``: the process then keeps a figure of each kind with its ticks made, the legends
+    of those winds and courses as pixels, and the glyphs of digits and labels
     (:mod:`floats.analysis._figure_warm` does this in the forkserver, from which every figure
-    worker is forked). What a later figure draws does not depend on it (tests)."""
+    worker is forked). Not the membership figure: a made-up one cost the forkserver 0.4-0.6 s,
+    on the first report's critical path (the forkserver's preload ended after the main
+    process's last figure task), while a worker that draws the real one without it pays about
+    0.1 s more (docs/report.md). What a later figure draws does not depend on it (tests)."""
     rng = np.random.default_rng(0)
     winds = list("ABCDEFGHI")
     fous = (0.0, 5.0, 10.0, 15.0, 20.0, 25.0)
@@ -1407,10 +1413,3 @@ def warm_figures(out_dir) -> None:
              enumerate(winds)}
     course_figure(courses[-1], {"waypoints": [(0.0, 250.0), (100.0, 500.0), (0.0, 750.0)]},
                   {"T1": track, "IT2 FOU 20": track}, winds, out_dir)
-    x = {"e": np.linspace(-180.0, 180.0, 1201), "de": np.linspace(-60.0, 60.0, 1201)}
-    curves = [(label, [(name, v[0], v[-1], v,
-                        [(f"S{k}", np.clip(1 - np.abs(v / v[-1] * 2 - k + 2), 0, 1) * 0.8,
-                          np.clip(1 - np.abs(v / v[-1] * 2 - k + 2), 0, 1)) for k in range(5)])
-                       for name, v in x.items()])
-              for label in ("T1", "IT2 FOU 10", "IT2 FOU 20")]
-    draw_membership(curves, out_dir)
