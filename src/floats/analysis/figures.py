@@ -101,6 +101,7 @@ class FigureTask:
 
 
 def _worker_init() -> None:
+    import gc
     import signal
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C reaches the main process only
@@ -111,9 +112,8 @@ def _worker_init() -> None:
     import matplotlib.backends.backend_agg  # noqa: F401 - loaded before the first task
     import matplotlib.backends.backend_svg  # noqa: F401
     import matplotlib.figure  # noqa: F401
-    import gc
 
-    gc.set_threshold(20_000, 20, 20)
+    gc.set_threshold(20_000, 20, 20)  # a figure's many short-lived objects: fewer collections
 
 
 def _run_task(task: FigureTask) -> FigureFile | None:
@@ -1383,10 +1383,11 @@ def warm_figures(out_dir) -> None:
     ``out_dir``: the process then keeps a figure of each kind with its ticks made, the legends
     of those winds and courses as pixels, and the glyphs of digits and labels
     (:mod:`floats.analysis._figure_warm` does this in the forkserver, from which every figure
-    worker is forked). Not the membership figure: a made-up one cost the forkserver 0.4-0.6 s,
+    worker is forked). Not the membership figure: a made-up one cost the forkserver 0.3-0.5 s,
     on the first report's critical path (the forkserver's preload ended after the main
-    process's last figure task), while a worker that draws the real one without it pays about
-    0.1 s more (docs/report.md). What a later figure draws does not depend on it (tests)."""
+    process's last figure task), while a worker that draws the real ones without it pays about
+    0.2 s more beside the main process (docs/report.md). What a later figure draws does not
+    depend on it (tests)."""
     rng = np.random.default_rng(0)
     winds = list("ABCDEFGHI")
     fous = (0.0, 5.0, 10.0, 15.0, 20.0, 25.0)

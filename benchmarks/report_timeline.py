@@ -1,0 +1,146 @@
+"""A per-process timeline of the first report of a store (`floats report DIR`, no report cache):
+when the main process asks for the figure forkserver, when the forkserver's warm-up starts
+and its preload ends, when the main process submits its figure tasks, when each worker
+draws, and when the command ends; seconds from the command's start.
+
+    .venv/bin/python benchmarks/report_timeline.py --store runs/paper --repeat 4
+
+Each round runs the report in a new process, as the CLI does, with hooks that only record
+times: ``floats._forkserver.start_forkserver`` and ``FigurePool.submit`` in the main process;
+two modules put before and after the figure pool's own preload
+(``floats.analysis.figures._PRELOAD``), which record when the forkserver has imported
+``floats.analysis`` and when its warm-up is done, and time every figure task in the workers
+(``figures._run_task``). Nothing else changes: the same tasks, the same files. Printed per
+round: those times, each worker's number of figures, first start, last end and busy time,
+the CPU seconds of the main process and of the forkserver at their marks, and the wall time.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+_LOG = "FLOATS_TIMELINE_LOG"
+
+_PRE = r'''
+import os, time
+import floats.analysis.figures as figures  # what the warm-up imports first
+def _log(what):
+    with open(os.environ["FLOATS_TIMELINE_LOG"], "a") as f:
+        f.write(f"{os.getpid()} {time.time():.4f} {time.process_time():.3f} {what}\n")
+_log("warm-start")
+_run = figures._run_task
+def _timed(task):
+    _log("task-start " + task.name)
+    try:
+        return _run(task)
+    finally:
+        _log("task-end " + task.name)
+figures._run_task = _timed
+'''
+
+_POST = r'''
+import os, time
+with open(os.environ["FLOATS_TIMELINE_LOG"], "a") as f:
+    f.write(f"{os.getpid()} {time.time():.4f} {time.process_time():.3f} preload-end\n")
+'''
+
+_MAIN = r'''
+import os, sys, time
+def _log(what):
+    with open(os.environ["FLOATS_TIMELINE_LOG"], "a") as f:
+        f.write(f"main {time.time():.4f} {time.process_time():.3f} {what}\n")
+if __name__ == "__main__":
+    import floats._forkserver as fs
+    from floats.analysis import figures
+    start = fs.start_forkserver
+    def _start():
+        _log("forkserver-asked")
+        return start()
+    fs.start_forkserver = _start
+    figures._PRELOAD[:] = ["_timeline_pre", *figures._PRELOAD, "_timeline_post"]
+    submit = figures.FigurePool.submit
+    def _submit(self, task):
+        _log("submit " + task.name)
+        return submit(self, task)
+    figures.FigurePool.submit = _submit
+    from floats.cli import main
+    try:
+        main(["report", sys.argv[1], "--quiet"])
+    except SystemExit as exc:
+        if exc.code:
+            raise
+'''
+
+
+def _round(store: Path, hooks: Path) -> dict:
+    with tempfile.NamedTemporaryFile("r", suffix=".log", delete=False) as f:
+        log = Path(f.name)
+    env = dict(os.environ, FLOATS_REPORT_CACHE="0", **{_LOG: str(log)})
+    env["PYTHONPATH"] = os.pathsep.join(p for p in (str(hooks), env.get("PYTHONPATH")) if p)
+    t0 = time.time()
+    subprocess.run([sys.executable, "-c", _MAIN, str(store)], check=True, env=env,
+                   stdout=subprocess.DEVNULL)
+    wall = time.time() - t0
+    rows = [ln.split(" ", 3) for ln in log.read_text().splitlines()]
+    log.unlink()
+    out: dict = {"wall": wall, "workers": {}}
+    open_tasks: dict = {}
+    for pid, t, cpu, what in rows:
+        t = float(t) - t0
+        if pid == "main":
+            if what == "forkserver-asked":
+                out.setdefault("asked", (t, float(cpu)))
+            elif what.startswith("submit "):
+                out["last_submit"] = (t, float(cpu))
+        elif what == "warm-start":
+            out["warm_start"] = (t, float(cpu))
+        elif what == "preload-end":
+            out["preload_end"] = (t, float(cpu))
+        elif what.startswith("task-start "):
+            open_tasks[pid] = t
+        elif what.startswith("task-end "):
+            w = out["workers"].setdefault(pid, {"n": 0, "first": open_tasks[pid], "busy": 0.0})
+            w["n"] += 1
+            w["last"] = t
+            w["busy"] += t - open_tasks.pop(pid)
+    return out
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--store", required=True, type=Path, help="experiment directory")
+    ap.add_argument("--repeat", type=int, default=3)
+    args = ap.parse_args(argv)
+    if not (args.store / "floats.sqlite").is_file():
+        print(f"report_timeline: error: --store: no experiment in {args.store}", file=sys.stderr)
+        return 2
+    with tempfile.TemporaryDirectory(prefix="floats-timeline-") as hooks:
+        (Path(hooks) / "_timeline_pre.py").write_text(_PRE)
+        (Path(hooks) / "_timeline_post.py").write_text(_POST)
+        print(f"store {args.store}; load average {os.getloadavg()[0]:.2f}; seconds from the "
+              "command's start (CPU seconds of that process there)")
+        for i in range(args.repeat):
+            r = _round(args.store.resolve(), Path(hooks))
+
+            def at(key, r=r):
+                t, cpu = r.get(key, (float("nan"), float("nan")))
+                return f"{t:.2f} ({cpu:.2f})"
+            print(f"round {i + 1}: forkserver asked {at('asked')}, warm-up starts "
+                  f"{at('warm_start')}, preload ends {at('preload_end')}, last task submitted "
+                  f"{at('last_submit')}, wall {r['wall']:.2f}")
+            for pid, w in sorted(r["workers"].items()):
+                span = w["last"] - w["first"]
+                print(f"  worker {pid}: {w['n']} figures, {w['first']:.2f} -> {w['last']:.2f}, "
+                      f"busy {w['busy']:.2f} s ({100 * w['busy'] / max(span, 1e-9):.0f} %)")
+        print(f"load average at the end {os.getloadavg()[0]:.2f}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
