@@ -253,12 +253,9 @@ def reproduce(out_dir="floats-paper", *, preset: str = "paper", executor: str = 
     AnalysisConfig(alpha=alpha, test=test, fou=fou, dnf=dnf)  # bad options fail before sailing
     grid = load_preset(preset, check=False)
     if fou is not None:  # a FOU the preset's grid has not: before sailing, too
-        import json
-
         from floats.analysis.cells import check_fou_planned
-        from floats.experiment.seeding import canonical_json
 
-        check_fou_planned(json.loads(canonical_json(grid.canonical())), fou)
+        check_fou_planned(grid.canonical(), fou)  # (plain JSON-ready data already)
     say = notify or (lambda line: None)
     n = cache.all_stored(out_dir, grid)
     if n is not None:  # nothing to sail: say so at once; an unchanged store's report is kept
