@@ -21,6 +21,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -99,16 +100,22 @@ def main(argv=None) -> int:
     ap.add_argument("--repeat", type=int, default=3)
     args = ap.parse_args(argv)
     store = args.store.resolve()
-    root = str(store / "report")
+    if not (store / "floats.sqlite").is_file():
+        ap.error(f"--store: no floats store in {str(store)!r}")
     print(f"store {store}; load average {os.getloadavg()[0]:.2f}; best of {args.repeat}")
     with tempfile.TemporaryDirectory(prefix="floats-benchfig-") as tmp:
         tmp = Path(tmp)
+        # the tasks are recorded from a copy: building a report rewrites the store's report
+        # (its pages, and no figures, since none is drawn), which must stay as it is
+        copy = tmp / "store"
+        shutil.copytree(store, copy, ignore=shutil.ignore_patterns("report"))
+        root = str(copy / "report")
         codes = [("new", None)]
         if args.old:
             (tmp / "old").mkdir()
             codes.insert(0, ("old", _extract(args.old, tmp / "old")))
         for label, src in codes:
-            subprocess.run([sys.executable, "-c", _RECORD, str(store), str(tmp / f"{label}.tasks")],
+            subprocess.run([sys.executable, "-c", _RECORD, str(copy), str(tmp / f"{label}.tasks")],
                            check=True, env=_env(src), stdout=subprocess.DEVNULL)
         runs: dict[str, list] = {label: [] for label, _ in codes}
         for i in range(args.repeat):
