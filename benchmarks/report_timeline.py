@@ -1,7 +1,7 @@
 """A per-process timeline of the first report of a store (`floats report DIR`, no report cache):
 when the main process asks for the figure forkserver, when the forkserver's warm-up starts
 and its preload ends, when the main process submits its figure tasks, when each worker
-draws, and when the command ends; seconds from the command's start.
+draws (and its CPU seconds), and when the command ends; seconds from the command's start.
 
     .venv/bin/python benchmarks/report_timeline.py --store runs/paper --repeat 4
 
@@ -108,6 +108,7 @@ def _round(store: Path, hooks: Path) -> dict:
             w = out["workers"].setdefault(pid, {"n": 0, "first": open_tasks[pid], "busy": 0.0})
             w["n"] += 1
             w["last"] = t
+            w["cpu"] = float(cpu)  # a forked child's CPU time starts at 0
             w["busy"] += t - open_tasks.pop(pid)
     return out
 
@@ -137,7 +138,8 @@ def main(argv=None) -> int:
             for pid, w in sorted(r["workers"].items()):
                 span = w["last"] - w["first"]
                 print(f"  worker {pid}: {w['n']} figures, {w['first']:.2f} -> {w['last']:.2f}, "
-                      f"busy {w['busy']:.2f} s ({100 * w['busy'] / max(span, 1e-9):.0f} %)")
+                      f"busy {w['busy']:.2f} s ({100 * w['busy'] / max(span, 1e-9):.0f} %), "
+                      f"CPU {w['cpu']:.2f} s")
         print(f"load average at the end {os.getloadavg()[0]:.2f}")
     return 0
 

@@ -25,13 +25,12 @@ def _warm() -> None:
         import io
 
         import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.backends.backend_agg  # noqa: F401
-        import matplotlib.backends.backend_svg  # noqa: F401
         import numpy as np
 
         import floats.analysis.figures  # noqa: F401 - what the tasks run
+        from floats.analysis.figures import _import_for_drawing
+
+        _import_for_drawing()  # matplotlib without its docstrings' property tables
         import floats.analysis.report  # noqa: F401
         import floats.analysis.variants  # noqa: F401
         from floats.analysis.figures import _new_figure

@@ -100,19 +100,43 @@ class FigureTask:
 # ---- parallel rendering ------------------------------------------------------------------------
 
 
+def _import_for_drawing() -> None:
+    """Import matplotlib's Agg backend and figure code in a process that only draws figures
+    (the figure pool's forkserver and workers), without the property tables of its
+    docstrings: as each Artist class is made (lines, texts, patches, axes...), matplotlib
+    writes its ``set`` method's docstring, a table of every property read from every
+    setter's docstring (``matplotlib.artist.kwdoc``), which was a third of its import (0.44
+    -> 0.30 CPU-s measured, docs/report.md); no figure process shows a docstring. While this
+    imports, ``kwdoc`` answers ``""``; it is put back after. A process that has matplotlib's
+    figure code already (a figure drawn in the main process, where a user may ask for
+    ``help``) is left as it is."""
+    import sys
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    if "matplotlib.figure" not in sys.modules:
+        import matplotlib.artist as artist
+
+        kwdoc = getattr(artist, "kwdoc", None)
+        if kwdoc is not None:
+            artist.kwdoc = lambda cls: ""
+        try:
+            import matplotlib.figure  # noqa: F401 - every Artist class made here
+        finally:
+            if kwdoc is not None:
+                artist.kwdoc = kwdoc
+    import matplotlib.backends.backend_agg  # noqa: F401 - loaded before the first task
+    import matplotlib.backends.backend_svg  # noqa: F401
+
+
 def _worker_init() -> None:
     import gc
     import signal
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C reaches the main process only
     signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGTERM})  # blocked in the forkserver
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.backends.backend_agg  # noqa: F401 - loaded before the first task
-    import matplotlib.backends.backend_svg  # noqa: F401
-    import matplotlib.figure  # noqa: F401
-
+    _import_for_drawing()
     gc.set_threshold(20_000, 20, 20)  # a figure's many short-lived objects: fewer collections
 
 
