@@ -14,10 +14,8 @@ from __future__ import annotations
 import html
 import os
 import re
-from collections.abc import Callable, Mapping
+from collections.abc import Callable
 from pathlib import Path
-
-import numpy as np
 
 from floats.analysis.cells import TEST_NAMES, Analysis, AnalysisConfig, analyse, arm_label  # noqa: F401,E501
 from floats.analysis.page import Report
@@ -176,9 +174,9 @@ class _Resolver:
 
 class TrackReader:
     """Reads kept traces from the store over one connection; each array of a trace (a
-    compressed npz, one member per array) is inflated only when read (:class:`_LazyTrace`).
-    A trace whose archive does not open goes through ``store.read_trace`` (which says what is
-    damaged)."""
+    compressed npz, one member per array) is inflated only when read
+    (``floats.experiment.traces.open_trace``). A trace whose archive does not open goes
+    through ``store.read_trace`` (which says what is damaged)."""
 
     def __init__(self, exp_dir):
         self.exp_dir = exp_dir
@@ -194,9 +192,8 @@ class TrackReader:
             self._reader = self._con = None
 
     def __call__(self, key: str):
-        import io
-
         from floats.experiment import store
+        from floats.experiment.traces import open_trace
 
         if self._con is None:
             self._reader = store._Reader(self.exp_dir)
@@ -205,32 +202,9 @@ class TrackReader:
         if row is None:
             return None
         try:
-            return _LazyTrace(np.load(io.BytesIO(row[0]), allow_pickle=False))
+            return open_trace(row[0])
         except Exception:  # noqa: BLE001 - let the store name the damage
             return store.read_trace(self.exp_dir, key)
-
-
-class _LazyTrace(Mapping):
-    """A kept trace whose arrays are inflated when first read (a figure needing ``x_m`` and
-    ``y_m`` never pays for the other ten)."""
-
-    def __init__(self, npz):
-        self._npz = npz
-        self._arrays: dict = {}
-
-    def __getitem__(self, key):
-        if key not in self._arrays:
-            self._arrays[key] = self._npz[key]  # KeyError if the trace has no such array
-        return self._arrays[key]
-
-    def __contains__(self, key) -> bool:
-        return key in self._npz.files
-
-    def __iter__(self):
-        return iter(self._npz.files)
-
-    def __len__(self) -> int:
-        return len(self._npz.files)
 
 
 def reproduce(out_dir="floats-paper", *, preset: str = "paper", executor: str = "local",

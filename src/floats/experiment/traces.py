@@ -3,19 +3,22 @@
 Contract: :func:`encode_trace` turns a trace (a dict of 1-D numpy arrays) into npz bytes (one
 deflated ``NAME.npy`` member per field, fixed zip dates) that depend only on the arrays: the
 same trace gives the same bytes whenever it is written; :func:`decode_trace` reads such bytes
-(and any ``numpy.savez_compressed`` archive) back into a dict of arrays. No SQLite, no
-files: the store and the executors call it.
+(and any ``numpy.savez_compressed`` archive) back into a dict of arrays, and
+:func:`open_trace` reads them lazily, one array when it is asked for. No SQLite, no files:
+the store, the executors and the report call it.
 """
 
 from __future__ import annotations
 
 import io
+import re
 import struct
 import zlib
+from collections.abc import Mapping
 
 import numpy as np
 
-__all__ = ["encode_trace", "decode_trace"]
+__all__ = ["encode_trace", "decode_trace", "open_trace"]
 
 
 _ZIP_LOCAL = struct.Struct("<IHHHHHIIIHH")
@@ -65,5 +68,131 @@ def encode_trace(trace: dict) -> bytes:
 
 
 def decode_trace(blob: bytes) -> dict[str, np.ndarray]:
-    with np.load(io.BytesIO(blob), allow_pickle=False) as z:
-        return {k: z[k] for k in z.files}
+    """Every array of a stored trace (:func:`open_trace`, each read); raises on damage."""
+    trace = open_trace(blob)
+    return {k: trace[k] for k in trace}
+
+
+# An .npy header as _npy writes it for a 1-D array: read without numpy.lib.format, whose
+# header parser (ast.literal_eval) was most of the time of reading a trace's two arrays
+_NPY_1D = re.compile(rb"\{'descr': '([<>|][a-zA-Z][0-9]*)', 'fortran_order': False, "
+                     rb"'shape': \(([0-9]+),\), \} *\n")
+
+
+class _Members(Mapping):
+    """The arrays of a trace blob that :func:`encode_trace` wrote: its zip directory read
+    once, each member inflated, checked against its CRC-32 and size, and turned into an
+    array when first asked for (KeyError for a name it does not have). Built by
+    :func:`open_trace` only; a blob of another layout goes to ``numpy.load``."""
+
+    def __init__(self, blob: bytes, members: dict):
+        self._blob = blob
+        self._members = members  # name -> (offset of the deflated data, its size, CRC, size)
+        self._arrays: dict = {}
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        a = self._arrays.get(name)
+        if a is None:
+            start, comp, crc, size = self._members[name]
+            raw = zlib.decompress(self._blob[start:start + comp], -15)
+            if len(raw) != size or zlib.crc32(raw) != crc:
+                raise ValueError(f"trace member {name}.npy: bad CRC-32 or size")
+            m = _NPY_1D.fullmatch(raw, 10, 10 + struct.unpack_from("<H", raw, 8)[0]) \
+                if raw.startswith(b"\x93NUMPY\x01\x00") and len(raw) >= 10 else None
+            if m is None:  # not as _npy writes it: numpy reads it (and says what is wrong)
+                a = np.lib.format.read_array(io.BytesIO(raw), allow_pickle=False)
+            else:
+                dtype, n = np.dtype(m.group(1).decode()), int(m.group(2))
+                if dtype.hasobject or len(raw) - m.end() != n * dtype.itemsize:
+                    raise ValueError(f"trace member {name}.npy: not an array of its header")
+                a = np.frombuffer(raw, dtype, n, m.end()).copy()  # writeable, its own
+            self._arrays[name] = a
+        return a
+
+    def __contains__(self, name) -> bool:
+        return name in self._members
+
+    def __iter__(self):
+        return iter(self._members)
+
+    def __len__(self) -> int:
+        return len(self._members)
+
+
+def _members(blob: bytes) -> dict | None:
+    """``{name: (data offset, deflated size, CRC-32, size)}`` of a zip archive laid out as
+    :func:`encode_trace` writes it (deflated ``NAME.npy`` members, no archive comment, no
+    zip64, no encryption, every local header matching the central one), else None."""
+    if len(blob) < _ZIP_END.size:
+        return None
+    sig, _, _, n, n2, cd_size, cd_at, comment = _ZIP_END.unpack_from(blob, len(blob) - 22)
+    if (sig != 0x06054B50 or comment or n != n2 or n == 0xFFFF
+            or cd_at + cd_size != len(blob) - 22):
+        return None
+    out, at = {}, cd_at
+    for _ in range(n):
+        if at + _ZIP_CENTRAL.size > cd_at + cd_size:
+            return None
+        (sig, _, _, flags, method, _, _, crc, comp, size, n_name, n_extra, n_comment, _, _, _,
+         local) = _ZIP_CENTRAL.unpack_from(blob, at)
+        name = blob[at + _ZIP_CENTRAL.size:at + _ZIP_CENTRAL.size + n_name]
+        at += _ZIP_CENTRAL.size + n_name + n_extra + n_comment
+        if (sig != 0x02014B50 or flags & 0x69 or method != 8 or 0xFFFFFFFF in (comp, size)
+                or not name.endswith(b".npy") or local + _ZIP_LOCAL.size > cd_at):
+            return None
+        (lsig, _, lflags, lmethod, _, _, lcrc, lcomp, lsize, ln_name,
+         ln_extra) = _ZIP_LOCAL.unpack_from(blob, local)
+        start = local + _ZIP_LOCAL.size + ln_name + ln_extra
+        if (lsig != 0x04034B50 or (lflags, lmethod, lcrc, lcomp, lsize) !=
+                (flags, method, crc, comp, size) or ln_name != n_name
+                or blob[local + _ZIP_LOCAL.size:local + _ZIP_LOCAL.size + n_name] != name
+                or start + comp > cd_at):
+            return None
+        try:
+            key = name[:-4].decode("ascii")
+        except UnicodeDecodeError:
+            return None
+        if key in out:
+            return None
+        out[key] = (start, comp, crc, size)
+    return out if at == cd_at + cd_size else None
+
+
+def open_trace(blob: bytes) -> Mapping[str, np.ndarray]:
+    """A stored trace as a mapping of its arrays, each inflated when first read (a figure
+    that needs ``x_m`` and ``y_m`` never pays for the other ten). A blob laid out as
+    :func:`encode_trace` writes it is read directly (its directory with ``struct``, each
+    member's header with a regular expression: a tenth of ``numpy.load``'s time); any other
+    archive (``numpy.savez_compressed``'s) goes through ``numpy.load``. A damaged member
+    raises ValueError (or numpy's error) when it is read; a blob that is not an archive
+    raises at once."""
+    members = _members(blob)
+    if members is not None:
+        return _Members(blob, members)
+    z = np.load(io.BytesIO(blob), allow_pickle=False)
+    if not hasattr(z, "files"):  # a bare .npy, not an archive of named arrays
+        raise ValueError("a trace is an .npz archive")
+    return _NpzMembers(z)
+
+
+class _NpzMembers(Mapping):
+    """:func:`open_trace` of an archive of another layout: ``numpy.load``'s, each array read
+    once."""
+
+    def __init__(self, npz):
+        self._npz = npz
+        self._arrays: dict = {}
+
+    def __getitem__(self, name):
+        if name not in self._arrays:
+            self._arrays[name] = self._npz[name]  # KeyError if the trace has no such array
+        return self._arrays[name]
+
+    def __contains__(self, name) -> bool:
+        return name in self._npz.files
+
+    def __iter__(self):
+        return iter(self._npz.files)
+
+    def __len__(self) -> int:
+        return len(self._npz.files)
