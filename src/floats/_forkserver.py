@@ -1,8 +1,25 @@
 """Starting multiprocessing's forkserver with SIGINT blocked: shared by the experiment rig's
 process pool (``floats.experiment.executors``) and the report's figure pool
-(``floats.analysis.figures``). A leaf module: it imports nothing of floats."""
+(``floats.analysis.figures``), with one BLAS thread in it (:data:`BLAS_ENV`). A leaf module:
+it imports nothing of floats."""
 
 from __future__ import annotations
+
+import os
+
+# floats does no linear algebra (no matrix product, no solver): OpenBLAS's thread pool, one
+# thread per core started when numpy is imported and spinning a while for work that never
+# comes, only costs CPU (0.07-0.15 CPU-s per process measured, on the cores the report's
+# figure processes and the rig's workers need). The ``floats`` command and the forkserver it
+# starts import numpy with one BLAS thread; a value the user set is kept.
+BLAS_ENV = {"OPENBLAS_NUM_THREADS": "1"}
+
+
+def one_blas_thread() -> None:
+    """Set :data:`BLAS_ENV` in this process's environment where the user set nothing (before
+    numpy is imported, for this process; for the processes it starts in any case)."""
+    for name, value in BLAS_ENV.items():
+        os.environ.setdefault(name, value)
 
 
 def start_forkserver() -> None:
@@ -26,9 +43,13 @@ def start_forkserver() -> None:
     can_mask = hasattr(signal, "pthread_sigmask")
     blocked = {signal.SIGINT, signal.SIGTERM}
     was = signal.pthread_sigmask(signal.SIG_BLOCK, blocked) if can_mask else set()
+    unset = [name for name in BLAS_ENV if name not in os.environ]  # (a Python caller's)
     try:
+        os.environ.update({name: BLAS_ENV[name] for name in unset})  # what it inherits
         forkserver.ensure_running()
     finally:
+        for name in unset:
+            os.environ.pop(name, None)
         if can_mask and blocked - set(was):
             signal.pthread_sigmask(signal.SIG_UNBLOCK, blocked - set(was))
 

@@ -30,6 +30,10 @@ if (threading.current_thread() is threading.main_thread()
     signal.signal(signal.SIGINT, _interrupted_early)  # main() puts Python's handler back
     signal.signal(signal.SIGTERM, _interrupted_early)
 
+from floats._forkserver import one_blas_thread  # noqa: E402 - a leaf module
+
+one_blas_thread()  # before numpy is imported: floats does no linear algebra
+
 import argparse  # noqa: E402 - after the early Ctrl-C handler
 
 from floats import __version__  # noqa: E402
