@@ -57,6 +57,7 @@ def _log(what):
         f.write(f"main {time.time():.4f} {time.process_time():.3f} {what}\n")
 if __name__ == "__main__":
     import floats._forkserver as fs
+    fs.one_blas_thread()  # as the floats command does, before numpy is imported
     from floats.analysis import figures
     start = fs.start_forkserver
     def _start():

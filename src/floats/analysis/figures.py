@@ -237,15 +237,34 @@ class FigurePool:
         self.close(cancel=exc_type is not None)
 
 
+def _task_kind(task: FigureTask) -> tuple:
+    """What a task draws: its function (the figures of one function share a kept figure,
+    text layouts, glyphs and legend pixels in the process that draws them)."""
+    func = task.func
+    return (getattr(func, "__module__", None), getattr(func, "__qualname__", repr(func)))
+
+
 class _Dispatcher:
-    """A process pool created, and every worker started, in a thread: starting a worker waits
-    until the forkserver has finished its preload (most of a second), which the main process
-    spends reading the runs instead. Tasks are forwarded to the pool in submission order."""
+    """The figure workers, each a one-process pool forked from the forkserver, created and
+    started in a thread: starting a worker waits until the forkserver has finished its
+    preload (most of a second), which the main process spends reading the runs instead.
+
+    Tasks of one kind (:func:`_task_kind`) go to one worker, so that what a process keeps
+    per kind (its figure with its ticks, text layouts, glyphs, legend pixels) is made once,
+    not in every worker: two workers drawing the report's figures in turn each made most of
+    it (the paper report's 70 figures: 3.57-3.60 CPU-s split in turn against 3.22-3.43 by
+    kind, measured). A kind goes, when first seen, to the worker given the fewest tasks so
+    far; a worker whose own tasks are done takes the last waiting task of the worker with
+    the most waiting, so that none idles while tasks wait. Each worker has at most two tasks
+    at a time (the next is there when one ends); the others wait here, in submission order
+    per worker."""
+
+    IN_FLIGHT = 2
 
     def __init__(self, workers: int):
         import queue
 
-        self._queue: queue.SimpleQueue = queue.SimpleQueue()
+        self._events: queue.SimpleQueue = queue.SimpleQueue()
         self._cancel = False
         self._thread = threading.Thread(target=self._run, args=(workers,), daemon=True,
                                         name="floats-figure-pool")
@@ -255,47 +274,88 @@ class _Dispatcher:
         from concurrent.futures import Future
 
         fut: Future = Future()
-        self._queue.put((task, fut))
+        self._events.put(("task", task, fut))
         return fut
 
     def _run(self, workers: int) -> None:
+        from collections import deque
         from concurrent.futures import ProcessPoolExecutor
 
-        pool, error = None, None
+        pools: list = []
+        error = None
         try:
             ctx = _mp_context()
             if ctx.get_start_method() == "forkserver":
                 _ensure_forkserver()
-            pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx,
-                                       initializer=_worker_init)
-            for _ in range(workers):  # start every worker now, not on demand
-                pool.submit(os.getpid)
+            for _ in range(workers):
+                pools.append(ProcessPoolExecutor(max_workers=1, mp_context=ctx,
+                                                 initializer=_worker_init))
+                pools[-1].submit(os.getpid)  # start every worker now, not on demand
         except BaseException as exc:  # noqa: BLE001 - every task then fails with it
             error = exc
+        n = max(1, len(pools))
+        waiting = [deque() for _ in range(n)]
+        given, busy = [0] * n, [0] * n
+        lane_of: dict = {}
+
+        def done(inner, outer, lane) -> None:  # (in the worker pool's own thread)
+            _copy_result(inner, outer)
+            self._events.put(("done", lane))
+
+        def feed() -> None:
+            for lane in range(n):
+                while busy[lane] < self.IN_FLIGHT:
+                    own = waiting[lane]
+                    other = max(waiting, key=len)
+                    if not own and not other:
+                        break
+                    task, fut = own.popleft() if own else other.pop()
+                    if self._cancel or not fut.set_running_or_notify_cancel():
+                        fut.cancel()
+                        continue
+                    try:
+                        if error is not None:
+                            raise error
+                        inner = pools[lane].submit(_run_task, task)
+                    except BaseException as exc:  # noqa: BLE001 - re-raised by fut.result()
+                        fut.set_exception(exc)
+                        continue
+                    busy[lane] += 1
+                    inner.add_done_callback(lambda f, outer=fut, lane=lane: done(f, outer, lane))
+
+        closing = False
         try:
             while True:
-                item = self._queue.get()
-                if item is None:
+                event = self._events.get()
+                if event[0] == "task":
+                    _, task, fut = event
+                    kind = _task_kind(task)
+                    lane = lane_of.get(kind)
+                    if lane is None:
+                        lane = lane_of[kind] = min(range(n), key=given.__getitem__)
+                    given[lane] += 1
+                    waiting[lane].append((task, fut))
+                elif event[0] == "done":
+                    busy[event[1]] -= 1
+                else:  # close
+                    closing = True
+                    if self._cancel:  # what has not started never will
+                        for lane in waiting:
+                            while lane:
+                                lane.popleft()[1].cancel()
+                feed()
+                if closing and not any(waiting) and not any(busy):
                     break
-                task, fut = item
-                if self._cancel or not fut.set_running_or_notify_cancel():
-                    fut.cancel()
-                    continue
-                try:
-                    if error is not None:
-                        raise error
-                    inner = pool.submit(_run_task, task)
-                except BaseException as exc:  # noqa: BLE001 - re-raised by fut.result()
-                    fut.set_exception(exc)
-                    continue
-                inner.add_done_callback(lambda f, outer=fut: _copy_result(f, outer))
         finally:
-            if pool is not None:
+            for lane in waiting:  # (only when the loop itself failed)
+                for _, fut in lane:
+                    fut.cancel()
+            for pool in pools:
                 pool.shutdown(wait=True, cancel_futures=self._cancel)
 
     def close(self, cancel: bool = False) -> None:
         self._cancel = cancel
-        self._queue.put(None)
+        self._events.put(("close",))
         self._thread.join()
 
 
