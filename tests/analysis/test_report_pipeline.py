@@ -183,6 +183,52 @@ def test_the_pool_queues_tasks_until_its_workers_are_up_and_cancels_on_close():
     assert any(not_run(f) for f in slow)  # 12 x 0.3 s on 2 workers: most never start
 
 
+def test_the_pool_gives_a_kind_of_figure_to_one_worker():
+    """Tasks of one function go to one worker process (what it keeps per kind is made once).
+    ``os.getpid`` and ``threading.get_native_id`` (the main thread's id: the worker's pid)
+    are two kinds that say where they ran; a worker holds two tasks at a time, so neither
+    kind ever waits for the other worker to take it."""
+    import os
+    import threading
+
+    from floats.analysis.figures import FigurePool, FigureTask
+
+    pool = FigurePool(2).start()
+    try:
+        a = [pool.submit(FigureTask(f"a{i}", os.getpid)) for i in range(2)]
+        b = [pool.submit(FigureTask(f"b{i}", threading.get_native_id)) for i in range(2)]
+        pa, pb = ({f.result(timeout=120) for f in fs} for fs in (a, b))
+        assert len(pa) == 1 and len(pb) == 1 and pa != pb and os.getpid() not in pa | pb
+    finally:
+        pool.close()
+
+
+def test_the_lanes_keep_a_kind_on_one_worker_and_let_none_idle():
+    import math
+    import operator
+
+    from floats.analysis.figures import FigureTask, _Lanes
+
+    def task(func, i):
+        return FigureTask(f"{func.__name__}{i}", func)
+
+    lanes = _Lanes(2, in_flight=2)
+    for i in range(4):
+        assert lanes.add(task(math.sqrt, i), f"s{i}") == 0  # the first kind: worker 0
+    assert lanes.add(task(operator.mul, 0), "m0") == 1  # the next: the one given fewer
+    assert lanes.add(task(math.sqrt, 4), "s4") == 0  # a kind stays where it went
+    assert lanes.ready() == [(0, "s0"), (0, "s1"), (1, "m0")]  # two at a time, own first
+    assert lanes.ready() == []
+    lanes.done(1)  # worker 1 idle, nothing of its own: it takes worker 0's last
+    assert lanes.ready() == [(1, "s4")]
+    lanes.done(0)
+    assert lanes.ready() == [(0, "s2")]
+    assert [item for item in lanes.drain()] == ["s3"] and not any(lanes.waiting)
+    for lane in (0, 0, 1):
+        lanes.done(lane)
+    assert lanes.idle()
+
+
 def test_the_membership_figure_needs_no_compiled_code():
     """The report's main process builds the design's system and the membership curves without
     importing the simulator or numba (importing it and loading the kernels cost about a CPU

@@ -244,20 +244,69 @@ def _task_kind(task: FigureTask) -> tuple:
     return (getattr(func, "__module__", None), getattr(func, "__qualname__", repr(func)))
 
 
+class _Lanes:
+    """Which figure worker draws which task (bookkeeping only, no processes). Tasks of one
+    kind (:func:`_task_kind`) go to one worker, so that what a process keeps per kind (its
+    figure with its ticks, text layouts, glyphs, legend pixels) is made once, not in every
+    worker (the paper report's figure workers: 3.49 CPU-s in all before, 3.42 since, means of
+    4 alternating rounds; two processes drawing every other figure of it spent 3.57-3.60
+    CPU-s, split by kind 3.22-3.43). A kind goes, when first seen, to the worker given the
+    fewest tasks so far. Each worker has at most ``in_flight`` tasks at a time (the next is
+    there when one ends); the others wait, in submission order per worker; a worker with
+    none of its own waiting and nothing to draw takes the last waiting task of the worker
+    with the most waiting, so that none idles while tasks wait."""
+
+    def __init__(self, workers: int, in_flight: int = 2):
+        from collections import deque
+
+        self.waiting = [deque() for _ in range(workers)]
+        self.busy = [0] * workers
+        self.in_flight = in_flight
+        self._given = [0] * workers
+        self._lane_of: dict = {}
+
+    def add(self, task: FigureTask, item) -> int:
+        """Queue ``item`` (``task`` and what goes with it) and say for which worker."""
+        kind = _task_kind(task)
+        lane = self._lane_of.get(kind)
+        if lane is None:
+            lane = self._lane_of[kind] = min(range(len(self.busy)), key=self._given.__getitem__)
+        self._given[lane] += 1
+        self.waiting[lane].append(item)
+        return lane
+
+    def ready(self) -> list[tuple[int, object]]:
+        """``(worker, item)`` to start now (each counted busy until :meth:`done`)."""
+        out = []
+        for lane, queue in enumerate(self.waiting):  # each worker its own kinds' first
+            while self.busy[lane] < self.in_flight and queue:
+                self.busy[lane] += 1
+                out.append((lane, queue.popleft()))
+        for lane, queue in enumerate(self.waiting):  # then an idle one takes another's last
+            if self.busy[lane] == 0 and not queue and any(self.waiting):
+                self.busy[lane] += 1
+                out.append((lane, max(self.waiting, key=len).pop()))
+        return out
+
+    def done(self, lane: int) -> None:
+        self.busy[lane] -= 1
+
+    def drain(self) -> list:
+        """Every waiting item, no longer waiting."""
+        out = [item for queue in self.waiting for item in queue]
+        for queue in self.waiting:
+            queue.clear()
+        return out
+
+    def idle(self) -> bool:
+        return not any(self.waiting) and not any(self.busy)
+
+
 class _Dispatcher:
     """The figure workers, each a one-process pool forked from the forkserver, created and
     started in a thread: starting a worker waits until the forkserver has finished its
     preload (most of a second), which the main process spends reading the runs instead.
-
-    Tasks of one kind (:func:`_task_kind`) go to one worker, so that what a process keeps
-    per kind (its figure with its ticks, text layouts, glyphs, legend pixels) is made once,
-    not in every worker: two workers drawing the report's figures in turn each made most of
-    it (the paper report's 70 figures: 3.57-3.60 CPU-s split in turn against 3.22-3.43 by
-    kind, measured). A kind goes, when first seen, to the worker given the fewest tasks so
-    far; a worker whose own tasks are done takes the last waiting task of the worker with
-    the most waiting, so that none idles while tasks wait. Each worker has at most two tasks
-    at a time (the next is there when one ends); the others wait here, in submission order
-    per worker."""
+    :class:`_Lanes` says which worker draws which task."""
 
     IN_FLIGHT = 2
 
@@ -278,7 +327,6 @@ class _Dispatcher:
         return fut
 
     def _run(self, workers: int) -> None:
-        from collections import deque
         from concurrent.futures import ProcessPoolExecutor
 
         pools: list = []
@@ -293,63 +341,48 @@ class _Dispatcher:
                 pools[-1].submit(os.getpid)  # start every worker now, not on demand
         except BaseException as exc:  # noqa: BLE001 - every task then fails with it
             error = exc
-        n = max(1, len(pools))
-        waiting = [deque() for _ in range(n)]
-        given, busy = [0] * n, [0] * n
-        lane_of: dict = {}
+        lanes = _Lanes(max(1, len(pools)), self.IN_FLIGHT)
 
         def done(inner, outer, lane) -> None:  # (in the worker pool's own thread)
             _copy_result(inner, outer)
             self._events.put(("done", lane))
 
-        def feed() -> None:
-            for lane in range(n):
-                while busy[lane] < self.IN_FLIGHT:
-                    own = waiting[lane]
-                    other = max(waiting, key=len)
-                    if not own and not other:
-                        break
-                    task, fut = own.popleft() if own else other.pop()
-                    if self._cancel or not fut.set_running_or_notify_cancel():
-                        fut.cancel()
-                        continue
-                    try:
-                        if error is not None:
-                            raise error
-                        inner = pools[lane].submit(_run_task, task)
-                    except BaseException as exc:  # noqa: BLE001 - re-raised by fut.result()
-                        fut.set_exception(exc)
-                        continue
-                    busy[lane] += 1
-                    inner.add_done_callback(lambda f, outer=fut, lane=lane: done(f, outer, lane))
+        def start(lane: int, task: FigureTask, fut) -> bool:
+            if self._cancel or not fut.set_running_or_notify_cancel():
+                fut.cancel()
+                return False
+            try:
+                if error is not None:
+                    raise error
+                inner = pools[lane].submit(_run_task, task)
+            except BaseException as exc:  # noqa: BLE001 - re-raised by fut.result()
+                fut.set_exception(exc)
+                return False
+            inner.add_done_callback(lambda f, outer=fut, lane=lane: done(f, outer, lane))
+            return True
 
         closing = False
         try:
             while True:
                 event = self._events.get()
                 if event[0] == "task":
-                    _, task, fut = event
-                    kind = _task_kind(task)
-                    lane = lane_of.get(kind)
-                    if lane is None:
-                        lane = lane_of[kind] = min(range(n), key=given.__getitem__)
-                    given[lane] += 1
-                    waiting[lane].append((task, fut))
+                    lanes.add(event[1], event[1:])
                 elif event[0] == "done":
-                    busy[event[1]] -= 1
+                    lanes.done(event[1])
                 else:  # close
                     closing = True
                     if self._cancel:  # what has not started never will
-                        for lane in waiting:
-                            while lane:
-                                lane.popleft()[1].cancel()
-                feed()
-                if closing and not any(waiting) and not any(busy):
+                        for _, fut in lanes.drain():
+                            fut.cancel()
+                while batch := lanes.ready():
+                    for lane, (task, fut) in batch:
+                        if not start(lane, task, fut):
+                            lanes.done(lane)
+                if closing and lanes.idle():
                     break
         finally:
-            for lane in waiting:  # (only when the loop itself failed)
-                for _, fut in lane:
-                    fut.cancel()
+            for _, fut in lanes.drain():  # (only when the loop itself failed)
+                fut.cancel()
             for pool in pools:
                 pool.shutdown(wait=True, cancel_futures=self._cancel)
 
