@@ -97,3 +97,18 @@ def test_the_kernel_modules_form_no_circle():
 
     for m in kernels:
         visit(m, [])
+
+
+def test_the_command_starts_without_numpy():
+    """``import floats.cli`` (every ``floats`` command, ``--help`` and a usage error too)
+    loads no numpy: each command imports what it needs when it runs (numpy's import and its
+    BLAS threads were most of ``floats --version``'s 0.15 s). numpy is loaded by the
+    command, after ``floats._forkserver.one_blas_thread`` has set its BLAS threads to one."""
+    import subprocess
+    import sys
+
+    code = ("import os, sys; os.environ.pop('OPENBLAS_NUM_THREADS', None); import floats.cli; "
+            "print('numpy' in sys.modules, os.environ.get('OPENBLAS_NUM_THREADS'))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout.split()
+    assert out == ["False", "1"]

@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import sys
 
-import numpy as np
-
 from floats.errors import FloatsError
 
 from ._base import EXIT_USAGE, Parser
@@ -154,6 +152,8 @@ def _fis_eval(args) -> int:
         vals = [_fis_number(row[j].strip(), f"{args.csv}: line {line}, column {names[i]!r}")
                 for i, j in enumerate(cols)]
         rows.append((row, vals))
+
+    import numpy as np  # (here: every floats command imports this module)
 
     x = np.array([v for _, v in rows], dtype=float).reshape(len(rows), len(names))
     r = system.evaluate(x, args.type_reduction)

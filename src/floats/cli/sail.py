@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import numpy as np
-
 from .common import (
     add_controller_options,
     add_readings_option,
@@ -51,6 +49,8 @@ def _cmd_sail(args) -> int:
             for row in zip(*cols):
                 w.writerow([f"{v:.10g}" for v in row])
     if args.plot:
+        import numpy as np
+
         from floats.analysis.course_plot import plot_run
 
         tr = result.trace
