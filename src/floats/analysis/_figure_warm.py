@@ -1,12 +1,14 @@
 """Imported by the figure pool's forkserver (preload): matplotlib and floats' figure code are
-loaded, and one small figure with text is drawn to PNG and SVG (font files, glyph caches,
-mathtext's parser), once, then one figure of every kind of a variant's cells and courses, of
+loaded, and one small figure with text is drawn to PNG (font files, glyph caches, mathtext's
+parser; not to SVG, which only ``--svg`` reports write: its first use is each worker's), once,
+then one figure of every kind of a variant's cells and courses, of
 the study's shape (:func:`floats.analysis.figures.warm_figures`: the kept figures with their
 ticks, the legends' pixels, the glyphs); every figure worker forked from the forkserver then
 starts warm instead of paying that in each worker. Then the garbage collector freezes what
 is there (``gc.freeze``): the workers' collections never walk the forkserver's objects, nor
 copy the pages they share with it; the workers also collect less often
-(``figures._worker_init``). No numba: the figure
+(``figures._worker_init``). Until then the collector is off (the imports make few cycles; its
+passes over them were 0.04 of the preload's ~1.0 CPU-s, with the SVG). No numba: the figure
 tasks need none (the report computes the membership curves in its main process, which has the
 fuzzy engine loaded). Best effort: any failure is ignored (workers then warm up on their first
 figure)."""
@@ -15,7 +17,10 @@ from __future__ import annotations
 
 
 def _warm() -> None:
+    import gc
     import signal
+
+    gc.disable()  # one collection at the end instead of passes over every import
 
     try:  # a Ctrl-C while warming must not kill the forkserver
         old = signal.signal(signal.SIGINT, signal.SIG_IGN)
@@ -24,7 +29,6 @@ def _warm() -> None:
     try:
         import io
 
-        import matplotlib
         import numpy as np
 
         import floats.analysis.figures  # noqa: F401 - what the tasks run
@@ -43,9 +47,7 @@ def _warm() -> None:
         ax.set_title("warm")
         ax.legend()
         ax.grid(alpha=0.3)
-        with matplotlib.rc_context({"svg.hashsalt": "floats", "svg.fonttype": "none"}):
-            fig.savefig(io.BytesIO(), format="png", dpi=110)
-            fig.savefig(io.BytesIO(), format="svg")
+        fig.savefig(io.BytesIO(), format="png", dpi=110)
         import tempfile
 
         from floats.analysis.figures import warm_figures
@@ -57,9 +59,8 @@ def _warm() -> None:
     finally:
         if old is not None:
             signal.signal(signal.SIGINT, old)
-    import gc
-
     gc.collect()
+    gc.enable()
     gc.freeze()  # what the workers inherit is never traversed (nor its pages copied) by gc
 
 
