@@ -8,7 +8,7 @@ starts warm instead of paying that in each worker. Then the garbage collector fr
 is there (``gc.freeze``): the workers' collections never walk the forkserver's objects, nor
 copy the pages they share with it; the workers also collect less often
 (``figures._worker_init``). Until then the collector is off (the imports make few cycles; its
-passes over them were 0.04 of the preload's ~1.0 CPU-s, with the SVG). No numba: the figure
+passes over them and the SVG together were 0.045 of the preload's ~1.0 CPU-s). No numba: the figure
 tasks need none (the report computes the membership curves in its main process, which has the
 fuzzy engine loaded). Best effort: any failure is ignored (workers then warm up on their first
 figure)."""
