@@ -308,8 +308,6 @@ class _Dispatcher:
     preload (most of a second), which the main process spends reading the runs instead.
     :class:`_Lanes` says which worker draws which task."""
 
-    IN_FLIGHT = 2
-
     def __init__(self, workers: int):
         import queue
 
@@ -341,7 +339,7 @@ class _Dispatcher:
                 pools[-1].submit(os.getpid)  # start every worker now, not on demand
         except BaseException as exc:  # noqa: BLE001 - every task then fails with it
             error = exc
-        lanes = _Lanes(max(1, len(pools)), self.IN_FLIGHT)
+        lanes = _Lanes(max(1, len(pools)))
 
         def done(inner, outer, lane) -> None:  # (in the worker pool's own thread)
             _copy_result(inner, outer)

@@ -79,44 +79,63 @@ _NPY_1D = re.compile(rb"\{'descr': '([<>|][a-zA-Z][0-9]*)', 'fortran_order': Fal
                      rb"'shape': \(([0-9]+),\), \} *\n")
 
 
-class _Members(Mapping):
-    """The arrays of a trace blob that :func:`encode_trace` wrote: its zip directory read
-    once, each member inflated, checked against its CRC-32 and size, and turned into an
-    array when first asked for (KeyError for a name it does not have). Built by
-    :func:`open_trace` only; a blob of another layout goes to ``numpy.load``."""
+class _LazyArrays(Mapping):
+    """A trace's arrays by name, each read (``self._read(name)``) when first asked for and
+    kept; ``self._names`` are the names it has (KeyError for another)."""
 
-    def __init__(self, blob: bytes, members: dict):
-        self._blob = blob
-        self._members = members  # name -> (offset of the deflated data, its size, CRC, size)
+    def __init__(self, names):
+        self._names = names
         self._arrays: dict = {}
 
     def __getitem__(self, name: str) -> np.ndarray:
         a = self._arrays.get(name)
         if a is None:
-            start, comp, crc, size = self._members[name]
-            raw = zlib.decompress(self._blob[start:start + comp], -15)
-            if len(raw) != size or zlib.crc32(raw) != crc:
-                raise ValueError(f"trace member {name}.npy: bad CRC-32 or size")
-            m = _NPY_1D.fullmatch(raw, 10, 10 + struct.unpack_from("<H", raw, 8)[0]) \
-                if raw.startswith(b"\x93NUMPY\x01\x00") and len(raw) >= 10 else None
-            if m is None:  # not as _npy writes it: numpy reads it (and says what is wrong)
-                a = np.lib.format.read_array(io.BytesIO(raw), allow_pickle=False)
-            else:
-                dtype, n = np.dtype(m.group(1).decode()), int(m.group(2))
-                if dtype.hasobject or len(raw) - m.end() != n * dtype.itemsize:
-                    raise ValueError(f"trace member {name}.npy: not an array of its header")
-                a = np.frombuffer(raw, dtype, n, m.end()).copy()  # writeable, its own
-            self._arrays[name] = a
+            if name not in self._names:
+                raise KeyError(name)
+            a = self._arrays[name] = self._read(name)
         return a
 
     def __contains__(self, name) -> bool:
-        return name in self._members
+        return name in self._names
 
     def __iter__(self):
-        return iter(self._members)
+        return iter(self._names)
 
     def __len__(self) -> int:
-        return len(self._members)
+        return len(self._names)
+
+
+class _Members(_LazyArrays):
+    """The arrays of a trace blob that :func:`encode_trace` wrote: its zip directory read
+    once, each member inflated, checked against its CRC-32 and size, and turned into an
+    array when first asked for. Built by :func:`open_trace` only; a blob of another layout
+    goes to ``numpy.load``."""
+
+    def __init__(self, blob: bytes, members: dict):
+        super().__init__(members)  # name -> (offset of the deflated data, its size, CRC, size)
+        self._blob = blob
+
+    def _read(self, name: str) -> np.ndarray:
+        start, comp, crc, size = self._names[name]
+        raw = zlib.decompress(self._blob[start:start + comp], -15)
+        if len(raw) != size or zlib.crc32(raw) != crc:
+            raise ValueError(f"trace member {name}.npy: bad CRC-32 or size")
+        m = _NPY_1D.fullmatch(raw, 10, 10 + struct.unpack_from("<H", raw, 8)[0]) \
+            if raw.startswith(b"\x93NUMPY\x01\x00") and len(raw) >= 10 else None
+        if m is None:  # not as _npy writes it: numpy reads it (and says what is wrong)
+            return np.lib.format.read_array(io.BytesIO(raw), allow_pickle=False)
+        dtype, n = np.dtype(m.group(1).decode()), int(m.group(2))
+        if dtype.hasobject or len(raw) - m.end() != n * dtype.itemsize:
+            raise ValueError(f"trace member {name}.npy: not an array of its header")
+        return np.frombuffer(raw, dtype, n, m.end()).copy()  # writeable, its own
+
+
+class _NpzMembers(_LazyArrays):
+    """:func:`open_trace` of an archive of another layout: ``numpy.load``'s."""
+
+    def __init__(self, npz):
+        super().__init__(npz.files)
+        self._read = npz.__getitem__
 
 
 def _members(blob: bytes) -> dict | None:
@@ -173,26 +192,3 @@ def open_trace(blob: bytes) -> Mapping[str, np.ndarray]:
     if not hasattr(z, "files"):  # a bare .npy, not an archive of named arrays
         raise ValueError("a trace is an .npz archive")
     return _NpzMembers(z)
-
-
-class _NpzMembers(Mapping):
-    """:func:`open_trace` of an archive of another layout: ``numpy.load``'s, each array read
-    once."""
-
-    def __init__(self, npz):
-        self._npz = npz
-        self._arrays: dict = {}
-
-    def __getitem__(self, name):
-        if name not in self._arrays:
-            self._arrays[name] = self._npz[name]  # KeyError if the trace has no such array
-        return self._arrays[name]
-
-    def __contains__(self, name) -> bool:
-        return name in self._npz.files
-
-    def __iter__(self):
-        return iter(self._npz.files)
-
-    def __len__(self) -> int:
-        return len(self._npz.files)
