@@ -81,18 +81,37 @@ def _cpu() -> float:
     return r.ru_utime + r.ru_stime
 
 
+# `floats report` as `python -m floats.cli` runs it, then the CPU seconds of that process alone
+# (RUSAGE_SELF: not its figure workers, which it may have forked and waited for itself)
+_REPORT = """
+import os, resource, sys
+from floats.cli import main
+try:
+    code = main(sys.argv[1:])
+finally:
+    r = resource.getrusage(resource.RUSAGE_SELF)
+    with open(os.environ["FLOATS_BENCH_SELF_CPU"], "w") as f:
+        f.write(repr(r.ru_utime + r.ru_stime))
+sys.exit(code)
+"""
+
+
 def _time_report(store: Path, src: Path | None, repeat: int,
                  cpus: list | None = None, extra: tuple = (), env: dict | None = None,
                  mains: list | None = None) -> list[float]:
+    import tempfile
+
     walls = []
     for _ in range(repeat):
-        c0 = _cpu()
-        t0 = time.perf_counter()
-        subprocess.run([sys.executable, "-m", "floats.cli", "report", str(store), *extra],
-                       check=True, env=_env(src, env), stdout=subprocess.DEVNULL)
-        walls.append(time.perf_counter() - t0)
-        if mains is not None:  # the report's own process (its figure workers are the
-            mains.append(_cpu() - c0)  # forkserver's children, not yet waited for)
+        with tempfile.NamedTemporaryFile("r", suffix=".cpu") as own:
+            c0 = _cpu()
+            t0 = time.perf_counter()
+            subprocess.run([sys.executable, "-c", _REPORT, "report", str(store), *extra],
+                           check=True, stdout=subprocess.DEVNULL,
+                           env={**_env(src, env), "FLOATS_BENCH_SELF_CPU": own.name})
+            walls.append(time.perf_counter() - t0)
+            if mains is not None:  # the report's own process
+                mains.append(float(own.read()))
         _reap()  # the forkserver and its workers, reparented here
         if cpus is not None:
             cpus.append(_cpu() - c0)

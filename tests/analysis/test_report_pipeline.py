@@ -229,6 +229,26 @@ def test_the_lanes_keep_a_kind_on_one_worker_and_let_none_idle():
     assert lanes.idle()
 
 
+def test_the_lanes_give_an_ended_workers_tasks_and_kinds_to_another():
+    import math
+    import operator
+
+    from floats.analysis.figures import FigureTask, _Lanes
+
+    lanes = _Lanes(2, in_flight=1)
+    assert lanes.add(FigureTask("s0", math.sqrt), "s0") == 0
+    assert lanes.add(FigureTask("m0", operator.mul), "m0") == 1
+    assert lanes.add(FigureTask("m1", operator.mul), "m1") == 1
+    assert lanes.ready() == [(0, "s0"), (1, "m0")]
+    lanes.done(1)
+    assert lanes.retire(1) == []  # m1 waited for it: now worker 0's, and so is the kind
+    assert lanes.add(FigureTask("m2", operator.mul), "m2") == 0
+    lanes.done(0)
+    assert lanes.ready() == [(0, "m1")]  # the ended worker takes nothing, not even a steal
+    assert lanes.retire(0) == ["m2"]  # none left: what waited comes back, to be failed
+    assert lanes.add(FigureTask("s1", math.sqrt), "s1") is None
+
+
 def test_the_membership_figure_needs_no_compiled_code():
     """The report's main process builds the design's system and the membership curves without
     importing the simulator or numba (importing it and loading the kernels cost about a CPU

@@ -144,6 +144,54 @@ def _run_task(task: FigureTask) -> FigureFile | None:
     return task.run()
 
 
+def warm_process() -> None:
+    """Make this process ready to fork figure workers from (the forkserver's preload,
+    :mod:`floats.analysis._figure_warm`, and the first forked worker, :mod:`._forked`):
+    matplotlib imported (:func:`_import_for_drawing`), one small figure with text drawn to PNG
+    (font files, glyph caches, mathtext's parser; not SVG, which only ``--svg`` reports write:
+    its first use is each worker's), then one figure of every kind (:func:`warm_figures`);
+    every worker forked from here then starts warm instead of paying that itself. The garbage
+    collector is off meanwhile and then freezes what is there (``gc.freeze``, with no
+    collection first: the imports left little garbage, and a pass over them was 0.05 of the
+    ~1 CPU-s): the workers' collections never walk these objects, nor copy the pages they
+    share with this process. Ctrl-C is ignored while warming. Best effort: a failure is
+    ignored (workers then warm up on their first figure)."""
+    import gc
+    import signal
+
+    gc.disable()
+    try:
+        old = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    except ValueError:  # not the main thread
+        old = None
+    try:
+        import io
+        import tempfile
+
+        _import_for_drawing()  # matplotlib without its docstrings' property tables
+        import floats.analysis.report  # noqa: F401 - what the tasks run
+        import floats.analysis.variants  # noqa: F401
+
+        fig = _new_figure(2.0, 1.5, left=0.5, bottom=0.4)
+        ax = fig.add_subplot()
+        ax.plot([0.0, 1.0], [0.0, 1.0], "o-", label="warm")
+        ax.plot([0.5], [0.5], marker="$\\#$", ls="none")  # mathtext's parser
+        ax.fill_between(np.array([0.0, 1.0]), 0.0, 0.5, alpha=0.25)
+        ax.set_title("warm")
+        ax.legend()
+        ax.grid(alpha=0.3)
+        fig.savefig(io.BytesIO(), format="png", dpi=110)
+        with tempfile.TemporaryDirectory(prefix="floats-warm-") as tmp:
+            warm_figures(tmp)  # a figure of each kind kept, legends and glyphs cached
+    except Exception:  # noqa: BLE001 - warming is an optimisation only
+        pass
+    finally:
+        if old is not None:
+            signal.signal(signal.SIGINT, old)
+    gc.enable()
+    gc.freeze()
+
+
 _PRELOAD = ["floats.analysis._figure_warm"]
 
 
@@ -206,7 +254,15 @@ class FigurePool:
 
     def start(self) -> FigurePool:
         if self.workers > 1 and self._pool is None:
-            self._pool = _Dispatcher(self.workers)
+            forked = None
+            from floats.analysis import _forked
+
+            if _forked.can_fork():  # the workers forked from here, at once (no thread yet)
+                try:
+                    forked = _forked.start(self.workers, warm_process, _worker_init)
+                except OSError:  # no fork now (out of processes or memory): the forkserver
+                    forked = None
+            self._pool = _Dispatcher(self.workers, forked)
         return self
 
     def submit(self, task: FigureTask):
@@ -254,7 +310,8 @@ class _Lanes:
     fewest tasks so far. Each worker has at most ``in_flight`` tasks at a time (the next is
     there when one ends); the others wait, in submission order per worker; a worker with
     none of its own waiting and nothing to draw takes the last waiting task of the worker
-    with the most waiting, so that none idles while tasks wait."""
+    with the most waiting, so that none idles while tasks wait. A worker that ended
+    (:meth:`retire`) takes no more: what waited for it, and its kinds, go to another."""
 
     def __init__(self, workers: int, in_flight: int = 2):
         from collections import deque
@@ -264,13 +321,17 @@ class _Lanes:
         self.in_flight = in_flight
         self._given = [0] * workers
         self._lane_of: dict = {}
+        self._live = list(range(workers))
 
-    def add(self, task: FigureTask, item) -> int:
-        """Queue ``item`` (``task`` and what goes with it) and say for which worker."""
+    def add(self, task: FigureTask, item) -> int | None:
+        """Queue ``item`` (``task`` and what goes with it) and say for which worker (None:
+        every worker has ended; nothing is queued)."""
+        if not self._live:
+            return None
         kind = _task_kind(task)
         lane = self._lane_of.get(kind)
         if lane is None:
-            lane = self._lane_of[kind] = min(range(len(self.busy)), key=self._given.__getitem__)
+            lane = self._lane_of[kind] = min(self._live, key=self._given.__getitem__)
         self._given[lane] += 1
         self.waiting[lane].append(item)
         return lane
@@ -278,18 +339,37 @@ class _Lanes:
     def ready(self) -> list[tuple[int, object]]:
         """``(worker, item)`` to start now (each counted busy until :meth:`done`)."""
         out = []
-        for lane, queue in enumerate(self.waiting):  # each worker its own kinds' first
+        for lane in self._live:  # each worker its own kinds' first
+            queue = self.waiting[lane]
             while self.busy[lane] < self.in_flight and queue:
                 self.busy[lane] += 1
                 out.append((lane, queue.popleft()))
-        for lane, queue in enumerate(self.waiting):  # then an idle one takes another's last
-            if self.busy[lane] == 0 and not queue and any(self.waiting):
+        for lane in self._live:  # then an idle one takes another's last
+            if self.busy[lane] == 0 and not self.waiting[lane] and any(self.waiting):
                 self.busy[lane] += 1
                 out.append((lane, max(self.waiting, key=len).pop()))
         return out
 
     def done(self, lane: int) -> None:
         self.busy[lane] -= 1
+
+    def retire(self, lane: int) -> list:
+        """Worker ``lane`` has ended: its waiting items and kinds go to the live worker given
+        the fewest; returned (no longer waiting) when no worker is left."""
+        if lane not in self._live:
+            return []
+        self._live.remove(lane)
+        items = list(self.waiting[lane])
+        self.waiting[lane].clear()
+        if not self._live:
+            return items
+        heir = min(self._live, key=self._given.__getitem__)
+        for kind, at in self._lane_of.items():
+            if at == lane:
+                self._lane_of[kind] = heir
+        self._given[heir] += len(items)
+        self.waiting[heir].extend(items)
+        return []
 
     def drain(self) -> list:
         """Every waiting item, no longer waiting."""
@@ -303,17 +383,19 @@ class _Lanes:
 
 
 class _Dispatcher:
-    """The figure workers, each a one-process pool forked from the forkserver, created and
-    started in a thread: starting a worker waits until the forkserver has finished its
-    preload (most of a second), which the main process spends reading the runs instead.
-    :class:`_Lanes` says which worker draws which task."""
+    """The figure workers and a thread that hands them tasks (:class:`_Lanes` says which worker
+    draws which). The workers are ``forked`` (:mod:`floats.analysis._forked`: forked from this
+    process as the pool starts, warming while the main process reads the runs) or, when None,
+    each a one-process pool forked from multiprocessing's forkserver, created by the thread:
+    starting one waits until the forkserver has finished its preload (most of a second)."""
 
-    def __init__(self, workers: int):
+    def __init__(self, workers: int, forked: list | None = None):
         import queue
 
         self._events: queue.SimpleQueue = queue.SimpleQueue()
         self._cancel = False
-        self._thread = threading.Thread(target=self._run, args=(workers,), daemon=True,
+        self.forked = forked is not None  # (which way the workers were started)
+        self._thread = threading.Thread(target=self._run, args=(workers, forked), daemon=True,
                                         name="floats-figure-pool")
         self._thread.start()
 
@@ -324,26 +406,34 @@ class _Dispatcher:
         self._events.put(("task", task, fut))
         return fut
 
-    def _run(self, workers: int) -> None:
+    def _run(self, workers: int, forked: list | None) -> None:
         from concurrent.futures import ProcessPoolExecutor
 
-        pools: list = []
+        pools: list = list(forked or ())  # (each with submit(fn, task) and shutdown)
         error = None
         try:
-            ctx = _mp_context()
-            if ctx.get_start_method() == "forkserver":
-                _ensure_forkserver()
-            for _ in range(workers):
-                pools.append(ProcessPoolExecutor(max_workers=1, mp_context=ctx,
-                                                 initializer=_worker_init))
-                pools[-1].submit(os.getpid)  # start every worker now, not on demand
+            if not forked:
+                ctx = _mp_context()
+                if ctx.get_start_method() == "forkserver":
+                    _ensure_forkserver()
+                for _ in range(workers):
+                    pools.append(ProcessPoolExecutor(max_workers=1, mp_context=ctx,
+                                                     initializer=_worker_init))
+                    pools[-1].submit(os.getpid)  # start every worker now, not on demand
         except BaseException as exc:  # noqa: BLE001 - every task then fails with it
             error = exc
         lanes = _Lanes(max(1, len(pools)))
+        from concurrent.futures.process import BrokenProcessPool
+
+        from floats.analysis._forked import WorkerEnded
+
+        ended = (BrokenProcessPool, WorkerEnded)  # a worker process is gone
+        last_end: list = []
 
         def done(inner, outer, lane) -> None:  # (in the worker pool's own thread)
             _copy_result(inner, outer)
-            self._events.put(("done", lane))
+            gone = not inner.cancelled() and isinstance(inner.exception(), ended)
+            self._events.put(("done", lane, inner.exception() if gone else None))
 
         def start(lane: int, task: FigureTask, fut) -> bool:
             if self._cancel or not fut.set_running_or_notify_cancel():
@@ -355,18 +445,30 @@ class _Dispatcher:
                 inner = pools[lane].submit(_run_task, task)
             except BaseException as exc:  # noqa: BLE001 - re-raised by fut.result()
                 fut.set_exception(exc)
+                if isinstance(exc, ended):
+                    retire(lane, exc)
                 return False
             inner.add_done_callback(lambda f, outer=fut, lane=lane: done(f, outer, lane))
             return True
+
+        def retire(lane: int, exc: BaseException) -> None:
+            last_end[:] = [exc]
+            for _, fut in lanes.retire(lane):  # no worker left: what waited fails with it
+                if fut.set_running_or_notify_cancel():
+                    fut.set_exception(exc)
 
         closing = False
         try:
             while True:
                 event = self._events.get()
                 if event[0] == "task":
-                    lanes.add(event[1], event[1:])
+                    if lanes.add(event[1], event[1:]) is None:  # every worker has ended
+                        if event[2].set_running_or_notify_cancel():
+                            event[2].set_exception(last_end[0])
                 elif event[0] == "done":
                     lanes.done(event[1])
+                    if event[2] is not None:
+                        retire(event[1], event[2])
                 else:  # close
                     closing = True
                     if self._cancel:  # what has not started never will
@@ -381,7 +483,11 @@ class _Dispatcher:
         finally:
             for _, fut in lanes.drain():  # (only when the loop itself failed)
                 fut.cancel()
-            for pool in pools:
+            if forked:
+                from floats.analysis import _forked
+
+                _forked.shutdown(pools)
+            for pool in pools if not forked else ():
                 pool.shutdown(wait=True, cancel_futures=self._cancel)
 
     def close(self, cancel: bool = False) -> None:
