@@ -89,9 +89,10 @@ def _draw_all(runs, out, svg=True, only=None):
 
 
 def test_kept_figures_draw_the_bytes_of_new_figures(tmp_path, monkeypatch):
-    """A figure drawn on the kept figure of its kind (cleared, ticks kept) writes the bytes a
-    new figure writes, after a figure of other data (other courses, winds, FOUs: other
-    numbers of lines, ticks and legend entries) was drawn on it."""
+    """A figure drawn on the kept figure of its kind (cleared, ticks kept, its lines set to
+    the new data: ``figures._plot``) writes the bytes a new figure writes, after a figure of
+    other data (other courses, winds, FOUs: other numbers of lines, ticks and legend entries)
+    was drawn on it."""
     from floats.analysis import figures
 
     one = make_runs(seed=0, courses=("single-0", "double-50"), dnf_fraction=0.1, n_rep=12)
@@ -106,7 +107,11 @@ def test_kept_figures_draw_the_bytes_of_new_figures(tmp_path, monkeypatch):
     monkeypatch.setattr(figures, "REUSE_FIGURES", True)
     _draw_all(other, tmp_path / "first", svg=False, only=cells)  # kept, with the other data
     assert len(figures._kept()) >= 4
+    lines = lambda: {id(ln) for fig, _ in figures._kept().values()  # noqa: E731
+                     for ax in fig.axes for ln in ax.lines}
+    before = lines()
     assert _draw_all(one, tmp_path / "kept-one") == new_one  # PNG and SVG
+    assert len(before & lines()) >= 10  # lines of the other data's figures, set and drawn again
     kept = dict(figures._kept())
     assert _draw_all(other, tmp_path / "kept-other", svg=False, only=cells) == new_other
     mf = {k: v for k, v in new_one.items() if k.startswith("membership_functions")}

@@ -614,8 +614,12 @@ def _clear_figure(fig) -> None:
         artist.remove()
     fig._suptitle = None
     for ax in fig.axes:
+        spares = ax.__dict__.setdefault("_floats_spare_lines", {})
         for artist in list(ax._children):
             artist.remove()
+            key = artist.__dict__.get("_floats_plot_key")
+            if key is not None:  # a line of :func:`_plot`, kept for the next of its kind
+                spares.setdefault(key, []).append(artist)
         if ax.legend_ is not None:
             ax.legend_.remove()
         for text in (ax.title, ax._left_title, ax._right_title, ax.xaxis.label,
@@ -631,6 +635,51 @@ def _clear_figure(fig) -> None:
         ax.set_xlim(0, 1, auto=True)
         ax.set_ylim(0, 1, auto=True)
         ax._request_autoscale_view()
+
+
+REUSE_LINES = True  # False: every line of _plot made anew by Axes.plot
+
+
+def _plot(ax, x, y, fmt: str | None = None, **kwargs):
+    """``ax.plot(x, y[, fmt], **kwargs)`` for one line of 1-D ``x`` and ``y``, returning it; on a
+    kept figure (:func:`_figure`), a line an earlier figure of its kind drew with the same
+    format and property names is set to these values and added again instead of a new one
+    (making a line and adding it was a sixth of the report's drawing, most of it the
+    ``Line2D`` constructor's setters and its clip path, which the reused line keeps: the
+    axes' own patch). What ``Axes.plot`` sets on a new line is set on the reused one: the
+    format's line style, marker and colour, then the keyword arguments (their names
+    normalised), the label (None when not given: the axes then names it ``_childN``), the
+    data; the rest of its properties are a new line's defaults, which no figure here
+    changes after the line is made. ``color`` must be given (else ``Axes.plot`` would take
+    the colour cycle's next: then it is called)."""
+    from matplotlib import cbook
+    from matplotlib import lines as mlines
+
+    kwargs = cbook.normalize_kwargs(kwargs, mlines.Line2D)
+    key = (fmt, tuple(sorted(kwargs)))
+    spares = ax.__dict__.get("_floats_spare_lines", {}).get(key) if REUSE_LINES else None
+    x, y = np.atleast_1d(x), np.atleast_1d(y)
+    if not spares or "color" not in kwargs or x.ndim != 1 or y.shape != x.shape:
+        line, = ax.plot(x, y, fmt, **kwargs) if fmt is not None else ax.plot(x, y, **kwargs)
+        line._floats_plot_key = key
+        return line
+    from matplotlib.axes._base import _process_plot_format
+
+    line = spares.pop()
+    props = {}
+    if fmt is not None:
+        props.update((k, v) for k, v in zip(("linestyle", "marker", "color"),
+                                            _process_plot_format(fmt)) if v is not None)
+    props.update(kwargs)
+    props["label"] = kwargs.get("label")
+    ax.xaxis.update_units(x)
+    ax.yaxis.update_units(y)
+    line.set_data(x, y)
+    line.set(**props)
+    ax.add_line(line)
+    ax._request_autoscale_view("x")
+    ax._request_autoscale_view("y")
+    return line
 
 
 def _save(fig, out_dir: Path, name: str, title: str, caption: str) -> FigureFile:
@@ -1320,11 +1369,11 @@ def rmse_vs_fou_figure(a: Analysis, course: str, out_dir) -> FigureFile | None:
             if it2.any():
                 order = np.argsort(c["fou"][it2])
                 label = wind if j == 0 else None
-                ax.plot(c["fou"][it2][order], c["median_rmse_deg"][it2][order],
-                        styles[j % 4], marker="o", ms=4, color=colours[wind], label=label)
+                _plot(ax, c["fou"][it2][order], c["median_rmse_deg"][it2][order],
+                      styles[j % 4], marker="o", ms=4, color=colours[wind], label=label)
         if t1.any():
-            ax.plot(np.zeros(int(t1.sum())), c["median_rmse_deg"][t1], "s", ms=9,
-                    mfc="none", color=colours[wind])
+            _plot(ax, np.zeros(int(t1.sum())), c["median_rmse_deg"][t1], "s", ms=9,
+                  mfc="none", color=colours[wind])
     ax.set_xlabel("FOU size (input units)")
     ax.set_ylabel("median RMSE of heading error (deg)")
     ax.set_xticks(list(a.fous))
@@ -1366,7 +1415,7 @@ def rmse_diff_figure(a: Analysis, course: str, out_dir) -> FigureFile | None:
     }
     for v, style in styles.items():
         sel = verdict == v
-        ax.plot(x[sel], y[sel], **style) if sel.any() else ax.plot([], [], **style)
+        _plot(ax, x[sel], y[sel], **style) if sel.any() else ax.plot([], [], **style)
     span = float(np.nanmax(np.abs(y))) if np.isfinite(y).any() else 1.0
     span = span or 1.0
     for xi, yi, f, tr in zip(x, y, b["best_fou"][m], b["type_reduction"][m]):
@@ -1408,8 +1457,8 @@ def rmse_by_wind_figure(a: Analysis, fou: float, out_dir) -> FigureFile | None:
                 continue
             xs = np.array([pos[w] for w in c["wind"][m]])
             order = np.argsort(xs, kind="stable")
-            ax.plot(xs[order], c["median_rmse_deg"][m][order], "-o", ms=4, color=cmap(i % 10),
-                    label=course)
+            _plot(ax, xs[order], c["median_rmse_deg"][m][order], "-o", ms=4,
+                  color=cmap(i % 10), label=course)
             drawn = True
         ax.set_xticks(range(len(a.winds)), a.winds)
         ax.set_xlabel("wind config")
@@ -1458,12 +1507,12 @@ def course_figure(
             if tr is None:
                 continue
             x, y = np.asarray(tr["x_m"], float), np.asarray(tr["y_m"], float)
-            ax.plot(x, y, lw=1.0, color=colours[wind], label=wind)
+            _plot(ax, x, y, lw=1.0, color=colours[wind], label=wind)
             xs.append(x)
         if wps.size:
-            ax.plot(np.r_[start[0], wps[:, 0]], np.r_[start[1], wps[:, 1]], ":", color="0.4",
-                    lw=0.8)
-        ax.plot(*start, marker="^", color="k", ms=7, ls="none")
+            _plot(ax, np.r_[start[0], wps[:, 0]], np.r_[start[1], wps[:, 1]], ":",
+                  color="0.4", lw=0.8)
+        _plot(ax, *start, marker="^", color="k", ms=7, ls="none")
         ax.set_title(label, y=TITLE_Y)
         ax.set_xlabel("x, east (m)")
         ax.grid(alpha=0.3)
@@ -1536,9 +1585,9 @@ def draw_membership(curves: list, out_dir, fous: Sequence[float] = (10.0, 20.0))
             ax = axes[row, col]
             for k, (set_label, lower, upper) in enumerate(sets):
                 colour = cmap(k % 10)
-                ax.plot(x, upper, color=colour, lw=1.2, label=set_label)
+                _plot(ax, x, upper, color=colour, lw=1.2, label=set_label)
                 if not np.array_equal(lower, upper):
-                    ax.plot(x, lower, color=colour, lw=0.8, ls="--")
+                    _plot(ax, x, lower, color=colour, lw=0.8, ls="--")
                     ax.fill_between(x, lower, upper, color=colour, alpha=0.25, lw=0)
             ax.set_xlim(lo, hi)
             ax.set_ylim(0, 1.05)
