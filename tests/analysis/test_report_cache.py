@@ -220,7 +220,7 @@ def test_a_run_stored_before_the_runs_are_read_leaves_no_saved_report(tmp_path, 
                     row = con.execute(f"SELECT {', '.join(store._RUN_FIELDS)} FROM runs "
                                       "WHERE rowid = 1").fetchone()
                     con.execute("UPDATE checks SET sha = ? WHERE key = ?",
-                                (store._row_sha(row), row[0]))
+                                (store._row_digests([row], 2)[0], row[0]))
             return real(d)
 
         monkeypatch.setattr(store, "_read_runs", commit_then_read)

@@ -26,6 +26,7 @@ from __future__ import annotations
 import functools
 import hashlib
 import io
+import itertools
 import json
 import operator
 import os
@@ -71,7 +72,8 @@ __all__ = ["DB_NAME",
 ]
 
 DB_NAME = "floats.sqlite"
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2  # what a new store is; 2: run checksums of format 2 (_row_digests)
+SCHEMA_VERSIONS = (1, 2)  # what this floats reads and resumes (each store keeps its own)
 
 METRIC_FLOATS = ("rmse_deg", "finish_time_s", "distance_m", "mean_cross_track_m",
                  "rudder_effort_deg")
@@ -131,7 +133,72 @@ _RUN_FIELDS = ("key", "status", "rmse_deg", "finished", "finish_time_s", "distan
 
 
 def _row_sha(row: Sequence) -> str:
+    """A run row's checksum, format 1 (stores made before format 2): SHA-256 of the
+    ``repr`` of its values."""
     return hashlib.sha256(repr(tuple(row)).encode("utf-8", "surrogatepass")).hexdigest()[:24]
+
+
+# Checksum format 2 (stores of schema 2): the same columns, hashed from their values' bytes
+# instead of their repr (writing out every float in shortest decimal form was most of the
+# checksums' time: the paper grid's 39,690 runs 0.25 -> 0.12 CPU-s, measured). Schema 1
+# stores keep format 1: each store is checked and written in the format of its schema.
+CHECKSUM_FORMAT = 2
+_TEXT_FIELDS = ("key", "status", "finished_utc", "error")
+_INT_FIELDS = ("finished", "n_steps", "batch_id", "session_id")
+_NUMBER_AT = tuple(i for i, f in enumerate(_RUN_FIELDS) if f not in _TEXT_FIELDS)
+_TEXT_AT = tuple(i for i, f in enumerate(_RUN_FIELDS) if f in _TEXT_FIELDS)
+_COLUMN_TYPES = tuple(frozenset({str if f in _TEXT_FIELDS else int if f in _INT_FIELDS
+                                 else float, type(None)}) for f in _RUN_FIELDS)
+
+
+def _row_digests_v2(rows: Sequence[tuple]) -> list[str]:
+    """The format-2 checksums of ``rows`` (each starting with the ``_RUN_FIELDS`` values): per
+    row, SHA-256 of its numbers as little-endian float64 (NULL as NaN, which SQLite never
+    stores in a REAL column; -0.0 as 0.0, which SQLite reads it back as; integers as floats:
+    exact for these counters), a zero byte,
+    then its texts in UTF-8 joined by zero bytes (NULL as the byte 0xFF, which UTF-8 never
+    has); the first 24 hex digits. A value not of its column's type (a number read back as
+    text, say) makes its row's checksum "", which no stored checksum is. Column by column
+    in numpy and C-level maps, no Python loop per row."""
+    if not rows:
+        return []
+    cols = list(zip(*rows))[:len(_RUN_FIELDS)]
+    mistyped: set[int] = set()
+    for i, allowed in enumerate(_COLUMN_TYPES):
+        if not set(map(type, cols[i])) <= allowed:  # (damage only)
+            wrong = {j for j, v in enumerate(cols[i]) if type(v) not in allowed}
+            mistyped |= wrong
+            cols[i] = tuple(None if j in wrong else v for j, v in enumerate(cols[i]))
+    numbers = np.array([cols[i] for i in _NUMBER_AT], dtype="<f8") + 0.0  # (-0.0 is 0.0:
+    numbers[np.isnan(numbers)] = np.nan  # SQLite reads it back so) one NaN's bytes per NULL
+    width = 8 * len(_NUMBER_AT)
+    packed = np.ascontiguousarray(numbers.T).view(f"V{width}").ravel().tolist()  # bytes
+    texts = []
+    for i in _TEXT_AT:
+        if None in cols[i]:
+            texts.append([b"\xff" if v is None else v.encode("utf-8", "surrogatepass")
+                          for v in cols[i]])
+        else:
+            texts.append(list(map(operator.methodcaller("encode", "utf-8", "surrogatepass"),
+                                  cols[i])))
+    joined = map(b"\x00".join, zip(*texts))
+    data = map(bytes.__add__, map(bytes.__add__, packed, itertools.repeat(b"\x00")), joined)
+    out = [d[:24] for d in map(operator.methodcaller("hexdigest"), map(hashlib.sha256, data))]
+    for j in mistyped:
+        out[j] = ""
+    return out
+
+
+def _row_digests(rows: Sequence[tuple], checksum_format: int) -> list[str]:
+    """The checksums of ``rows`` (each starting with the ``_RUN_FIELDS`` values) in a store's
+    format: 1, :func:`_row_sha` (one C-level ``map`` per step), or 2."""
+    if checksum_format >= 2:
+        return _row_digests_v2(rows)
+    n = len(_RUN_FIELDS)
+    fields = map(operator.itemgetter(slice(0, n)), rows)
+    texts = map(functools.partial(str.encode, encoding="utf-8", errors="surrogatepass"),
+                map(repr, fields))
+    return [d[:24] for d in map(operator.methodcaller("hexdigest"), map(hashlib.sha256, texts))]
 
 
 def _checks_state(con: sqlite3.Connection) -> tuple[bool, bool]:
@@ -141,19 +208,23 @@ def _checks_state(con: sqlite3.Connection) -> tuple[bool, bool]:
     return "checks" in have, every
 
 
-def _bad_of(rows: Sequence[tuple], every: bool) -> list[str]:
+def _checksum_format(con: sqlite3.Connection) -> int:
+    """The checksum format of the store's schema: 1 for schema 1, else 2."""
+    row = con.execute("SELECT value FROM meta WHERE name = 'schema_version'").fetchone()
+    try:
+        return 1 if int(row[0]) == 1 else CHECKSUM_FORMAT
+    except (TypeError, ValueError):  # (no readable version: the store is refused elsewhere)
+        return CHECKSUM_FORMAT
+
+
+def _bad_of(rows: Sequence[tuple], every: bool, checksum_format: int = 1) -> list[str]:
     """The keys of ``rows`` that are damaged. Each row starts with the ``_RUN_FIELDS`` values,
-    then its stored checksum (or None) and whether its key is planned (None when not). The
-    checksums are computed as :func:`_row_sha` does, one C-level ``map`` per step (the
-    per-row Python loop was most of a report's store read)."""
+    then its stored checksum (or None) and whether its key is planned (None when not)."""
     n = len(_RUN_FIELDS)
-    fields = map(operator.itemgetter(slice(0, n)), rows)
-    texts = map(functools.partial(str.encode, encoding="utf-8", errors="surrogatepass"),
-                map(repr, fields))
-    digests = map(operator.methodcaller("hexdigest"), map(hashlib.sha256, texts))
+    digests = _row_digests(rows, checksum_format)
     return [row[0] for row, d in zip(rows, digests)
             if row[n + 1] is None or (row[n] is None and every)
-            or (row[n] is not None and d[:24] != row[n])]
+            or (row[n] is not None and d != row[n])]
 
 
 def _bad_rows(con: sqlite3.Connection) -> list[str]:
@@ -168,7 +239,8 @@ def _bad_rows(con: sqlite3.Connection) -> list[str]:
     cols = ", ".join(f"r.{c}" for c in _RUN_FIELDS)
     return _bad_of(con.execute(f"SELECT {cols}, c.sha, p.key FROM runs r "
                                "LEFT JOIN checks c ON c.key = r.key "
-                               "LEFT JOIN plan p ON p.key = r.key").fetchall(), every)
+                               "LEFT JOIN plan p ON p.key = r.key").fetchall(), every,
+                   _checksum_format(con))
 
 
 def _utc() -> str:
@@ -614,7 +686,7 @@ def _read_runs(exp_dir: str | Path) -> tuple[dict[str, np.ndarray], int]:
         rows = con.execute(sql).fetchall()
         planned = len(_RUN_FIELDS) + 1  # where a row says whether its key is planned
         if has_checks:
-            bad = _bad_of(rows, every)
+            bad = _bad_of(rows, every, _checksum_format(con))
         elif every:  # a store that checksums every run lost the table: none can be verified
             bad = [row[0] for row in rows]
         else:  # a store made before checksums: its unplanned rows are not read (as before)
@@ -900,6 +972,7 @@ class Store:
         self._lock: _Lock | None = None
         self._runs = 0
         self._failed = 0  # failed runs stored (write_batch replaces them; none: nothing to look up)
+        self._checksum_format: int | None = None  # the store's own (read on the first write)
         self.warnings: list[str] = []
         self.notes: list[str] = []
 
@@ -977,10 +1050,11 @@ class Store:
                 version, stored = _meta(con, path)
             except sqlite3.DatabaseError as exc:
                 raise _db_failure(path, exc, "opening") from None
-            if version != SCHEMA_VERSION:
+            if version not in SCHEMA_VERSIONS:
                 raise FloatsError(
                     f"--out: {str(exp_dir)!r} has store schema {version}, this floats writes "
-                    f"schema {SCHEMA_VERSION}; use the floats that made it or a new --out")
+                    f"schemas {' and '.join(map(str, SCHEMA_VERSIONS))}; use the floats that "
+                    "made it or a new --out")
             if not created:
                 _spec_of(stored, path)  # a tampered spec is damage, not "a different grid"
                 if spec is None:
@@ -1200,8 +1274,11 @@ class Store:
             con.executemany(
                 f"INSERT INTO runs ({', '.join(_RUN_FIELDS)}) "
                 f"VALUES ({', '.join('?' * len(_RUN_FIELDS))})", values)
+            if self._checksum_format is None:
+                self._checksum_format = _checksum_format(con)
             con.executemany("INSERT OR REPLACE INTO checks VALUES (?, ?)",
-                            [(v[0], _row_sha(v)) for v in values])
+                            zip((v[0] for v in values),
+                                _row_digests(values, self._checksum_format)))
             if traces:
                 con.executemany("INSERT INTO traces VALUES (?, ?)",
                                 [(k, sqlite3.Binary(v)) for k, v in traces.items()])
