@@ -85,9 +85,9 @@ def _cpu() -> float:
 # (RUSAGE_SELF: not its figure workers, which it may have forked and waited for itself)
 _REPORT = """
 import os, resource, sys
-from floats.cli import main
+from floats.cli import console_main
 try:
-    code = main(sys.argv[1:])
+    code = console_main(sys.argv[1:])
 finally:
     r = resource.getrusage(resource.RUSAGE_SELF)
     with open(os.environ["FLOATS_BENCH_SELF_CPU"], "w") as f:

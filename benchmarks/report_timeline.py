@@ -118,6 +118,7 @@ def _round(store: Path, hooks: Path) -> dict:
             if what == "workers-asked":
                 out.setdefault("asked", (t, float(cpu)))
             elif what.startswith("submit "):
+                out.setdefault("first_submit", (t, float(cpu)))
                 out["last_submit"] = (t, float(cpu))
         elif what == "warm-start":
             out["warm_start"] = (t, float(cpu))
@@ -155,7 +156,8 @@ def main(argv=None) -> int:
                 t, cpu = r.get(key, (float("nan"), float("nan")))
                 return f"{t:.2f} ({cpu:.2f})"
             print(f"round {i + 1}: workers asked {at('asked')}, warm-up starts "
-                  f"{at('warm_start')}, ends {at('warm_end')}, last task submitted "
+                  f"{at('warm_start')}, ends {at('warm_end')}, tasks submitted "
+                  f"{at('first_submit')} to "
                   f"{at('last_submit')}, wall {r['wall']:.2f}")
             for pid, w in sorted(r["workers"].items()):
                 span = w["last"] - w["first"]

@@ -682,6 +682,15 @@ def _plot(ax, x, y, fmt: str | None = None, **kwargs):
     return line
 
 
+def _grid(ax, **kwargs) -> None:
+    """``ax.grid(**kwargs)``, once per axes: a kept figure's axes keep their grid (the reset,
+    :func:`_clear_figure`, leaves it, and new ticks take it from the axis), so setting it
+    again for every figure of a kind (a pass over every tick object) changes nothing."""
+    if ax.__dict__.get("_floats_grid") != kwargs:
+        ax.grid(**kwargs)
+        ax._floats_grid = dict(kwargs)
+
+
 def _save(fig, out_dir: Path, name: str, title: str, caption: str) -> FigureFile:
     """Write ``name.png``, and ``name.svg`` when the task asks for it (else an SVG left by an
     earlier report is removed: it would show older data). A legend given to
@@ -1299,8 +1308,7 @@ def _write_png(fig, png: Path, legend) -> bool:
         if kept is not None:
             rs, cs, pixels, background = kept
             if (rgba[rs, cs] == background).all():
-                rgba = rgba.copy()
-                rgba[rs, cs] = pixels
+                rgba[rs, cs] = pixels  # (into the canvas's buffer: the next draw clears it)
             else:  # the figure drew where the legend goes: draw it as an artist
                 _add_legend(fig, legend)
                 drawn = True
@@ -1378,7 +1386,7 @@ def rmse_vs_fou_figure(a: Analysis, course: str, out_dir) -> FigureFile | None:
     ax.set_ylabel("median RMSE of heading error (deg)")
     ax.set_xticks(list(a.fous))
     ax.set_title(f"{course}: RMSE against FOU size", y=TITLE_Y)
-    ax.grid(alpha=0.3)
+    _grid(ax, alpha=0.3)
     _figure_legend(fig, *ax.get_legend_handles_labels(), title="wind", loc="upper right",
                    bbox_to_anchor=(1.0 - 0.05 / 7.0, 1 - 0.4 / 4.2), fontsize=8,
                    title_fontsize=8)
@@ -1429,7 +1437,7 @@ def rmse_diff_figure(a: Analysis, course: str, out_dir) -> FigureFile | None:
     ax.set_xlabel("wind config")
     ax.set_ylabel("median RMSE, best IT2 − T1 (deg)")
     ax.set_title(f"{course}: best IT2 against T1", y=TITLE_Y)
-    ax.grid(alpha=0.3)
+    _grid(ax, alpha=0.3)
     _figure_legend(fig, *ax.get_legend_handles_labels(), fontsize=8, loc="lower center",
                    ncols=3, bbox_to_anchor=((0.75 + 6.2) / 2 / 6.4, 0.05 / 4.35))
     caption = (f"Difference of median RMSE between the best IT2 FOU (labelled) and T1 per wind "
@@ -1463,7 +1471,7 @@ def rmse_by_wind_figure(a: Analysis, fou: float, out_dir) -> FigureFile | None:
         ax.set_xticks(range(len(a.winds)), a.winds)
         ax.set_xlabel("wind config")
         ax.set_title(title, y=TITLE_Y)
-        ax.grid(alpha=0.3)
+        _grid(ax, alpha=0.3)
     if not drawn:
         return None
     axes[0].set_ylabel("median RMSE of heading error (deg)")
@@ -1515,7 +1523,7 @@ def course_figure(
         _plot(ax, *start, marker="^", color="k", ms=7, ls="none")
         ax.set_title(label, y=TITLE_Y)
         ax.set_xlabel("x, east (m)")
-        ax.grid(alpha=0.3)
+        _grid(ax, alpha=0.3)
     allx = np.concatenate([np.asarray(v, float).ravel() for v in xs])
     allx = allx[np.isfinite(allx)]
     lo, hi = (allx.min(), allx.max()) if allx.size else (-50.0, 50.0)
@@ -1592,7 +1600,7 @@ def draw_membership(curves: list, out_dir, fous: Sequence[float] = (10.0, 20.0))
             ax.set_xlim(lo, hi)
             ax.set_ylim(0, 1.05)
             ax.set_title(f"{label}: {name}", fontsize=9, y=TITLE_Y)
-            ax.grid(alpha=0.3)
+            _grid(ax, alpha=0.3)
             if col == 0:
                 ax.set_ylabel("membership")
             ax.set_xlabel(_INPUT_LABELS.get(name, name), fontsize=8)

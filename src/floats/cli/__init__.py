@@ -136,6 +136,18 @@ def _terminate(signum, frame):
     raise Terminated
 
 
+def console_main(argv: list[str] | None = None) -> int:
+    """The ``floats`` console script (and ``python -m floats.cli``): :func:`main`, then the
+    collector freezes what is left, so that the interpreter's exit frees it without a last
+    pass over every object (0.045 -> 0.023 s after a report of the paper grid, measured):
+    the process ends at once after its last line."""
+    code = main(argv)
+    import gc
+
+    gc.freeze()
+    return code
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``floats`` console script. Each subcommand sets ``args.func``,
     a function ``(args) -> int`` that returns the exit code."""

@@ -2,6 +2,6 @@
 
 import sys
 
-from floats.cli import main
+from floats.cli import console_main
 
-sys.exit(main())
+sys.exit(console_main())
