@@ -85,9 +85,12 @@ def _cpu() -> float:
 # (RUSAGE_SELF: not its figure workers, which it may have forked and waited for itself)
 _REPORT = """
 import os, resource, sys
-from floats.cli import console_main
 try:
-    code = console_main(sys.argv[1:])
+    from floats.cli import console_main as entry
+except ImportError:  # (older code: its console script called main)
+    from floats.cli import main as entry
+try:
+    code = entry(sys.argv[1:])
 finally:
     r = resource.getrusage(resource.RUSAGE_SELF)
     with open(os.environ["FLOATS_BENCH_SELF_CPU"], "w") as f:

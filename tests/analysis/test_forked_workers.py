@@ -10,6 +10,7 @@ import os
 import signal
 import sys
 import threading
+import time
 
 import pytest
 
@@ -61,7 +62,9 @@ def test_the_pool_starts_its_workers_the_way_asked(forked):
 
 def test_no_fork_while_another_thread_runs(monkeypatch):
     monkeypatch.setattr(_forked, "ENABLED", True)
-    assert _forked.can_fork() is (threading.active_count() == 1)
+    alone = all(t is threading.current_thread() or t.name == "floats-figure-reaper"
+                for t in threading.enumerate())
+    assert _forked.can_fork() is alone
     stop = threading.Event()
     other = threading.Thread(target=stop.wait)
     other.start()
@@ -102,6 +105,10 @@ def test_a_killed_worker_fails_its_own_tasks_and_none_is_left_behind(forked):
     finally:
         pool.close()
     if forked:  # the first worker (this process's child) reaped, and the one it forked
+        for _ in range(100):  # (reaped by a thread once it has ended)
+            if _children() <= before:
+                break
+            time.sleep(0.05)
         assert _children() <= before
 
 

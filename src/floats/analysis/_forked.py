@@ -35,11 +35,12 @@ ENABLED = True
 def can_fork() -> bool:
     """Whether figure workers may be forked from this process now: Linux (fork is safe with
     the Agg backend and no threads), :data:`ENABLED`, called from the main thread while no
-    other Python thread runs (a fork copies no thread, and would copy another thread's locks
-    held)."""
+    other Python thread runs but the reapers of earlier workers (a fork copies no thread, and
+    would copy another thread's locks held)."""
+    others = [t for t in threading.enumerate() if t is not threading.current_thread()
+              and t.name != "floats-figure-reaper"]  # (a reaper waits in waitpid, no lock)
     return (ENABLED and sys.platform.startswith("linux") and hasattr(os, "fork")
-            and threading.current_thread() is threading.main_thread()
-            and threading.active_count() == 1)
+            and threading.current_thread() is threading.main_thread() and not others)
 
 
 class WorkerEnded(Exception):
@@ -120,17 +121,23 @@ class ForkedWorker:
             pass
 
     def join(self) -> None:
-        """Wait for the worker's last answer (its socket's end of file); reap it if it is this
-        process's child (the first worker waits for those it forked before it ends: call this
-        once every worker's input is closed)."""
+        """Wait for the worker's last answer (its socket's end of file); if it is this
+        process's child, reap it once it has ended, in a thread (the first worker waits for
+        those it forked; waiting here for both to end was a sixth of the report's tail: call
+        this once every worker's input is closed)."""
         self._reader.join()
         self._conn.close()
         self._sock.close()
         if self.pid is not None:
-            try:
-                os.waitpid(self.pid, 0)
-            except ChildProcessError:  # pragma: no cover - reaped already
-                pass
+            threading.Thread(target=_reap, args=(self.pid,), daemon=True,
+                             name="floats-figure-reaper").start()
+
+
+def _reap(pid: int) -> None:
+    try:
+        os.waitpid(pid, 0)
+    except ChildProcessError:  # pragma: no cover - reaped already
+        pass
 
 
 def shutdown(workers: list[ForkedWorker]) -> None:

@@ -19,6 +19,7 @@ only the variants at gain 1 get a full page; the others are in the heatmaps and 
 
 from __future__ import annotations
 
+import functools
 import html
 import math
 import re
@@ -494,6 +495,29 @@ def _system_of(v: Variant):
         return None
 
 
+def _finish_as_drawn(pages: list) -> list:
+    """``[finish() for futures, finish in pages]``, each page written as soon as its own
+    figures (``futures``) are drawn rather than in page order, returning what each wrote: a
+    worker with nothing of its own left takes the last waiting figure of the other, so the
+    first page's figures may be among the last drawn, and the pages written after the last
+    figure were most of the report's tail."""
+    from concurrent.futures import FIRST_COMPLETED, wait
+
+    done: dict[int, object] = {}
+    while len(done) < len(pages):
+        waiting = []
+        for i, (futures, finish) in enumerate(pages):
+            if i not in done:
+                undone = [f for f in futures if not f.done()]
+                if undone:
+                    waiting += undone
+                else:
+                    done[i] = finish()
+        if waiting and len(done) < len(pages):
+            wait(waiting, return_when=FIRST_COMPLETED)
+    return [done[i] for i in range(len(pages))]
+
+
 def write_variant_report(runs, spec: Mapping, out_dir, *, config: AnalysisConfig,
                          trace_reader=None, extra_notes: tuple[str, ...] = (),
                          figures: bool = True, pool=None, progress: bool | None = False,
@@ -586,8 +610,8 @@ def _write_variant_report(runs, spec, out_dir, config, trace_reader, extra_notes
         tasks.append(traj)
         futures[traj.name] = traj_future
     bar = progress_bar(sum(j.n_steps for _, j in jobs) + len(tasks) + 1, progress)
-    try:
-        subs = [(v, job.finish(bar)) for v, job in jobs]
+
+    def write_overview() -> tuple[list, str]:  # (once its own figures are drawn)
         figs = []
         for t in tasks:
             f = futures[t.name].result()
@@ -595,65 +619,73 @@ def _write_variant_report(runs, spec, out_dir, config, trace_reader, extra_notes
             if f is not None:
                 figs.append(f)
         bar.update(1)
+        paragraphs = [variant_paragraph(v, a) for v, a in items]
+        why = why_paragraph(items)
+        summary = "\n\n".join(paragraphs + ([why] if why else []))
+
+        def section(i, title, body):
+            return f'<section id="{i}"><h2>{html.escape(title)}</h2>{body}</section>'
+
+        body = ['<div class="summary">' + "".join(
+            f'<p class="headline">{html.escape(variant_headline(v, a))}</p>'
+            f"<p>{html.escape(p)}</p>" for (v, a), p in zip(items, paragraphs)) + "</div>"]
+        if why:
+            body.append(f"<h3>Why the verdicts differ</h3><p>{html.escape(why)}</p>")
+        if notes:
+            body.append("<ul>" + "".join(f'<li class="note">{html.escape(n)}</li>' for n in notes)
+                        + "</ul>")
+        sections = [section("summary", "The verdict per design", "".join(body)),
+                    section("verdicts", "Counts per variant", table_block(tables[0], out))]
+        from floats.analysis.fitpage import target_closeness_block
+
+        closeness = target_closeness_block(items)  # where the grid holds the study's table
+        if closeness:
+            sections.append(section("targets", "Against the study's published table", closeness))
+        links = "".join(
+            f'<li><a href="variants/{html.escape(v.slug)}/index.html">{html.escape(v.label)}</a>'
+            f" — sanity check: {_sanity_word(job.analysis)}</li>" for v, job in jobs)
+        sections.append(section("variants", "Full report per variant", f"<ul>{links}</ul>"))
+        # the wind letters are explained just before the first figure that uses them
+        sections.append(section("winds", "Wind configurations (the letters of the figures)",
+                                table_block(tables[1], out)))
+        heat = [f for f in figs if f.name.startswith("heatmap_")]
+        if heat:
+            sections.append(section("sensitivity", "Design sensitivity: T1 gain × FOU",
+                                    "".join(figure_block(f, out) for f in heat)))
+        traj = [f for f in figs if f.name.startswith("trajectory_")]
+        if traj:
+            sections.append(section("trajectory", "The weaving design, T1 vs IT2",
+                                    "".join(figure_block(f, out) for f in traj)))
+        readings_note = ("Readings: exact = the controller sees the simulator's values; "
+                         "tracksail = what Tracksail's protocol gives (compass, waypoint bearing "
+                         "and wind angle in whole degrees; rudder and sheet sent as integers), as "
+                         "the original rig read its sensors. The metric is always the true "
+                         "heading error.")
+        sections.append(section("method", "Method", f"<p>{html.escape(readings_note)}</p><p>"
+                                f"{html.escape(TEST_NAMES[config.test])}, p &lt; "
+                                f"{config.alpha:g}.</p>"))
+        title = f"floats report: {spec.get('name', 'experiment')}"
+        page = ("<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"
+                "<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">"
+                f"<title>{html.escape(title)}</title><link rel=\"icon\" href=\"data:,\">"
+                f"<style>{CSS}</style></head><body><main><h1>{html.escape(title)}</h1>"
+                "<p class=\"note\">When does an interval type-2 fuzzy controller beat a type-1 "
+                "controller, and for which T1 designs, sensors and noise does a given FOU help?</p>"
+                + "".join(sections) + _page_footer() + "</main></body></html>\n")
+        index = out / "index.html"
+        index.write_text(page, encoding="utf-8")
+        return figs, summary
+
+    try:  # each page once its own figures are drawn, in whatever order they are
+        pages = _finish_as_drawn(
+            [([job.futures[t.name] for t in job.tasks], functools.partial(job.finish, bar))
+             for _, job in jobs] + [([futures[t.name] for t in tasks], write_overview)])
     finally:
         bar.close()
-    paragraphs = [variant_paragraph(v, a) for v, a in items]
-    why = why_paragraph(items)
-    summary = "\n\n".join(paragraphs + ([why] if why else []))
-
-    def section(i, title, body):
-        return f'<section id="{i}"><h2>{html.escape(title)}</h2>{body}</section>'
-
-    body = ['<div class="summary">' + "".join(
-        f'<p class="headline">{html.escape(variant_headline(v, a))}</p>'
-        f"<p>{html.escape(p)}</p>" for (v, a), p in zip(items, paragraphs)) + "</div>"]
-    if why:
-        body.append(f"<h3>Why the verdicts differ</h3><p>{html.escape(why)}</p>")
-    if notes:
-        body.append("<ul>" + "".join(f'<li class="note">{html.escape(n)}</li>' for n in notes)
-                    + "</ul>")
-    sections = [section("summary", "The verdict per design", "".join(body)),
-                section("verdicts", "Counts per variant", table_block(tables[0], out))]
-    from floats.analysis.fitpage import target_closeness_block
-
-    closeness = target_closeness_block(items)  # where the grid holds the study's table
-    if closeness:
-        sections.append(section("targets", "Against the study's published table", closeness))
-    links = "".join(
-        f'<li><a href="variants/{html.escape(v.slug)}/index.html">{html.escape(v.label)}</a>'
-        f" — sanity check: {_sanity_word(rep.analysis)}</li>" for v, rep in subs)
-    sections.append(section("variants", "Full report per variant", f"<ul>{links}</ul>"))
-    # the wind letters are explained just before the first figure that uses them
-    sections.append(section("winds", "Wind configurations (the letters of the figures)",
-                            table_block(tables[1], out)))
-    heat = [f for f in figs if f.name.startswith("heatmap_")]
-    if heat:
-        sections.append(section("sensitivity", "Design sensitivity: T1 gain × FOU",
-                                "".join(figure_block(f, out) for f in heat)))
-    traj = [f for f in figs if f.name.startswith("trajectory_")]
-    if traj:
-        sections.append(section("trajectory", "The weaving design, T1 vs IT2",
-                                "".join(figure_block(f, out) for f in traj)))
-    readings_note = ("Readings: exact = the controller sees the simulator's values; tracksail = "
-                     "what Tracksail's protocol gives (compass, waypoint bearing and wind angle "
-                     "in whole degrees; rudder and sheet sent as integers), as the original rig "
-                     "read its sensors. The metric is always the true heading error.")
-    sections.append(section("method", "Method", f"<p>{html.escape(readings_note)}</p><p>"
-                            f"{html.escape(TEST_NAMES[config.test])}, p &lt; "
-                            f"{config.alpha:g}.</p>"))
-    title = f"floats report: {spec.get('name', 'experiment')}"
-    page = ("<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"
-            "<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">"
-            f"<title>{html.escape(title)}</title><link rel=\"icon\" href=\"data:,\">"
-            f"<style>{CSS}</style></head><body><main><h1>{html.escape(title)}</h1>"
-            "<p class=\"note\">When does an interval type-2 fuzzy controller beat a type-1 "
-            "controller, and for which T1 designs, sensors and noise does a given FOU help?</p>"
-            + "".join(sections) + _page_footer() + "</main></body></html>\n")
-    index = out / "index.html"
-    index.write_text(page, encoding="utf-8")
-    first = subs[0][1] if subs else None
-    return Report(index, first.analysis if first else a0, tuple(tables), (), tuple(figs),
-                  summary, tuple(notes))
+    figs, summary = pages[-1]
+    first = pages[0] if jobs else None
+    return Report(out / "index.html", first.analysis if first else a0, tuple(tables), (),
+                  tuple(figs), summary, tuple(notes))
 
 
 def _page_footer() -> str:
