@@ -175,3 +175,21 @@ def test_warm_process_warms_without_failing():
             os._exit(0)
     os.waitpid(pid, 0)
     assert os.read(r, 1) == b"1"
+
+
+def test_no_fork_leaves_the_forkserver_to_start_the_workers(monkeypatch):
+    """A fork that fails (out of processes or memory) closes its sockets and the pool starts
+    its workers from the forkserver instead."""
+    def no_fork():
+        raise BlockingIOError(11, "Resource temporarily unavailable")
+
+    monkeypatch.setattr(_forked, "can_fork", lambda: True)
+    monkeypatch.setattr(os, "fork", no_fork)
+    fds = len(os.listdir("/proc/self/fd"))
+    pool = FigurePool(2).start()
+    try:
+        assert not pool._pool.forked
+        assert pool.submit(FigureTask("m", operator.mul, (6, 7))).result(timeout=120) == 42
+    finally:
+        pool.close()
+    assert len(os.listdir("/proc/self/fd")) <= fds + 2  # (the forkserver's own pipes at most)

@@ -155,10 +155,16 @@ def start(n: int, warm, init) -> list[ForkedWorker]:
     pairs = [socket.socketpair() for _ in range(n)]
     blocked = {signal.SIGINT}
     was = signal.pthread_sigmask(signal.SIG_BLOCK, blocked)  # no Ctrl-C before SIG_IGN
+    pid = -1
     try:
         pid = os.fork()
         if pid == 0:  # pragma: no cover - the first worker (its own process)
             _child([theirs for _, theirs in pairs], [ours for ours, _ in pairs], warm, init)
+    except OSError:  # no fork (out of processes or memory): no socket left open
+        for pair in pairs:
+            for s in pair:
+                s.close()
+        raise
     finally:
         if pid != 0:
             signal.pthread_sigmask(signal.SIG_SETMASK, was)

@@ -155,11 +155,11 @@ def _row_digests_v2(rows: Sequence[tuple]) -> list[str]:
     """The format-2 checksums of ``rows`` (each starting with the ``_RUN_FIELDS`` values): per
     row, SHA-256 of its numbers as little-endian float64 (NULL as NaN, which SQLite never
     stores in a REAL column; -0.0 as 0.0, which SQLite reads it back as; integers as floats:
-    exact for these counters), a zero byte,
-    then its texts in UTF-8 joined by zero bytes (NULL as the byte 0xFF, which UTF-8 never
-    has); the first 24 hex digits. A value not of its column's type (a number read back as
-    text, say) makes its row's checksum "", which no stored checksum is. Column by column
-    in numpy and C-level maps, no Python loop per row."""
+    exact for these counters), a zero byte, then its texts in UTF-8 joined by zero bytes
+    (NULL as the byte 0xFF, which UTF-8 never has); the first 24 hex digits. A value not of
+    its column's type (a number read back as text, say) makes its row's checksum "", which
+    no stored checksum is. Column by column in numpy and C-level maps, no Python loop per
+    row."""
     if not rows:
         return []
     cols = list(zip(*rows))[:len(_RUN_FIELDS)]
