@@ -169,8 +169,10 @@ def _row_digests_v2(rows: Sequence[tuple]) -> list[str]:
             wrong = {j for j, v in enumerate(cols[i]) if type(v) not in allowed}
             mistyped |= wrong
             cols[i] = tuple(None if j in wrong else v for j, v in enumerate(cols[i]))
-    numbers = np.array([cols[i] for i in _NUMBER_AT], dtype="<f8") + 0.0  # (-0.0 is 0.0:
-    numbers[np.isnan(numbers)] = np.nan  # SQLite reads it back so) one NaN's bytes per NULL
+    numbers = np.array([cols[i] for i in _NUMBER_AT], dtype="<f8")
+    with np.errstate(invalid="ignore"):  # (a damaged value may be a signalling NaN)
+        numbers += 0.0  # -0.0 is 0.0 (SQLite reads it back so)
+    numbers[np.isnan(numbers)] = np.nan  # one NaN's bytes for every NULL (and any NaN)
     width = 8 * len(_NUMBER_AT)
     packed = np.ascontiguousarray(numbers.T).view(f"V{width}").ravel().tolist()  # bytes
     texts = []
