@@ -30,7 +30,9 @@ would read one back); ``--phases`` also times the main process's work without fi
 by phase (its imports, reading the store, ``scipy.special``'s import, the analyses, the tables;
 CPU seconds, old and new interleaved, medians); ``--cache`` also times a report of an
 unchanged store (a copy of ``--store`` whose report and cache were written once:
-``floats.analysis.cache`` reads it back).
+``floats.analysis.cache`` reads it back); ``--first`` also times the first report as the
+``floats`` command writes it, the cache on (the store's key computed, each figure's key,
+the report saved for next time) on a copy of ``--store`` with no report.
 """
 
 from __future__ import annotations
@@ -251,6 +253,10 @@ def main(argv=None) -> int:
                          "directory): the floor is half of it")
     ap.add_argument("--svg", action="store_true",
                     help="also time this tree's `floats report --svg` (SVGs too)")
+    ap.add_argument("--first", action="store_true",
+                    help="also time the first report as the floats command writes it: the "
+                         "report cache on (its keys computed, the report saved), on a copy "
+                         "of --store whose report is removed before each round")
     ap.add_argument("--cache", action="store_true",
                     help="also time this tree's report of an unchanged store (the report cache "
                          "current; on a copy of the store)")
@@ -287,6 +293,11 @@ def main(argv=None) -> int:
             shutil.copy2(args.store / "floats.sqlite", copy / "floats.sqlite")
             _time_report(copy, None, 1)  # its report and cache, written once
             codes.append(("new, unchanged store", None, (), {}, copy))
+        if args.first:
+            first = tmp / "first"
+            first.mkdir()
+            shutil.copy2(args.store / "floats.sqlite", first / "floats.sqlite")
+            codes.append(("new, first (cache on)", None, (), {}, first))
         _time_report(args.store, None, 1, env=off)  # warm the disk cache and numba's
         if args.phases:
             _time_phases(args.store, [c for c in codes if c[0].startswith(("old", "new ("))],
@@ -297,6 +308,8 @@ def main(argv=None) -> int:
         grids: list[float] = []
         for i in range(args.repeat):  # interleaved: a change of the machine's load hits both
             for label, src, extra, env, where in (codes if i % 2 == 0 else codes[::-1]):
+                if label.startswith("new, first"):  # no saved report: all of it written
+                    shutil.rmtree(where / "report", ignore_errors=True)
                 walls[label] += _time_report(where, src, 1, cpus[label], extra, env,
                                              mains[label])
             if args.grid:  # the grid too, in every round
@@ -327,7 +340,10 @@ def main(argv=None) -> int:
                   f"{statistics.median(grids):.2f} (all: {', '.join(f'{x:.2f}' for x in grids)}"
                   "); best report / best grid: old "
                   + (f"{best[codes[0][0]] / grid:.2f}, " if args.old else "")
-                  + f"new {new / grid:.2f}; load average now {os.getloadavg()[0]:.2f}")
+                  + f"new {new / grid:.2f}"
+                  + (f", first with the cache on {best['new, first (cache on)'] / grid:.2f}"
+                     if args.first else "")
+                  + f"; load average now {os.getloadavg()[0]:.2f}")
             floor = 0.5 * grid if floor is None else floor
         if floor is not None:
             print(f"floor {floor:.2f} s: {'PASS' if new <= floor else 'FAIL'}")

@@ -229,5 +229,25 @@ def test_a_run_stored_before_the_runs_are_read_leaves_no_saved_report(tmp_path, 
         build_report(exp, workers=1)
         monkeypatch.setattr(store, "_read_runs", real)
         assert started == [0]  # before the key
-        assert len(keys) == 2  # once as the report began, once its runs read
+        # once as the report began; again once its runs are read if anything was committed
+        assert len(keys) == (2 if changed else 1)
         assert cache.saved_report_exists(exp / "report") is not changed
+
+
+def test_the_store_watch_sees_a_commit_of_any_other_connection(tmp_path, smoke):
+    import shutil
+
+    exp = tmp_path / "exp"
+    shutil.copytree(smoke, exp)
+    watch = cache.StoreWatch(exp)
+    try:
+        assert watch.unchanged()
+        with sqlite3.connect(exp / "floats.sqlite") as con:
+            con.execute("SELECT count(*) FROM runs").fetchone()  # a read commits nothing
+        assert watch.unchanged()
+        with sqlite3.connect(exp / "floats.sqlite") as con:
+            con.execute("UPDATE runs SET wall_time_s = wall_time_s + 1 WHERE rowid = 1")
+        assert not watch.unchanged()
+    finally:
+        watch.close()
+    assert not cache.StoreWatch(tmp_path / "none").unchanged()  # no store: never unchanged

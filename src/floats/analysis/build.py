@@ -51,6 +51,7 @@ def build_report(exp_dir, *, fou: float | None = None, alpha: float = 0.0005,
     if (figures and not cache.saved_report_exists(exp_dir / "report")
             and db.is_file() and not db.is_symlink()):  # (else the store's error at once)
         pool = cache.CachedFigurePool(exp_dir / "report", workers, svg=svg).start()
+    watch = cache.StoreWatch(exp_dir) if cache.enabled() else None  # (before the key)
     try:
         options = cache.report_options(fou=fou, alpha=alpha, test=test, dnf=dnf,
                                        figures=figures, svg=svg)
@@ -76,13 +77,18 @@ def build_report(exp_dir, *, fou: float | None = None, alpha: float = 0.0005,
         if runs["key"].size == 0:
             raise FloatsError(f"experiment: {str(exp_dir)!r} has no finished runs yet")
         # the report is saved under the key only if no run came before the runs were read
-        # (the store's key again, now: while the figure processes warm up, not after them)
-        if key is not None and key != cache.report_key(exp_dir, options):
+        # (when anything was committed since the key, the store's key again, now: while the
+        # figure processes warm up, not after them)
+        if (key is not None and not (watch is not None and watch.unchanged())
+                and key != cache.report_key(exp_dir, options)):
             key = None
     except BaseException:
         if pool is not None:
             pool.close(cancel=True)
         raise
+    finally:
+        if watch is not None:
+            watch.close()
     extra = []
     if n_planned > runs["key"].size:
         extra.append(f"{n_planned - runs['key'].size} of {n_planned} planned runs are not in "

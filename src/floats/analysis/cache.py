@@ -142,6 +142,42 @@ def report_key(exp_dir, options: Mapping) -> str | None:
     return hashlib.sha256(f"{fp}\0{opts}\0{code_fingerprint()}".encode()).hexdigest()
 
 
+class StoreWatch:
+    """Whether anything was committed to a store since this was made: SQLite's
+    ``PRAGMA data_version`` on one read-only connection kept open, which changes when any other
+    connection (of any process) commits. The report takes it before its key and asks after
+    reading the runs: unchanged, the key is the runs' (computing the key a second time to
+    check was 0.09 CPU-s of the first report's main process for the paper grid); else the key
+    is computed again. A store it cannot open is never "unchanged"."""
+
+    def __init__(self, exp_dir):
+        from floats.experiment import store
+
+        self._con = None
+        path = store.store_path(exp_dir)
+        if any(os.path.islink(f) for f in store._db_files(path)):
+            return  # (the store's files are never opened through a link: the read says so)
+        try:
+            self._con = store._open_ro(path)
+            self._con.execute("SELECT count(*) FROM meta").fetchone()
+            self._mark = self._con.execute("PRAGMA data_version").fetchone()[0]
+        except Exception:  # noqa: BLE001 - the report itself says what is wrong
+            self.close()
+
+    def unchanged(self) -> bool:
+        if self._con is None:
+            return False
+        try:
+            return self._con.execute("PRAGMA data_version").fetchone()[0] == self._mark
+        except Exception:  # noqa: BLE001 - then it may have changed
+            return False
+
+    def close(self) -> None:
+        con, self._con = self._con, None
+        if con is not None:
+            con.close()
+
+
 def saved_report_exists(out_dir) -> bool:
     """Whether ``out_dir`` holds a saved report that :func:`load_report` could return (caching
     on and its record there): when not, the report is written whatever its key, so its figure
