@@ -483,12 +483,13 @@ class _Dispatcher:
         finally:
             for _, fut in lanes.drain():  # (only when the loop itself failed)
                 fut.cancel()
-            if forked:
+            if forked:  # (every worker's input closed first: the first reaps the others)
                 from floats.analysis import _forked
 
                 _forked.shutdown(pools)
-            for pool in pools if not forked else ():
-                pool.shutdown(wait=True, cancel_futures=self._cancel)
+            else:
+                for pool in pools:
+                    pool.shutdown(wait=True, cancel_futures=self._cancel)
 
     def close(self, cancel: bool = False) -> None:
         self._cancel = cancel
