@@ -137,7 +137,10 @@ def test_docs_config_python_example_and_boatds_own_client(tmp_path, port, capsys
         (want,) = simulate(ControllerSpec(kind="it2", fou=20.0),
                            [RunSetup(get_course("single-25"), get_wind("D"), 0)])
         assert float(rmse) == pytest.approx(want.rmse_deg, abs=0.01)
-        assert _get(d.url, "/floats")["result"]["last_rudder_deg"] == 0.0
+        deadline = time.monotonic() + 5  # centred at the end (boatd's rudder thread passes
+        while _get(d.url, "/floats")["result"]["last_rudder_deg"] != 0.0:  # it within 0.2 s)
+            assert time.monotonic() < deadline
+            time.sleep(0.02)
         boat.set_rudder(40)  # boatd's own client: the command reaches floats' driver
         deadline = time.monotonic() + 5
         while _get(d.url, "/floats")["result"]["last_rudder_deg"] != 40.0:
